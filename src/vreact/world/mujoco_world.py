@@ -1,0 +1,258 @@
+"""The MuJoCo backend of :class:`vreact.world.base.World`."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from vreact.world import drone as drone_mod
+from vreact.world import objects
+from vreact.world.base import StepEvents, World, camera_axes
+from vreact.world.launcher import Throw, launch_velocity
+from vreact.world.scene import (
+    CONTROL_TIMESTEP,
+    HIDDEN_GROUP,
+    KIND_BASKET,
+    KIND_FLOOR,
+    KIND_OBJECT,
+    MAX_RENDER_HEIGHT,
+    MAX_RENDER_WIDTH,
+    N_SUBSTEPS,
+    SceneModel,
+    load_scene,
+)
+
+
+def _yaw_quat(angle: float) -> np.ndarray:
+    return np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
+
+
+class MujocoWorld(World):
+    """Rooms, drone, launcher and objects simulated by MuJoCo, rendered offscreen.
+
+    Args:
+        launch_tau: seconds the launcher's force acts (the force-to-velocity model).
+    """
+
+    control_timestep = CONTROL_TIMESTEP
+
+    def __init__(self, launch_tau: float | None = None):
+        from vreact.world.launcher import LAUNCH_IMPULSE_DURATION
+
+        self.launch_tau = LAUNCH_IMPULSE_DURATION if launch_tau is None else launch_tau
+        self._scenes: dict[int, SceneModel] = {}
+        self._sm: SceneModel | None = None
+        self._data: mujoco.MjData | None = None
+        self._renderer = None
+        self._active: objects.ObjectCategory | None = None
+        self._touching: set[int] = set()
+        self._origin = np.zeros(3)
+        self._rot = np.eye(3)
+        self._third_cam = mujoco.MjvCamera()
+        self._ego_cam = mujoco.MjvCamera()
+        self.throw: Throw | None = None
+
+    # ------------------------------------------------------------------ set-up
+    @property
+    def model(self) -> mujoco.MjModel:
+        assert self._sm is not None, "call reset() first"
+        return self._sm.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        assert self._data is not None, "call reset() first"
+        return self._data
+
+    @property
+    def scene(self) -> SceneModel:
+        assert self._sm is not None, "call reset() first"
+        return self._sm
+
+    def _load(self, index: int) -> None:
+        if self._sm is not None and self._sm.layout.index == index:
+            return
+        if index not in self._scenes:
+            if len(self._scenes) >= 6:  # bound memory: drop the oldest scene
+                self._scenes.pop(next(iter(self._scenes)))
+            self._scenes[index] = load_scene(index)
+        self._sm = self._scenes[index]
+        self._data = mujoco.MjData(self._sm.model)
+        if self._renderer is not None:
+            self._renderer.set_model(self._sm.model, HIDDEN_GROUP)
+
+    def _activate(self, name: str) -> None:
+        sm, m, d = self.scene, self.model, self.data
+        for h in sm.objects.values():
+            active = h.name == name
+            m.geom_contype[h.geoms] = h.collide if active else 0
+            m.geom_conaffinity[h.geoms] = h.collide if active else 0
+            m.geom_group[h.geoms] = h.group if active else HIDDEN_GROUP
+            m.body_gravcomp[h.body] = 0.0 if active else 1.0
+            d.qpos[h.qpos : h.qpos + 3] = h.park
+            d.qpos[h.qpos + 3 : h.qpos + 7] = [1, 0, 0, 0]
+            d.qvel[h.dof : h.dof + 6] = 0
+        self._active = objects.get_category(name)
+        self._handle = sm.objects[name]
+
+    def reset(self, throw: Throw) -> None:
+        self._load(throw.scene)
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        self._activate(throw.category)
+        self.throw = throw
+        # drone-start frame: x from the drone towards the launcher, z up
+        face = throw.heading + math.pi
+        self._origin = throw.drone_start
+        c, s = math.cos(face), math.sin(face)
+        self._rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        sm = self.scene
+        m.body_pos[sm.drone_body] = self._origin
+        m.body_quat[sm.drone_body] = _yaw_quat(face)
+        d.qpos[sm.drone_qpos] = 0.0
+        d.qvel[sm.drone_dof] = 0.0
+        d.mocap_pos[sm.launcher_mocap] = throw.launcher_pos
+        d.mocap_quat[sm.launcher_mocap] = _yaw_quat(throw.heading + math.radians(throw.azimuth))
+        h = self._handle
+        v0 = launch_velocity(throw.force, self._active.mass, throw.heading, throw.elevation,
+                             throw.azimuth, self.launch_tau)
+        d.qpos[h.qpos : h.qpos + 3] = throw.launcher_pos
+        d.qpos[h.qpos + 3 : h.qpos + 7] = _yaw_quat(throw.heading + math.radians(throw.azimuth))
+        d.qvel[h.dof : h.dof + 3] = v0
+        self._drone_mass = float(m.body_mass[sm.drone_body])
+        self._touching = set()
+        mujoco.mj_forward(m, d)
+        self._place_third_person_camera()
+
+    # ------------------------------------------------------------------ dynamics
+    def step(self, acceleration: np.ndarray) -> StepEvents:
+        m, d, sm = self.model, self.data, self.scene
+        a = np.asarray(acceleration, dtype=np.float64)
+        force = self._drone_mass * a
+        dof = sm.drone_dof
+        kinds, owners = sm.geom_kind, sm.geom_owner
+        obj_geoms = self._handle.geoms
+        lo, hi = obj_geoms[0], obj_geoms[-1]
+        ev = StepEvents()
+        for _ in range(N_SUBSTEPS):
+            d.qfrc_applied[dof] = force
+            mujoco.mj_step(m, d)
+            v = d.qvel[dof]
+            speed = float(np.sqrt(v @ v))
+            if speed > drone_mod.MAX_SPEED:
+                d.qvel[dof] = v * (drone_mod.MAX_SPEED / speed)
+            touching: set[int] = set()
+            if d.ncon:
+                g1, g2 = d.contact.geom1, d.contact.geom2
+                for a_, b_ in zip(g1.tolist(), g2.tolist(), strict=True):
+                    if lo <= a_ <= hi:
+                        other = b_
+                    elif lo <= b_ <= hi:
+                        other = a_
+                    else:
+                        continue
+                    kind = kinds[other]
+                    if kind == KIND_FLOOR:
+                        ev.touched_floor = True
+                    elif kind == KIND_BASKET:
+                        ev.touched_basket = True
+                    elif kind != KIND_OBJECT:
+                        body = int(owners[other])
+                        touching.add(body if body != 0 else -1 - other)
+            ev.new_hits += len(touching - self._touching)
+            self._touching = touching
+        d.qfrc_applied[dof] = 0.0
+        mujoco.mj_forward(m, d)  # bring positions, cameras and contacts up to date
+        return ev
+
+    def displace_drone(self, delta: np.ndarray) -> None:
+        self.data.qpos[self.scene.drone_qpos] += np.asarray(delta, dtype=np.float64)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    # ------------------------------------------------------------------ state (start frame)
+    def to_start_frame(self, p_world: np.ndarray) -> np.ndarray:
+        return self._rot.T @ (np.asarray(p_world) - self._origin)
+
+    def to_world(self, p_start: np.ndarray) -> np.ndarray:
+        return self._origin + self._rot @ np.asarray(p_start)
+
+    def drone_position(self) -> np.ndarray:
+        return self.data.qpos[self.scene.drone_qpos].copy()
+
+    def drone_velocity(self) -> np.ndarray:
+        return self.data.qvel[self.scene.drone_dof].copy()
+
+    def object_position(self) -> np.ndarray:
+        h = self._handle
+        return self.to_start_frame(self.data.qpos[h.qpos : h.qpos + 3])
+
+    def object_velocity(self) -> np.ndarray:
+        h = self._handle
+        return self._rot.T @ self.data.qvel[h.dof : h.dof + 3]
+
+    def object_angular_speed(self) -> float:
+        h = self._handle
+        return float(np.linalg.norm(self.data.qvel[h.dof + 3 : h.dof + 6]))
+
+    # ------------------------------------------------------------------ rendering
+    def _ensure_renderer(self):
+        if self._renderer is None:
+            from vreact.world.render import Renderer
+
+            self._renderer = Renderer(MAX_RENDER_WIDTH, MAX_RENDER_HEIGHT)
+            self._renderer.set_model(self.model, HIDDEN_GROUP)
+        return self._renderer
+
+    def render_ego(self, pitch: float, yaw: float, size: int) -> np.ndarray:
+        r = self._ensure_renderer()
+        d, sm = self.data, self.scene
+        cid = sm.ego_camera
+        d.cam_xpos[cid] = self.to_world(self.drone_position() + np.array(drone_mod.CAMERA_OFFSET))
+        d.cam_xmat[cid] = (self._rot @ camera_axes(pitch, yaw)).ravel()
+        cam = self._ego_cam
+        cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        cam.fixedcamid = cid
+        return r.render(d, cam, size, size)
+
+    def _place_third_person_camera(self) -> None:
+        """A spot beside the launcher-drone line, high up, inside the room, looking at the
+        middle of the throw."""
+        t = self.throw
+        layout = self.scene.layout
+        mid = (t.launcher_pos + t.drone_start) / 2
+        mid[2] = 1.3
+        side = np.array([-math.sin(t.heading), math.cos(t.heading), 0.0])
+        best = None
+        for sgn in (1.0, -1.0):
+            for dist in (3.2, 2.6, 2.0, 1.5, 1.0):
+                p = mid + sgn * side * dist
+                p[2] = min(layout.height - 0.2, 2.3)
+                if layout.contains(p[0], p[1], margin=0.15):
+                    if best is None or dist > best[0]:
+                        best = (dist, p)
+                    break
+        if best is None:
+            p = mid + np.array([0.0, 0.0, 0.9])
+            p[:2] = np.clip(p[:2], [-layout.width / 2 + 0.2, -layout.depth / 2 + 0.2],
+                            [layout.width / 2 - 0.2, layout.depth / 2 - 0.2])
+        else:
+            p = best[1]
+        v = mid - p
+        cam = self._third_cam
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = mid
+        cam.distance = float(np.linalg.norm(v))
+        cam.azimuth = math.degrees(math.atan2(v[1], v[0]))
+        cam.elevation = math.degrees(math.atan2(v[2], math.hypot(v[0], v[1])))
+
+    def render_third_person(self, width: int, height: int,
+                            markers: list[tuple[np.ndarray, float, tuple]] | None = None) -> np.ndarray:
+        r = self._ensure_renderer()
+        world_markers = [(self.to_world(p), rad, np.asarray(c)) for p, rad, c in markers or ()]
+        return r.render(self.data, self._third_cam, width, height, world_markers)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

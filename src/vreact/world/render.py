@@ -1,0 +1,74 @@
+"""Offscreen rendering through one EGL (or OSMesa) context per process.
+
+One :class:`Renderer` keeps one GL context and rebuilds only the model-dependent
+``MjrContext`` when the scene changes. Images come back as ``(H, W, 3)`` uint8 arrays.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+
+class Renderer:
+    def __init__(self, max_width: int, max_height: int, max_geom: int = 3000):
+        self._gl = mujoco.GLContext(max_width, max_height)
+        self._gl.make_current()
+        self._max = (max_width, max_height)
+        self._max_geom = max_geom
+        self._model: mujoco.MjModel | None = None
+        self._con: mujoco.MjrContext | None = None
+        self._scn: mujoco.MjvScene | None = None
+        self.option = mujoco.MjvOption()
+        self._pert = mujoco.MjvPerturb()
+        self._buffers: dict[tuple[int, int], tuple[mujoco.MjrRect, np.ndarray]] = {}
+
+    def set_model(self, model: mujoco.MjModel, hidden_group: int | None = None) -> None:
+        if model is self._model:
+            return
+        self._gl.make_current()
+        if self._con is not None:
+            self._con.free()
+        self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
+        self._scn = mujoco.MjvScene(model, maxgeom=self._max_geom)
+        self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self._scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._scn.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+        if hidden_group is not None:
+            self.option.geomgroup[hidden_group] = 0
+        self._model = model
+
+    def render(self, data: mujoco.MjData, camera: mujoco.MjvCamera, width: int, height: int,
+               markers: list[tuple[np.ndarray, float, np.ndarray]] | None = None) -> np.ndarray:
+        """Render ``camera``'s view; ``markers`` are (position, radius, rgba) spheres drawn on top
+        of the scene (trajectories, forecasts)."""
+        if width > self._max[0] or height > self._max[1]:
+            raise ValueError(f"image {width}x{height} exceeds the framebuffer {self._max[0]}x{self._max[1]}")
+        assert self._model is not None and self._scn is not None and self._con is not None
+        mujoco.mjv_updateScene(self._model, data, self.option, self._pert, camera,
+                               mujoco.mjtCatBit.mjCAT_ALL, self._scn)
+        for pos, radius, rgba in markers or ():
+            if self._scn.ngeom >= self._scn.maxgeom:
+                break
+            g = self._scn.geoms[self._scn.ngeom]
+            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
+                                np.asarray(pos, dtype=np.float64), np.eye(3).ravel(),
+                                np.asarray(rgba, dtype=np.float32))
+            self._scn.ngeom += 1
+        key = (width, height)
+        if key not in self._buffers:
+            self._buffers[key] = (mujoco.MjrRect(0, 0, width, height),
+                                  np.empty((height, width, 3), dtype=np.uint8))
+        rect, buf = self._buffers[key]
+        mujoco.mjr_render(rect, self._scn, self._con)
+        mujoco.mjr_readPixels(buf, None, rect, self._con)
+        return buf[::-1].copy()
+
+    def close(self) -> None:
+        if self._con is not None:
+            self._con.free()
+            self._con = None
+        if self._gl is not None:
+            self._gl.free()
+            self._gl = None
