@@ -31,7 +31,7 @@ class EnvConfig:
     movement_noise: float = 0.0  # m, std of the Gaussian displacement added per step
     proprioception: bool = False
     categories: tuple[str, ...] | None = None  # None: all 20
-    launch_tau: float = 0.02  # s, launcher force duration (force-to-velocity model)
+    launch_tau: float = 0.03  # s, launcher force duration (force-to-velocity model)
 
     def __post_init__(self) -> None:
         from vreact.task.splits import SPLITS, resolve_categories

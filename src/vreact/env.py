@@ -83,7 +83,7 @@ class DroneCatchEnv(gym.Env):
                  mobility: float = 1.0, movement_noise: float = 0.0, proprioception: bool = False,
                  categories: Any = None, throw: Throw | dict | None = None,
                  render_mode: str | None = None, render_size: tuple[int, int] = (320, 240),
-                 launch_tau: float = 0.02, world: World | None = None,
+                 launch_tau: float = 0.03, world: World | None = None,
                  config: EnvConfig | None = None):
         super().__init__()
         self.config = config or EnvConfig(

@@ -24,7 +24,7 @@ from vreact.world.room import RoomLayout, generate_room
 
 WALL_MARGIN_LAUNCHER = 0.3  # m, launcher foot clearance from walls
 WALL_MARGIN_DRONE = 0.45  # m, drone centre clearance from walls (half diagonal + margin)
-FURNITURE_MARGIN_LAUNCHER = 0.15  # m
+FURNITURE_MARGIN_LAUNCHER = 0.05  # m
 FURNITURE_MARGIN_DRONE = 0.35  # m
 
 

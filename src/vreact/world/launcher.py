@@ -4,7 +4,7 @@ A throw is a force magnitude ``F`` (N), an elevation (deg above the horizontal) 
 azimuth (deg about the launcher-to-drone direction, counter-clockwise seen from above).
 The launcher applies the force for ``LAUNCH_IMPULSE_DURATION`` seconds, so the launch
 velocity is ``v0 = F * tau / m`` along the throw direction: heavier objects fly slower
-(0.2 kg: 4-6 m/s; 1 kg: 0.8-1.2 m/s with the default tau = one control step).
+(0.2 kg: 6-9 m/s; 1 kg: 1.2-1.8 m/s with the calibrated tau = 0.03 s, 1.5 control steps).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 
 LAUNCHER_HEIGHT = 1.8  # m above the floor
 LAUNCH_DISTANCE = 2.0  # m, horizontal launcher-to-drone distance at the start
-LAUNCH_IMPULSE_DURATION = 0.02  # seconds (tau: one control step)
+LAUNCH_IMPULSE_DURATION = 0.03  # seconds (tau; calibrated, see docs/calibration.md)
 FORCE_RANGE = (40.0, 60.0)  # N
 ELEVATION_RANGE = (45.0, 60.0)  # degrees
 AZIMUTH_RANGE = (-30.0, 30.0)  # degrees

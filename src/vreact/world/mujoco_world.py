@@ -216,28 +216,25 @@ class MujocoWorld(World):
         return r.render(d, cam, size, size)
 
     def _place_third_person_camera(self) -> None:
-        """A spot beside the launcher-drone line, high up, inside the room, looking at the
-        middle of the throw."""
+        """A high spot in the room (a corner or a wall's middle) that sees the launcher and
+        the drone side by side: far from the throw, and looking across the throw line."""
         t = self.throw
         layout = self.scene.layout
         mid = (t.launcher_pos + t.drone_start) / 2
         mid[2] = 1.3
-        side = np.array([-math.sin(t.heading), math.cos(t.heading), 0.0])
-        best = None
-        for sgn in (1.0, -1.0):
-            for dist in (3.2, 2.6, 2.0, 1.5, 1.0):
-                p = mid + sgn * side * dist
-                p[2] = min(layout.height - 0.2, 2.3)
-                if layout.contains(p[0], p[1], margin=0.15):
-                    if best is None or dist > best[0]:
-                        best = (dist, p)
-                    break
-        if best is None:
-            p = mid + np.array([0.0, 0.0, 0.9])
-            p[:2] = np.clip(p[:2], [-layout.width / 2 + 0.2, -layout.depth / 2 + 0.2],
-                            [layout.width / 2 - 0.2, layout.depth / 2 - 0.2])
-        else:
-            p = best[1]
+        line = np.array([math.cos(t.heading), math.sin(t.heading), 0.0])
+        hw, hd = layout.width / 2 - 0.15, layout.depth / 2 - 0.15
+        z = min(layout.height - 0.15, 2.5)
+        candidates = [np.array([x, y, z]) for x in (-hw, 0.0, hw) for y in (-hd, 0.0, hd)
+                      if (x, y) != (0.0, 0.0)]
+
+        def score(p: np.ndarray) -> float:
+            v = mid - p
+            dist = float(np.linalg.norm(v[:2]))
+            across = abs(float(np.cross(line[:2], v[:2] / max(dist, 1e-6))))
+            return min(dist, 4.0) * (0.3 + across)
+
+        p = max(candidates, key=score)
         v = mid - p
         cam = self._third_cam
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE

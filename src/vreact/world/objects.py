@@ -21,8 +21,9 @@ import mujoco
 import numpy as np
 
 # Contact time constant of every object contact (seconds). MuJoCo needs it to be at least
-# twice the physics timestep (0.002 s) for a stable bounce.
-CONTACT_TIMECONST = 0.01  # seconds
+# twice the physics timestep (0.002 s); 0.01 s let the basketball gain energy on contact
+# (speeds of 100s of m/s), 0.02 s is stable for every category (tested).
+CONTACT_TIMECONST = 0.02  # seconds
 
 
 @dataclass(frozen=True)
@@ -344,3 +345,21 @@ def add_object_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, category: Object
         body.add_geom(name=f"{body.name}_g{len(body.geoms)}", **kw)
 
     _BUILDERS[category.name](spec, body, add)
+
+
+def format_table() -> str:
+    """The per-category physics table, as ``vreact objects`` prints it."""
+    head = (f"{'category':<14}{'mass kg':>8}{'size m (x y z)':>20}{'bounce':>8}{'dampratio':>10}"
+            f"{'friction':>9}{'drag 1/s':>9}{'ang.drag':>9}")
+    rows = [head, "-" * len(head)]
+    for c in CATEGORIES.values():
+        size = " ".join(f"{v:.2f}" for v in c.size)
+        rows.append(f"{c.name:<14}{c.mass:8.2f}{size:>20}{c.restitution:8.2f}"
+                    f"{restitution_to_dampratio(c.restitution):10.3f}{c.friction:9.2f}"
+                    f"{c.drag:9.2f}{c.angular_drag:9.2f}")
+    return "\n".join(rows)
+
+
+def main(cfg: dict) -> None:
+    """``vreact objects``."""
+    print(format_table())

@@ -20,7 +20,8 @@ from vreact.world import furniture, textures
 from vreact.world.furniture import Materials
 
 N_SCENES = 30
-ROOM_SIZE_RANGE = (4.0, 8.0)  # m, floor side length
+ROOM_SIZE_RANGE = (4.0, 7.0)  # m, floor side length (calibrated: docs/calibration.md)
+EXTRA_PIECES = 12.0  # mean number of extra pieces (ottomans, chairs, plants, tables) tried
 CEILING_RANGE = (2.4, 3.0)  # m
 WALL_THICKNESS = 0.1  # m
 FLOOR_GEOM_PREFIX = "floor"  # geoms whose contact with the object ends the episode
@@ -229,7 +230,7 @@ def generate_room(index: int, clutter: float = 1.0) -> RoomLayout:
     for c in corners[1:]:
         if rng.random() < 0.6:
             p.in_corner("plant", int(c))
-    n_extra = int(rng.poisson(2.0 * clutter))
+    n_extra = int(rng.poisson(EXTRA_PIECES * clutter))
     for _ in range(n_extra):
         p.anywhere(str(rng.choice(["ottoman", "chair", "plant", "side_table"])))
 
@@ -317,3 +318,29 @@ def build_room(spec: mujoco.MjSpec, layout: RoomLayout) -> None:
     for i, light in enumerate(layout.lights):
         wb.add_light(name=f"light_{i}", pos=list(light.pos), dir=[0, 0, -1], diffuse=list(light.diffuse),
                      specular=[0.1, 0.1, 0.1], castshadow=False, attenuation=[1, 0.02, 0.0])
+
+
+def main(cfg: dict) -> None:
+    """``vreact scenes``: one line per room; with ``render`` a PNG preview of each."""
+    for i in range(N_SCENES):
+        lay = generate_room(i)
+        kinds = ", ".join(sorted({f.kind for f in lay.furniture}))
+        print(f"scene {i:2d} [{split_of_scene(i):5}] {lay.width:.1f} x {lay.depth:.1f} x "
+              f"{lay.height:.2f} m, floor {lay.floor_kind}, {len(lay.furniture)} pieces: {kinds}")
+    if cfg.get("render"):
+        from pathlib import Path
+
+        import imageio.v2 as imageio
+
+        from vreact.task.throws import sample_throw
+        from vreact.world.mujoco_world import MujocoWorld
+
+        out = Path(cfg["render"])
+        out.mkdir(parents=True, exist_ok=True)
+        world = MujocoWorld()
+        rng = np.random.default_rng(0)
+        for i in range(N_SCENES):
+            world.reset(sample_throw(rng, split_of_scene(i), scene=i))
+            imageio.imwrite(out / f"scene_{i:02d}.png", world.render_third_person(480, 360))
+        world.close()
+        print(f"wrote {N_SCENES} previews to {out}")

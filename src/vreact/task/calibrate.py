@@ -1,0 +1,136 @@
+"""Throw-model calibration: collision shares and reachability with the drone holding still.
+
+Runs throws on the physics alone (no rendering), with the same rules as the environment,
+and reports (a) the share of throws with 0 / 1 / >1 collisions before the episode ends,
+(b) the share of trajectories that pass within reach of the drone (given its acceleration
+limit and the 3 passive frames), and flight statistics per category.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter, defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from vreact.task import rules
+from vreact.task.throws import sample_throw
+from vreact.world.drone import BASKET_HEIGHT, DRONE_HALF, MAX_ACCELERATION
+from vreact.world.mujoco_world import MujocoWorld
+
+# Height of the basket's centre above the drone's centre (m): where the object must be.
+BASKET_CENTRE = DRONE_HALF[2] + BASKET_HEIGHT / 2
+
+
+@dataclass
+class ThrowOutcome:
+    category: str
+    scene: int
+    collisions: int
+    reason: str
+    steps: int
+    reachable: bool
+    min_reach_margin: float  # m: min over steps of (distance to target - reachable distance)
+    speed: float  # m/s, mean object speed along the trajectory
+
+
+def reach_margin(rel: np.ndarray, t: float, max_acceleration: float) -> float:
+    """How far (m, > 0: out of reach) the target ``rel`` is from what the drone can cover in
+    ``t`` s from rest: ``0.5 * a * t^2`` along a straight line with ``a`` the per-axis limit
+    (conservative: along a diagonal the drone can accelerate up to sqrt(3) times more)."""
+    reach = 0.5 * max_acceleration * max(t, 0.0) ** 2
+    return float(np.linalg.norm(rel) - reach)
+
+
+def run_throw(world: MujocoWorld, throw, max_acceleration: float = MAX_ACCELERATION) -> ThrowOutcome:
+    world.reset(throw)
+    tracker = rules.EpisodeTracker()
+    best = np.inf
+    speeds = []
+    offset = np.array([0.0, 0.0, BASKET_CENTRE])
+    dt = world.control_timestep
+    while True:
+        ev = world.step(np.zeros(3))
+        p = world.object_position()
+        v = world.object_velocity()
+        speeds.append(float(np.linalg.norm(v)))
+        reason = tracker.update(new_hits=ev.new_hits, touched_floor=ev.touched_floor,
+                                rel_object=p - world.drone_position(), speed=speeds[-1],
+                                angular_speed=world.object_angular_speed())
+        t_move = (tracker.steps - (rules.N_PASSIVE_FRAMES - 1)) * dt
+        if reason != rules.FLOOR:
+            best = min(best, reach_margin(p - offset, t_move, max_acceleration))
+        if reason is not None:
+            break
+    return ThrowOutcome(throw.category, throw.scene, tracker.collisions, reason, tracker.steps,
+                        bool(best <= 0.0), float(best), float(np.mean(speeds)))
+
+
+def calibrate(split: str = "test", throws: int = 1000, seed: int = 0, launch_tau: float | None = None,
+              progress: bool = True) -> dict:
+    rng = np.random.default_rng(seed)
+    world = MujocoWorld(launch_tau=launch_tau)
+    outcomes = []
+    for _ in tqdm(range(throws), disable=not progress, desc=f"calibrate {split}", unit="throw"):
+        outcomes.append(run_throw(world, sample_throw(rng, split)))
+    world.close()
+    return summarize(outcomes, split=split, seed=seed, launch_tau=world.launch_tau)
+
+
+def summarize(outcomes: list[ThrowOutcome], **meta) -> dict:
+    n = len(outcomes)
+    diff = Counter(rules.difficulty(o.collisions) for o in outcomes)
+    reasons = Counter(o.reason for o in outcomes)
+    per_cat: dict[str, list[ThrowOutcome]] = defaultdict(list)
+    for o in outcomes:
+        per_cat[o.category].append(o)
+    return {
+        **meta,
+        "throws": n,
+        "difficulty_share": {k: diff.get(k, 0) / n for k in rules.DIFFICULTIES},
+        "paper_difficulty_share": {"easy": 0.43, "medium": 0.33, "difficult": 0.24},
+        "termination_share": {k: v / n for k, v in sorted(reasons.items())},
+        "reachable_share": sum(o.reachable for o in outcomes) / n,
+        "mean_flight_steps": float(np.mean([o.steps for o in outcomes])),
+        "per_category": {
+            c: {"throws": len(v), "reachable": sum(o.reachable for o in v) / len(v),
+                "mean_collisions": float(np.mean([o.collisions for o in v])),
+                "mean_speed": float(np.mean([o.speed for o in v])),
+                "mean_steps": float(np.mean([o.steps for o in v]))}
+            for c, v in sorted(per_cat.items())
+        },
+    }
+
+
+def format_report(s: dict) -> str:
+    d, p = s["difficulty_share"], s["paper_difficulty_share"]
+    lines = [
+        f"split={s['split']} throws={s['throws']} seed={s['seed']} launch_tau={s['launch_tau']} s",
+        "collisions  ours    paper",
+        *(f"{k:<10} {100 * d[k]:5.1f}%  {100 * p[k]:5.1f}%" for k in rules.DIFFICULTIES),
+        f"reachable within the episode: {100 * s['reachable_share']:.1f}%",
+        "ends: " + ", ".join(f"{k} {100 * v:.1f}%" for k, v in s["termination_share"].items()),
+        f"mean episode length: {s['mean_flight_steps']:.1f} steps",
+        "",
+        f"{'category':<14}{'reach%':>7}{'coll':>6}{'speed':>7}{'steps':>7}",
+    ]
+    for c, v in s["per_category"].items():
+        lines.append(f"{c:<14}{100 * v['reachable']:7.1f}{v['mean_collisions']:6.2f}"
+                     f"{v['mean_speed']:7.2f}{v['mean_steps']:7.1f}")
+    return "\n".join(lines)
+
+
+def main(cfg: dict) -> dict:
+    """``vreact calibrate``: cfg keys split, throws, seed, launch_tau, out."""
+    s = calibrate(cfg.get("split", "test"), int(cfg.get("throws", 1000)), int(cfg.get("seed", 0)),
+                  cfg.get("launch_tau"))
+    print(format_report(s))
+    if cfg.get("out"):
+        out = Path(cfg["out"])
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "calibration.json").write_text(json.dumps(s, indent=2))
+        print(f"wrote {out / 'calibration.json'}")
+    return s
