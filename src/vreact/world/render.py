@@ -6,13 +6,27 @@ One :class:`Renderer` keeps one GL context and rebuilds only the model-dependent
 
 from __future__ import annotations
 
+import importlib
+import os
+
 import mujoco
 import numpy as np
 
 
+def _gl_context_class():
+    """The GL context for ``MUJOCO_GL`` (default ``egl``), chosen explicitly so that
+    rendering works even if ``mujoco`` was imported before ``vreact`` set the variable."""
+    backend = os.environ.get("MUJOCO_GL", "egl").lower()
+    if backend not in ("egl", "osmesa", "glfw"):
+        raise ValueError(f"MUJOCO_GL={backend!r} is not supported; use egl (default), osmesa or glfw")
+    if backend != "glfw":
+        os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+    return importlib.import_module(f"mujoco.{backend}").GLContext
+
+
 class Renderer:
     def __init__(self, max_width: int, max_height: int, max_geom: int = 3000):
-        self._gl = mujoco.GLContext(max_width, max_height)
+        self._gl = _gl_context_class()(max_width, max_height)
         self._gl.make_current()
         self._max = (max_width, max_height)
         self._max_geom = max_geom
