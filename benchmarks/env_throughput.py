@@ -38,7 +38,11 @@ def bench_size(size: int, steps: int, repeats: int) -> dict:
             env.world.render_ego(0.1, 0.2, size)
         frame_ms.append((time.perf_counter() - t0) / 100 * 1e3)
     env.close()
-    return {"size": size, "steps_per_s": statistics.median(rates), "ms_per_frame": statistics.median(frame_ms)}
+    return {
+        "size": size,
+        "steps_per_s": statistics.median(rates),
+        "ms_per_frame": statistics.median(frame_ms),
+    }
 
 
 def main() -> None:
@@ -52,10 +56,19 @@ def main() -> None:
     for r in rows:
         print(f"{r['size']:>5}{r['steps_per_s']:>10.0f}{r['ms_per_frame']:>10.2f}")
     default = next((r for r in rows if r["size"] == 64), rows[0])
-    print(json.dumps({"benchmark": "env_throughput", "lp_num_threads": os.environ["LP_NUM_THREADS"],
-                      "results": rows, "default_size": 64,
-                      "default_steps_per_s": default["steps_per_s"], "target_steps_per_s": 500,
-                      "meets_target": default["steps_per_s"] >= 500}))
+    print(
+        json.dumps(
+            {
+                "benchmark": "env_throughput",
+                "lp_num_threads": os.environ["LP_NUM_THREADS"],
+                "results": rows,
+                "default_size": 64,
+                "default_steps_per_s": default["steps_per_s"],
+                "target_steps_per_s": 500,
+                "meets_target": default["steps_per_s"] >= 500,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -4,7 +4,9 @@ import os
 
 # MuJoCo picks its GL backend when first imported: default to headless EGL.
 os.environ.setdefault("MUJOCO_GL", "egl")
-os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"] if os.environ["MUJOCO_GL"] != "glfw" else "")
+os.environ.setdefault(
+    "PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"] if os.environ["MUJOCO_GL"] != "glfw" else ""
+)
 
 __version__ = "0.1.0"
 

@@ -39,15 +39,32 @@ class EnvConfig:
         if self.split not in SPLITS:
             raise ValueError(f"unknown split {self.split!r}; allowed: {', '.join(SPLITS)}")
         lo, hi = IMAGE_SIZE_RANGE
-        if isinstance(self.image_size, bool) or not isinstance(self.image_size, int) or not lo <= self.image_size <= hi:
-            raise ValueError(f"image_size must be an integer in [{lo}, {hi}] px, got {self.image_size!r}")
+        if (
+            isinstance(self.image_size, bool)
+            or not isinstance(self.image_size, int)
+            or not lo <= self.image_size <= hi
+        ):
+            raise ValueError(
+                f"image_size must be an integer in [{lo}, {hi}] px, got {self.image_size!r}"
+            )
         if self.camera_mode not in CAMERA_MODES:
-            raise ValueError(f"unknown camera_mode {self.camera_mode!r}; allowed: {', '.join(CAMERA_MODES)}")
-        if not (isinstance(self.mobility, int | float) and math.isfinite(self.mobility) and 0 < self.mobility <= 1):
+            raise ValueError(
+                f"unknown camera_mode {self.camera_mode!r}; allowed: {', '.join(CAMERA_MODES)}"
+            )
+        if not (
+            isinstance(self.mobility, int | float)
+            and math.isfinite(self.mobility)
+            and 0 < self.mobility <= 1
+        ):
             raise ValueError(f"mobility must be in (0, 1], got {self.mobility!r}")
-        if not (isinstance(self.movement_noise, int | float) and math.isfinite(self.movement_noise)
-                and self.movement_noise >= 0):
-            raise ValueError(f"movement_noise must be a finite std >= 0 (m), got {self.movement_noise!r}")
+        if not (
+            isinstance(self.movement_noise, int | float)
+            and math.isfinite(self.movement_noise)
+            and self.movement_noise >= 0
+        ):
+            raise ValueError(
+                f"movement_noise must be a finite std >= 0 (m), got {self.movement_noise!r}"
+            )
         if not (math.isfinite(self.launch_tau) and 0 < self.launch_tau <= 1):
             raise ValueError(f"launch_tau must be in (0, 1] s, got {self.launch_tau!r}")
         if self.categories is not None:
@@ -82,13 +99,19 @@ def load_preset(name_or_path: str = "cpu") -> Preset:
     else:
         path = Path(name_or_path)
         if not path.is_file():
-            raise ValueError(f"unknown preset {name_or_path!r}: not one of {PRESETS} and no such file")
+            raise ValueError(
+                f"unknown preset {name_or_path!r}: not one of {PRESETS} and no such file"
+            )
         text, where = path.read_text(), str(path)
     try:
         raw = yaml.safe_load(text) or {}
     except yaml.YAMLError as e:
-        raise ValueError(f"{where}: malformed YAML ({e}); fix the file or use a named preset") from e
+        raise ValueError(
+            f"{where}: malformed YAML ({e}); fix the file or use a named preset"
+        ) from e
     if not isinstance(raw, dict):
         raise ValueError(f"{where}: expected a mapping at the top level, got {type(raw).__name__}")
     env = _from_dict(EnvConfig, raw.pop("env", {}) or {}, f"{where} [env]")
-    return _from_dict(Preset, {"name": raw.pop("name", str(name_or_path)), "env": env, **raw}, where)
+    return _from_dict(
+        Preset, {"name": raw.pop("name", str(name_or_path)), "env": env, **raw}, where
+    )

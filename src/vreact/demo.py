@@ -21,8 +21,9 @@ def main(cfg: dict) -> list[dict]:
     seed = int(cfg.get("seed", 0))
     image_size = int(cfg.get("image_size", 64))
     out.mkdir(parents=True, exist_ok=True)
-    env = DroneCatchEnv(split="test", image_size=image_size, render_mode="rgb_array",
-                        render_size=(384, 288))
+    env = DroneCatchEnv(
+        split="test", image_size=image_size, render_mode="rgb_array", render_size=(384, 288)
+    )
     lines = []
     for i in range(throws):
         obs, info = env.reset(seed=seed + i)
@@ -37,9 +38,17 @@ def main(cfg: dict) -> list[dict]:
             frames.append(side_by_side(third, obs["frames"][-3:].transpose(1, 2, 0)))
             done = term or trunc
         video = write_video(out / f"throw_{i:02d}_{info['category']}.mp4", frames)
-        line = {"throw": i, "scene": info["throw"]["scene"], "category": info["category"],
-                "caught": info["caught"], "reason": info["termination_reason"], "steps": info["step"],
-                "collisions": info["collisions"], "difficulty": info["difficulty"], "video": str(video)}
+        line = {
+            "throw": i,
+            "scene": info["throw"]["scene"],
+            "category": info["category"],
+            "caught": info["caught"],
+            "reason": info["termination_reason"],
+            "steps": info["step"],
+            "collisions": info["collisions"],
+            "difficulty": info["difficulty"],
+            "video": str(video),
+        }
         print(json.dumps(line))
         lines.append(line)
     env.close()

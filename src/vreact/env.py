@@ -79,17 +79,33 @@ class DroneCatchEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 
-    def __init__(self, split: str = "train", image_size: int = 64, camera_mode: str = "agent",
-                 mobility: float = 1.0, movement_noise: float = 0.0, proprioception: bool = False,
-                 categories: Any = None, throw: Throw | dict | None = None,
-                 render_mode: str | None = None, render_size: tuple[int, int] = (320, 240),
-                 launch_tau: float = 0.03, world: World | None = None,
-                 config: EnvConfig | None = None):
+    def __init__(
+        self,
+        split: str = "train",
+        image_size: int = 64,
+        camera_mode: str = "agent",
+        mobility: float = 1.0,
+        movement_noise: float = 0.0,
+        proprioception: bool = False,
+        categories: Any = None,
+        throw: Throw | dict | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (320, 240),
+        launch_tau: float = 0.03,
+        world: World | None = None,
+        config: EnvConfig | None = None,
+    ):
         super().__init__()
         self.config = config or EnvConfig(
-            split=split, image_size=image_size, camera_mode=camera_mode, mobility=mobility,
-            movement_noise=movement_noise, proprioception=proprioception,
-            categories=categories, launch_tau=launch_tau)
+            split=split,
+            image_size=image_size,
+            camera_mode=camera_mode,
+            mobility=mobility,
+            movement_noise=movement_noise,
+            proprioception=proprioception,
+            categories=categories,
+            launch_tau=launch_tau,
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; allowed: rgb_array or None")
         self.render_mode = render_mode
@@ -145,17 +161,23 @@ class DroneCatchEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (5,):
-            raise ValueError(f"action must have 5 entries (ax, ay, az, pitch, yaw), got shape {a.shape}")
+            raise ValueError(
+                f"action must have 5 entries (ax, ay, az, pitch, yaw), got shape {a.shape}"
+            )
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"action contains NaN or infinite values: {a.tolist()}; "
-                             "actions must be finite, in [-1, 1]")
+            raise ValueError(
+                f"action contains NaN or infinite values: {a.tolist()}; "
+                "actions must be finite, in [-1, 1]"
+            )
         a = np.clip(a, -1.0, 1.0)
         if self.tracker.reason is None:
             self._advance(a[:3] * self.max_acceleration)
         self._update_camera(a[3:])
         self._frames = [*self._frames[1:], self._render_frame()]
         caught = self.tracker.reason == rules.CAUGHT
-        r, self._last_terms = rules.reward(caught, self.world.drone_position(), self.world.object_position())
+        r, self._last_terms = rules.reward(
+            caught, self.world.drone_position(), self.world.object_position()
+        )
         reason = self.tracker.reason
         terminated = reason in (rules.CAUGHT, rules.FLOOR, rules.REST)
         truncated = reason == rules.TIMEOUT
@@ -185,16 +207,22 @@ class DroneCatchEnv(gym.Env):
         self._prev_drone_vel = dv
         rel = p - self.world.drone_position()
         speed = float(np.linalg.norm(self.world.object_velocity()))
-        self.tracker.update(new_hits=ev.new_hits, touched_floor=ev.touched_floor, rel_object=rel,
-                            speed=speed, angular_speed=self.world.object_angular_speed())
+        self.tracker.update(
+            new_hits=ev.new_hits,
+            touched_floor=ev.touched_floor,
+            rel_object=rel,
+            speed=speed,
+            angular_speed=self.world.object_angular_speed(),
+        )
 
     def _update_camera(self, angles: np.ndarray | None) -> None:
         mode = self.config.camera_mode
         if mode == "fixed":
             self._pitch, self._yaw = 0.0, 0.0
         elif mode == "oracle":
-            rel = self.world.object_position() - (self.world.drone_position()
-                                                  + np.array(drone_mod.CAMERA_OFFSET))
+            rel = self.world.object_position() - (
+                self.world.drone_position() + np.array(drone_mod.CAMERA_OFFSET)
+            )
             self._pitch, self._yaw = look_at_angles(rel)
         elif angles is not None:
             self._pitch = float(angles[0]) * PITCH_SCALE
@@ -207,9 +235,14 @@ class DroneCatchEnv(gym.Env):
     def _observation(self) -> dict:
         obs = {"frames": np.concatenate(self._frames, axis=0)}
         if self.config.proprioception:
-            obs["proprio"] = np.concatenate([
-                self.world.drone_position(), self.world.drone_velocity(), self._drone_acc,
-                [self._pitch, self._yaw]]).astype(np.float32)
+            obs["proprio"] = np.concatenate(
+                [
+                    self.world.drone_position(),
+                    self.world.drone_velocity(),
+                    self._drone_acc,
+                    [self._pitch, self._yaw],
+                ]
+            ).astype(np.float32)
         return obs
 
     def _info(self) -> dict:

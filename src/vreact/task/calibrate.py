@@ -45,7 +45,9 @@ def reach_margin(rel: np.ndarray, t: float, max_acceleration: float) -> float:
     return float(np.linalg.norm(rel) - reach)
 
 
-def run_throw(world: MujocoWorld, throw, max_acceleration: float = MAX_ACCELERATION) -> ThrowOutcome:
+def run_throw(
+    world: MujocoWorld, throw, max_acceleration: float = MAX_ACCELERATION
+) -> ThrowOutcome:
     world.reset(throw)
     tracker = rules.EpisodeTracker()
     best = np.inf
@@ -57,20 +59,37 @@ def run_throw(world: MujocoWorld, throw, max_acceleration: float = MAX_ACCELERAT
         p = world.object_position()
         v = world.object_velocity()
         speeds.append(float(np.linalg.norm(v)))
-        reason = tracker.update(new_hits=ev.new_hits, touched_floor=ev.touched_floor,
-                                rel_object=p - world.drone_position(), speed=speeds[-1],
-                                angular_speed=world.object_angular_speed())
+        reason = tracker.update(
+            new_hits=ev.new_hits,
+            touched_floor=ev.touched_floor,
+            rel_object=p - world.drone_position(),
+            speed=speeds[-1],
+            angular_speed=world.object_angular_speed(),
+        )
         t_move = (tracker.steps - (rules.N_PASSIVE_FRAMES - 1)) * dt
         if reason != rules.FLOOR:
             best = min(best, reach_margin(p - offset, t_move, max_acceleration))
         if reason is not None:
             break
-    return ThrowOutcome(throw.category, throw.scene, tracker.collisions, reason, tracker.steps,
-                        bool(best <= 0.0), float(best), float(np.mean(speeds)))
+    return ThrowOutcome(
+        throw.category,
+        throw.scene,
+        tracker.collisions,
+        reason,
+        tracker.steps,
+        bool(best <= 0.0),
+        float(best),
+        float(np.mean(speeds)),
+    )
 
 
-def calibrate(split: str = "test", throws: int = 1000, seed: int = 0, launch_tau: float | None = None,
-              progress: bool = True) -> dict:
+def calibrate(
+    split: str = "test",
+    throws: int = 1000,
+    seed: int = 0,
+    launch_tau: float | None = None,
+    progress: bool = True,
+) -> dict:
     rng = np.random.default_rng(seed)
     world = MujocoWorld(launch_tau=launch_tau)
     outcomes = []
@@ -96,10 +115,13 @@ def summarize(outcomes: list[ThrowOutcome], **meta) -> dict:
         "reachable_share": sum(o.reachable for o in outcomes) / n,
         "mean_flight_steps": float(np.mean([o.steps for o in outcomes])),
         "per_category": {
-            c: {"throws": len(v), "reachable": sum(o.reachable for o in v) / len(v),
+            c: {
+                "throws": len(v),
+                "reachable": sum(o.reachable for o in v) / len(v),
                 "mean_collisions": float(np.mean([o.collisions for o in v])),
                 "mean_speed": float(np.mean([o.speed for o in v])),
-                "mean_steps": float(np.mean([o.steps for o in v]))}
+                "mean_steps": float(np.mean([o.steps for o in v])),
+            }
             for c, v in sorted(per_cat.items())
         },
     }
@@ -118,15 +140,21 @@ def format_report(s: dict) -> str:
         f"{'category':<14}{'reach%':>7}{'coll':>6}{'speed':>7}{'steps':>7}",
     ]
     for c, v in s["per_category"].items():
-        lines.append(f"{c:<14}{100 * v['reachable']:7.1f}{v['mean_collisions']:6.2f}"
-                     f"{v['mean_speed']:7.2f}{v['mean_steps']:7.1f}")
+        lines.append(
+            f"{c:<14}{100 * v['reachable']:7.1f}{v['mean_collisions']:6.2f}"
+            f"{v['mean_speed']:7.2f}{v['mean_steps']:7.1f}"
+        )
     return "\n".join(lines)
 
 
 def main(cfg: dict) -> dict:
     """``vreact calibrate``: cfg keys split, throws, seed, launch_tau, out."""
-    s = calibrate(cfg.get("split", "test"), int(cfg.get("throws", 1000)), int(cfg.get("seed", 0)),
-                  cfg.get("launch_tau"))
+    s = calibrate(
+        cfg.get("split", "test"),
+        int(cfg.get("throws", 1000)),
+        int(cfg.get("seed", 0)),
+        cfg.get("launch_tau"),
+    )
     print(format_report(s))
     if cfg.get("out"):
         out = Path(cfg["out"])

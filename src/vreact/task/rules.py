@@ -41,8 +41,15 @@ class EpisodeTracker:
     still_steps: int = 0
     reason: str | None = None
 
-    def update(self, *, new_hits: int, touched_floor: bool, rel_object: np.ndarray,
-               speed: float, angular_speed: float) -> str | None:
+    def update(
+        self,
+        *,
+        new_hits: int,
+        touched_floor: bool,
+        rel_object: np.ndarray,
+        speed: float,
+        angular_speed: float,
+    ) -> str | None:
         """Advance one control step; returns the termination reason, if the episode ended."""
         self.steps += 1
         self.collisions += int(new_hits)

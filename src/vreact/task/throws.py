@@ -28,25 +28,36 @@ FURNITURE_MARGIN_LAUNCHER = 0.05  # m
 FURNITURE_MARGIN_DRONE = 0.35  # m
 
 
-def sample_placement(layout: RoomLayout, rng: np.random.Generator,
-                     max_tries: int = 2000) -> tuple[tuple[float, float], float]:
+def sample_placement(
+    layout: RoomLayout, rng: np.random.Generator, max_tries: int = 2000
+) -> tuple[tuple[float, float], float]:
     """A valid (launcher_xy, heading) in ``layout``, by rejection sampling."""
     for _ in range(max_tries):
         lx = rng.uniform(-layout.width / 2, layout.width / 2)
         ly = rng.uniform(-layout.depth / 2, layout.depth / 2)
         heading = rng.uniform(-math.pi, math.pi)
         dx, dy = lx + LAUNCH_DISTANCE * math.cos(heading), ly + LAUNCH_DISTANCE * math.sin(heading)
-        if not layout.contains(lx, ly, WALL_MARGIN_LAUNCHER) or not layout.contains(dx, dy, WALL_MARGIN_DRONE):
+        if not layout.contains(lx, ly, WALL_MARGIN_LAUNCHER) or not layout.contains(
+            dx, dy, WALL_MARGIN_DRONE
+        ):
             continue
-        if layout.blocked(lx, ly, FURNITURE_MARGIN_LAUNCHER) or layout.blocked(dx, dy, FURNITURE_MARGIN_DRONE):
+        if layout.blocked(lx, ly, FURNITURE_MARGIN_LAUNCHER) or layout.blocked(
+            dx, dy, FURNITURE_MARGIN_DRONE
+        ):
             continue
         return (float(lx), float(ly)), float(heading)
-    raise RuntimeError(f"scene {layout.index}: no free launcher/drone placement in {max_tries} tries")
+    raise RuntimeError(
+        f"scene {layout.index}: no free launcher/drone placement in {max_tries} tries"
+    )
 
 
-def sample_throw(rng: np.random.Generator, split: str = "train",
-                 categories: str | list[str] | tuple[str, ...] | None = None,
-                 scene: int | None = None, throw_id: int = -1) -> Throw:
+def sample_throw(
+    rng: np.random.Generator,
+    split: str = "train",
+    categories: str | list[str] | tuple[str, ...] | None = None,
+    scene: int | None = None,
+    throw_id: int = -1,
+) -> Throw:
     """One random throw from ``split`` (uniform over its scenes and the given categories)."""
     scenes = scenes_of(split)
     cats = resolve_categories(categories)
@@ -55,9 +66,14 @@ def sample_throw(rng: np.random.Generator, split: str = "train",
     layout = _layout(scene_index)
     launcher_xy, heading = sample_placement(layout, rng)
     return Throw(
-        scene=scene_index, category=category, launcher_xy=launcher_xy, heading=heading,
-        force=float(rng.uniform(*FORCE_RANGE)), elevation=float(rng.uniform(*ELEVATION_RANGE)),
-        azimuth=float(rng.uniform(*AZIMUTH_RANGE)), throw_id=throw_id,
+        scene=scene_index,
+        category=category,
+        launcher_xy=launcher_xy,
+        heading=heading,
+        force=float(rng.uniform(*FORCE_RANGE)),
+        elevation=float(rng.uniform(*ELEVATION_RANGE)),
+        azimuth=float(rng.uniform(*AZIMUTH_RANGE)),
+        throw_id=throw_id,
     )
 
 

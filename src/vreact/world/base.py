@@ -63,8 +63,9 @@ class World(ABC):
         relative to the drone-start frame: yaw 0 looks at the launcher, pitch > 0 up)."""
 
     @abstractmethod
-    def render_third_person(self, width: int, height: int,
-                            markers: list[tuple[np.ndarray, float, tuple]] | None = None) -> np.ndarray:
+    def render_third_person(
+        self, width: int, height: int, markers: list[tuple[np.ndarray, float, tuple]] | None = None
+    ) -> np.ndarray:
         """(height, width, 3) uint8 view from a fixed spot in the room; ``markers`` are
         (position in the drone-start frame, radius m, rgba) spheres drawn in."""
 

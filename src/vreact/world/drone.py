@@ -35,27 +35,70 @@ def add_drone(spec: mujoco.MjSpec) -> mujoco.MjsBody:
     for axis, name in (([1, 0, 0], "x"), ([0, 1, 0], "y"), ([0, 0, 1], "z")):
         body.add_joint(name=f"drone_{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axis)
     hx, hy, hz = DRONE_HALF
-    body.add_geom(name="drone_body", type=G.mjGEOM_BOX, size=[hx, hy, hz], rgba=[0.15, 0.15, 0.17, 1],
-                  mass=DRONE_MASS * 0.8)
-    body.add_geom(name="drone_stripe", type=G.mjGEOM_BOX, size=[hx + 0.001, 0.03, hz * 0.4],
-                  rgba=[0.9, 0.4, 0.05, 1], contype=0, conaffinity=0, density=0)
+    body.add_geom(
+        name="drone_body",
+        type=G.mjGEOM_BOX,
+        size=[hx, hy, hz],
+        rgba=[0.15, 0.15, 0.17, 1],
+        mass=DRONE_MASS * 0.8,
+    )
+    body.add_geom(
+        name="drone_stripe",
+        type=G.mjGEOM_BOX,
+        size=[hx + 0.001, 0.03, hz * 0.4],
+        rgba=[0.9, 0.4, 0.05, 1],
+        contype=0,
+        conaffinity=0,
+        density=0,
+    )
     for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-        body.add_geom(name=f"drone_rotor{i}", type=G.mjGEOM_CYLINDER, pos=[sx * hx, sy * hy, hz],
-                      size=[0.09, 0.004, 0], rgba=[0.3, 0.3, 0.35, 0.8], contype=0, conaffinity=0,
-                      density=0)
+        body.add_geom(
+            name=f"drone_rotor{i}",
+            type=G.mjGEOM_CYLINDER,
+            pos=[sx * hx, sy * hy, hz],
+            size=[0.09, 0.004, 0],
+            rgba=[0.3, 0.3, 0.35, 0.8],
+            contype=0,
+            conaffinity=0,
+            density=0,
+        )
     a, w, h = BASKET_INNER_HALF, BASKET_WALL, BASKET_HEIGHT
     z = hz + h / 2
     color = [0.85, 0.7, 0.35, 1]
-    walls = [([a + w / 2, 0, z], [w / 2, a + w, h / 2]), ([-a - w / 2, 0, z], [w / 2, a + w, h / 2]),
-             ([0, a + w / 2, z], [a, w / 2, h / 2]), ([0, -a - w / 2, z], [a, w / 2, h / 2])]
+    walls = [
+        ([a + w / 2, 0, z], [w / 2, a + w, h / 2]),
+        ([-a - w / 2, 0, z], [w / 2, a + w, h / 2]),
+        ([0, a + w / 2, z], [a, w / 2, h / 2]),
+        ([0, -a - w / 2, z], [a, w / 2, h / 2]),
+    ]
     for i, (pos, size) in enumerate(walls):
-        body.add_geom(name=f"{BASKET_PREFIX}_wall{i}", type=G.mjGEOM_BOX, pos=pos, size=size, rgba=color,
-                      mass=DRONE_MASS * 0.04)
-    body.add_geom(name=f"{BASKET_PREFIX}_floor", type=G.mjGEOM_BOX, pos=[0, 0, hz + 0.003],
-                  size=[a, a, 0.003], rgba=[0.7, 0.55, 0.25, 1], mass=DRONE_MASS * 0.04)
+        body.add_geom(
+            name=f"{BASKET_PREFIX}_wall{i}",
+            type=G.mjGEOM_BOX,
+            pos=pos,
+            size=size,
+            rgba=color,
+            mass=DRONE_MASS * 0.04,
+        )
+    body.add_geom(
+        name=f"{BASKET_PREFIX}_floor",
+        type=G.mjGEOM_BOX,
+        pos=[0, 0, hz + 0.003],
+        size=[a, a, 0.003],
+        rgba=[0.7, 0.55, 0.25, 1],
+        mass=DRONE_MASS * 0.04,
+    )
     body.add_camera(name=EGO_CAMERA, pos=list(CAMERA_OFFSET), fovy=CAMERA_FOVY)
-    body.add_geom(name="drone_camera", type=G.mjGEOM_SPHERE, pos=list(CAMERA_OFFSET), size=[0.02, 0, 0],
-                  rgba=[0.05, 0.05, 0.05, 1], contype=0, conaffinity=0, density=0)
+    body.add_geom(
+        name="drone_camera",
+        type=G.mjGEOM_SPHERE,
+        pos=list(CAMERA_OFFSET),
+        size=[0.02, 0, 0],
+        rgba=[0.05, 0.05, 0.05, 1],
+        contype=0,
+        conaffinity=0,
+        density=0,
+    )
     return body
 
 
@@ -64,4 +107,8 @@ def in_basket(rel_pos) -> bool:
     frame axes) lies inside the basket's volume."""
     x, y, z = rel_pos
     lo = DRONE_HALF[2]
-    return abs(x) <= BASKET_INNER_HALF and abs(y) <= BASKET_INNER_HALF and lo <= z <= lo + BASKET_HEIGHT
+    return (
+        abs(x) <= BASKET_INNER_HALF
+        and abs(y) <= BASKET_INNER_HALF
+        and lo <= z <= lo + BASKET_HEIGHT
+    )

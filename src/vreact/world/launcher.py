@@ -33,8 +33,14 @@ def launch_direction(heading: float, elevation_deg: float, azimuth_deg: float) -
     return np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
 
 
-def launch_velocity(force: float, mass: float, heading: float, elevation_deg: float,
-                    azimuth_deg: float, tau: float = LAUNCH_IMPULSE_DURATION) -> np.ndarray:
+def launch_velocity(
+    force: float,
+    mass: float,
+    heading: float,
+    elevation_deg: float,
+    azimuth_deg: float,
+    tau: float = LAUNCH_IMPULSE_DURATION,
+) -> np.ndarray:
     """Launch velocity (m/s, world frame): ``F * tau / m`` along the throw direction."""
     return force * tau / mass * launch_direction(heading, elevation_deg, azimuth_deg)
 
@@ -44,17 +50,38 @@ def add_launcher(spec: mujoco.MjSpec) -> None:
     G = mujoco.mjtGeom
     body = spec.worldbody.add_body(name=BODY_NAME, mocap=True, pos=[0, 0, LAUNCHER_HEIGHT])
     dark, accent = [0.2, 0.22, 0.25, 1], [0.8, 0.1, 0.1, 1]
-    body.add_geom(name="launcher_pole", type=G.mjGEOM_CYLINDER, pos=[0, 0, -LAUNCHER_HEIGHT / 2 - 0.05],
-                  size=[0.025, LAUNCHER_HEIGHT / 2 - 0.05, 0], rgba=dark, contype=0, conaffinity=0)
-    body.add_geom(name="launcher_foot", type=G.mjGEOM_CYLINDER, pos=[0, 0, -LAUNCHER_HEIGHT + 0.01],
-                  size=[0.2, 0.01, 0], rgba=dark, contype=0, conaffinity=0)
+    body.add_geom(
+        name="launcher_pole",
+        type=G.mjGEOM_CYLINDER,
+        pos=[0, 0, -LAUNCHER_HEIGHT / 2 - 0.05],
+        size=[0.025, LAUNCHER_HEIGHT / 2 - 0.05, 0],
+        rgba=dark,
+        contype=0,
+        conaffinity=0,
+    )
+    body.add_geom(
+        name="launcher_foot",
+        type=G.mjGEOM_CYLINDER,
+        pos=[0, 0, -LAUNCHER_HEIGHT + 0.01],
+        size=[0.2, 0.01, 0],
+        rgba=dark,
+        contype=0,
+        conaffinity=0,
+    )
     # barrel: a cylinder (local z) tilted 40 degrees about y, i.e. raised 50 degrees above
     # the local +x axis (the throw heading), ending at the launch point
     tilt = math.radians(40.0)
     axis = np.array([math.sin(tilt), 0.0, math.cos(tilt)])
-    body.add_geom(name="launcher_barrel", type=G.mjGEOM_CYLINDER, pos=list(-0.17 * axis),
-                  quat=[math.cos(tilt / 2), 0, math.sin(tilt / 2), 0], size=[0.07, 0.14, 0],
-                  rgba=accent, contype=0, conaffinity=0)
+    body.add_geom(
+        name="launcher_barrel",
+        type=G.mjGEOM_CYLINDER,
+        pos=list(-0.17 * axis),
+        quat=[math.cos(tilt / 2), 0, math.sin(tilt / 2), 0],
+        size=[0.07, 0.14, 0],
+        rgba=accent,
+        contype=0,
+        conaffinity=0,
+    )
 
 
 @dataclass(frozen=True)
@@ -81,8 +108,12 @@ class Throw:
 
         split_of_scene(self.scene)
         object.__setattr__(self, "category", get_category(self.category).name)
-        for name, value in (("force", self.force), ("elevation", self.elevation),
-                            ("azimuth", self.azimuth), ("heading", self.heading)):
+        for name, value in (
+            ("force", self.force),
+            ("elevation", self.elevation),
+            ("azimuth", self.azimuth),
+            ("heading", self.heading),
+        ):
             if not math.isfinite(value):
                 raise ValueError(f"throw {name} must be finite, got {value!r}")
         if self.force <= 0:

@@ -115,8 +115,14 @@ class MujocoWorld(World):
         d.mocap_pos[sm.launcher_mocap] = throw.launcher_pos
         d.mocap_quat[sm.launcher_mocap] = _yaw_quat(throw.heading + math.radians(throw.azimuth))
         h = self._handle
-        v0 = launch_velocity(throw.force, self._active.mass, throw.heading, throw.elevation,
-                             throw.azimuth, self.launch_tau)
+        v0 = launch_velocity(
+            throw.force,
+            self._active.mass,
+            throw.heading,
+            throw.elevation,
+            throw.azimuth,
+            self.launch_tau,
+        )
         d.qpos[h.qpos : h.qpos + 3] = throw.launcher_pos
         d.qpos[h.qpos + 3 : h.qpos + 7] = _yaw_quat(throw.heading + math.radians(throw.azimuth))
         d.qvel[h.dof : h.dof + 3] = v0
@@ -225,13 +231,18 @@ class MujocoWorld(World):
         line = np.array([math.cos(t.heading), math.sin(t.heading), 0.0])
         hw, hd = layout.width / 2 - 0.15, layout.depth / 2 - 0.15
         z = min(layout.height - 0.15, 2.5)
-        candidates = [np.array([x, y, z]) for x in (-hw, 0.0, hw) for y in (-hd, 0.0, hd)
-                      if (x, y) != (0.0, 0.0)]
+        candidates = [
+            np.array([x, y, z])
+            for x in (-hw, 0.0, hw)
+            for y in (-hd, 0.0, hd)
+            if (x, y) != (0.0, 0.0)
+        ]
 
         def score(p: np.ndarray) -> float:
             v = mid - p
             dist = float(np.linalg.norm(v[:2]))
-            across = abs(float(np.cross(line[:2], v[:2] / max(dist, 1e-6))))
+            u = v[:2] / max(dist, 1e-6)
+            across = abs(float(line[0] * u[1] - line[1] * u[0]))  # sin of the angle
             return min(dist, 4.0) * (0.3 + across)
 
         p = max(candidates, key=score)
@@ -243,8 +254,9 @@ class MujocoWorld(World):
         cam.azimuth = math.degrees(math.atan2(v[1], v[0]))
         cam.elevation = math.degrees(math.atan2(v[2], math.hypot(v[0], v[1])))
 
-    def render_third_person(self, width: int, height: int,
-                            markers: list[tuple[np.ndarray, float, tuple]] | None = None) -> np.ndarray:
+    def render_third_person(
+        self, width: int, height: int, markers: list[tuple[np.ndarray, float, tuple]] | None = None
+    ) -> np.ndarray:
         r = self._ensure_renderer()
         world_markers = [(self.to_world(p), rad, np.asarray(c)) for p, rad, c in markers or ()]
         return r.render(self.data, self._third_cam, width, height, world_markers)

@@ -18,7 +18,9 @@ def _gl_context_class():
     rendering works even if ``mujoco`` was imported before ``vreact`` set the variable."""
     backend = os.environ.get("MUJOCO_GL", "egl").lower()
     if backend not in ("egl", "osmesa", "glfw"):
-        raise ValueError(f"MUJOCO_GL={backend!r} is not supported; use egl (default), osmesa or glfw")
+        raise ValueError(
+            f"MUJOCO_GL={backend!r} is not supported; use egl (default), osmesa or glfw"
+        )
     if backend != "glfw":
         os.environ.setdefault("PYOPENGL_PLATFORM", backend)
     return importlib.import_module(f"mujoco.{backend}").GLContext
@@ -53,27 +55,49 @@ class Renderer:
             self.option.geomgroup[hidden_group] = 0
         self._model = model
 
-    def render(self, data: mujoco.MjData, camera: mujoco.MjvCamera, width: int, height: int,
-               markers: list[tuple[np.ndarray, float, np.ndarray]] | None = None) -> np.ndarray:
+    def render(
+        self,
+        data: mujoco.MjData,
+        camera: mujoco.MjvCamera,
+        width: int,
+        height: int,
+        markers: list[tuple[np.ndarray, float, np.ndarray]] | None = None,
+    ) -> np.ndarray:
         """Render ``camera``'s view; ``markers`` are (position, radius, rgba) spheres drawn on top
         of the scene (trajectories, forecasts)."""
         if width > self._max[0] or height > self._max[1]:
-            raise ValueError(f"image {width}x{height} exceeds the framebuffer {self._max[0]}x{self._max[1]}")
+            raise ValueError(
+                f"image {width}x{height} exceeds the framebuffer {self._max[0]}x{self._max[1]}"
+            )
         assert self._model is not None and self._scn is not None and self._con is not None
-        mujoco.mjv_updateScene(self._model, data, self.option, self._pert, camera,
-                               mujoco.mjtCatBit.mjCAT_ALL, self._scn)
+        mujoco.mjv_updateScene(
+            self._model,
+            data,
+            self.option,
+            self._pert,
+            camera,
+            mujoco.mjtCatBit.mjCAT_ALL,
+            self._scn,
+        )
         for pos, radius, rgba in markers or ():
             if self._scn.ngeom >= self._scn.maxgeom:
                 break
             g = self._scn.geoms[self._scn.ngeom]
-            mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
-                                np.asarray(pos, dtype=np.float64), np.eye(3).ravel(),
-                                np.asarray(rgba, dtype=np.float32))
+            mujoco.mjv_initGeom(
+                g,
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([radius, 0, 0]),
+                np.asarray(pos, dtype=np.float64),
+                np.eye(3).ravel(),
+                np.asarray(rgba, dtype=np.float32),
+            )
             self._scn.ngeom += 1
         key = (width, height)
         if key not in self._buffers:
-            self._buffers[key] = (mujoco.MjrRect(0, 0, width, height),
-                                  np.empty((height, width, 3), dtype=np.uint8))
+            self._buffers[key] = (
+                mujoco.MjrRect(0, 0, width, height),
+                np.empty((height, width, 3), dtype=np.uint8),
+            )
         rect, buf = self._buffers[key]
         mujoco.mjr_render(rect, self._scn, self._con)
         mujoco.mjr_readPixels(buf, None, rect, self._con)

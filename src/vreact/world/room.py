@@ -103,8 +103,12 @@ def _wall_frame(w: int, width: float, depth: float) -> tuple[np.ndarray, np.ndar
 
 
 def _inward(w: int) -> np.ndarray:
-    return {0: np.array([0, 1.0]), 1: np.array([-1.0, 0]), 2: np.array([0, -1.0]),
-            3: np.array([1.0, 0])}[w]
+    return {
+        0: np.array([0, 1.0]),
+        1: np.array([-1.0, 0]),
+        2: np.array([0, -1.0]),
+        3: np.array([1.0, 0]),
+    }[w]
 
 
 # kind: (length range, depth range, height range) in metres
@@ -140,7 +144,12 @@ class _Placer:
             return False
         for g in self.items:
             a0, b0, a1, b1 = g.footprint
-            if x0 < a1 + clearance and a0 < x1 + clearance and y0 < b1 + clearance and b0 < y1 + clearance:
+            if (
+                x0 < a1 + clearance
+                and a0 < x1 + clearance
+                and y0 < b1 + clearance
+                and b0 < y1 + clearance
+            ):
                 return False
         return True
 
@@ -150,7 +159,9 @@ class _Placer:
             return True
         return False
 
-    def against_wall(self, kind: str, wall: int, t: float | None = None, tries: int = 20) -> Furniture | None:
+    def against_wall(
+        self, kind: str, wall: int, t: float | None = None, tries: int = 20
+    ) -> Furniture | None:
         origin, along, length = _wall_frame(wall, self.width, self.depth)
         for _ in range(tries):
             half, height = self.size(kind)
@@ -181,8 +192,10 @@ class _Placer:
     def anywhere(self, kind: str, tries: int = 30) -> Furniture | None:
         for _ in range(tries):
             half, height = self.size(kind)
-            c = (self.rng.uniform(-self.width / 2, self.width / 2),
-                 self.rng.uniform(-self.depth / 2, self.depth / 2))
+            c = (
+                self.rng.uniform(-self.width / 2, self.width / 2),
+                self.rng.uniform(-self.depth / 2, self.depth / 2),
+            )
             f = Furniture(kind, c, int(self.rng.integers(0, 4)) * 90, half, height)
             if self.add(f):
                 return f
@@ -210,7 +223,12 @@ def generate_room(index: int, clutter: float = 1.0) -> RoomLayout:
     rug = None
     if table is not None and rng.random() < 0.8:
         hx, hy = (1.2, 0.9) if sofa.yaw % 180 == 0 else (0.9, 1.2)
-        rug = (table.center[0], table.center[1], hx * rng.uniform(0.8, 1.2), hy * rng.uniform(0.8, 1.2))
+        rug = (
+            table.center[0],
+            table.center[1],
+            hx * rng.uniform(0.8, 1.2),
+            hy * rng.uniform(0.8, 1.2),
+        )
     for s in (-1, 1):  # side tables at the sofa's ends
         if rng.random() < 0.75:
             off = np.array(sofa.center) + along * s * (sofa.half[0] + 0.3)
@@ -239,25 +257,52 @@ def generate_room(index: int, clutter: float = 1.0) -> RoomLayout:
         if rng.random() < 0.7:
             _, _, length = _wall_frame(w, width, depth)
             hw, hh = rng.uniform(0.25, 0.6), rng.uniform(0.2, 0.45)
-            paintings.append((w, float(rng.uniform(-length / 2 + hw + 0.2, length / 2 - hw - 0.2)),
-                              float(rng.uniform(1.4, min(2.0, height - hh - 0.15))), float(hw), float(hh)))
+            paintings.append(
+                (
+                    w,
+                    float(rng.uniform(-length / 2 + hw + 0.2, length / 2 - hw - 0.2)),
+                    float(rng.uniform(1.4, min(2.0, height - hh - 0.15))),
+                    float(hw),
+                    float(hh),
+                )
+            )
     n_lights = int(rng.integers(1, 4))
     lights = tuple(
-        Light((float(rng.uniform(-width / 3, width / 3)), float(rng.uniform(-depth / 3, depth / 3)),
-               height - 0.1),
-              tuple(float(v) for v in rng.uniform(0.35, 0.75) * np.array([1.0, *rng.uniform(0.85, 1.0, 2)])))
+        Light(
+            (
+                float(rng.uniform(-width / 3, width / 3)),
+                float(rng.uniform(-depth / 3, depth / 3)),
+                height - 0.1,
+            ),
+            tuple(
+                float(v)
+                for v in rng.uniform(0.35, 0.75) * np.array([1.0, *rng.uniform(0.85, 1.0, 2)])
+            ),
+        )
         for _ in range(n_lights)
     )
     return RoomLayout(
-        index=index, width=width, depth=depth, height=height, furniture=tuple(p.items), rug=rug,
-        paintings=tuple(paintings), lights=lights, texture_seed=int(rng.integers(0, 2**31)),
+        index=index,
+        width=width,
+        depth=depth,
+        height=height,
+        furniture=tuple(p.items),
+        rug=rug,
+        paintings=tuple(paintings),
+        lights=lights,
+        texture_seed=int(rng.integers(0, 2**31)),
         floor_kind=str(rng.choice(["wood", "tiles", "carpet"])),
     )
 
 
 def _add_texture(spec: mujoco.MjSpec, name: str, img: np.ndarray, repeat=(1, 1), **mat) -> None:
-    tex = spec.add_texture(name=f"tex_{name}", type=mujoco.mjtTexture.mjTEXTURE_2D,
-                           width=img.shape[1], height=img.shape[0], nchannel=3)
+    tex = spec.add_texture(
+        name=f"tex_{name}",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        width=img.shape[1],
+        height=img.shape[0],
+        nchannel=3,
+    )
     tex.data = np.ascontiguousarray(img).tobytes()
     m = spec.add_material(name=f"mat_{name}", texrepeat=list(repeat), **mat)
     m.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = f"tex_{name}"
@@ -265,9 +310,11 @@ def _add_texture(spec: mujoco.MjSpec, name: str, img: np.ndarray, repeat=(1, 1),
 
 def _add_materials(spec: mujoco.MjSpec, layout: RoomLayout, rng: np.random.Generator) -> None:
     floor_img = {"wood": textures.wood, "tiles": textures.tiles, "carpet": textures.carpet}[
-        layout.floor_kind](rng)
-    _add_texture(spec, "floor", floor_img, repeat=(layout.width / 1.5, layout.depth / 1.5),
-                 texuniform=False)
+        layout.floor_kind
+    ](rng)
+    _add_texture(
+        spec, "floor", floor_img, repeat=(layout.width / 1.5, layout.depth / 1.5), texuniform=False
+    )
     _add_texture(spec, "wall", textures.wallpaper(rng), repeat=(3, 2))
     _add_texture(spec, "ceiling", textures.carpet(rng), repeat=(4, 4))
     _add_texture(spec, "rug", textures.rug(rng))
@@ -278,9 +325,12 @@ def _add_materials(spec: mujoco.MjSpec, layout: RoomLayout, rng: np.random.Gener
     _add_texture(spec, "books", textures.book_spines(rng), repeat=(2, 1))
     _add_texture(spec, "painting", textures.painting(rng))
     _add_texture(spec, "screen", (textures.painting(rng) * 0.35).astype(np.uint8))
-    for name, rgba in ((Materials.metal, [0.6, 0.6, 0.62, 1]), (Materials.pot, [*rng.uniform(0.2, 0.8, 3), 1]),
-                       (Materials.shade, [*rng.uniform(0.75, 1.0, 3), 1]),
-                       (Materials.leaf, [0.15, rng.uniform(0.35, 0.6), 0.12, 1])):
+    for name, rgba in (
+        (Materials.metal, [0.6, 0.6, 0.62, 1]),
+        (Materials.pot, [*rng.uniform(0.2, 0.8, 3), 1]),
+        (Materials.shade, [*rng.uniform(0.75, 1.0, 3), 1]),
+        (Materials.leaf, [0.15, rng.uniform(0.35, 0.6), 0.12, 1]),
+    ):
         spec.add_material(name=name, rgba=list(rgba), specular=0.3)
 
 
@@ -291,33 +341,68 @@ def build_room(spec: mujoco.MjSpec, layout: RoomLayout) -> None:
     wb = spec.worldbody
     W, D, H, T = layout.width, layout.depth, layout.height, WALL_THICKNESS
     G = mujoco.mjtGeom
-    wb.add_geom(name=FLOOR_GEOM_PREFIX, type=G.mjGEOM_PLANE, size=[W / 2, D / 2, 1.0],
-                material="mat_floor")
+    wb.add_geom(
+        name=FLOOR_GEOM_PREFIX, type=G.mjGEOM_PLANE, size=[W / 2, D / 2, 1.0], material="mat_floor"
+    )
     if layout.rug is not None:
         cx, cy, hx, hy = layout.rug
-        wb.add_geom(name=f"{FLOOR_GEOM_PREFIX}_rug", type=G.mjGEOM_BOX, pos=[cx, cy, 0.004],
-                    size=[hx, hy, 0.004], material="mat_rug")
-    walls = [((0, -D / 2 - T / 2), (W / 2 + T, T / 2)), ((W / 2 + T / 2, 0), (T / 2, D / 2 + T)),
-             ((0, D / 2 + T / 2), (W / 2 + T, T / 2)), ((-W / 2 - T / 2, 0), (T / 2, D / 2 + T))]
+        wb.add_geom(
+            name=f"{FLOOR_GEOM_PREFIX}_rug",
+            type=G.mjGEOM_BOX,
+            pos=[cx, cy, 0.004],
+            size=[hx, hy, 0.004],
+            material="mat_rug",
+        )
+    walls = [
+        ((0, -D / 2 - T / 2), (W / 2 + T, T / 2)),
+        ((W / 2 + T / 2, 0), (T / 2, D / 2 + T)),
+        ((0, D / 2 + T / 2), (W / 2 + T, T / 2)),
+        ((-W / 2 - T / 2, 0), (T / 2, D / 2 + T)),
+    ]
     for i, ((x, y), (hx, hy)) in enumerate(walls):
-        wb.add_geom(name=f"wall_{i}", type=G.mjGEOM_BOX, pos=[x, y, H / 2], size=[hx, hy, H / 2],
-                    material="mat_wall")
-    wb.add_geom(name="ceiling", type=G.mjGEOM_BOX, pos=[0, 0, H + T / 2],
-                size=[W / 2 + T, D / 2 + T, T / 2], material="mat_ceiling")
+        wb.add_geom(
+            name=f"wall_{i}",
+            type=G.mjGEOM_BOX,
+            pos=[x, y, H / 2],
+            size=[hx, hy, H / 2],
+            material="mat_wall",
+        )
+    wb.add_geom(
+        name="ceiling",
+        type=G.mjGEOM_BOX,
+        pos=[0, 0, H + T / 2],
+        size=[W / 2 + T, D / 2 + T, T / 2],
+        material="mat_ceiling",
+    )
     for i, (w, t, z, hw, hh) in enumerate(layout.paintings):
         origin, along, _ = _wall_frame(w, W, D)
         c = origin + along * t + _inward(w) * 0.015
         half = [hw, 0.015, hh] if w % 2 == 0 else [0.015, hw, hh]
-        wb.add_geom(name=f"painting_{i}", type=G.mjGEOM_BOX, pos=[c[0], c[1], z], size=half,
-                    material="mat_painting")
+        wb.add_geom(
+            name=f"painting_{i}",
+            type=G.mjGEOM_BOX,
+            pos=[c[0], c[1], z],
+            size=half,
+            material="mat_painting",
+        )
     for i, f in enumerate(layout.furniture):
         a = math.radians(f.yaw)
-        body = wb.add_body(name=f"furn{i}_{f.kind}", pos=[f.center[0], f.center[1], 0.0],
-                           quat=[math.cos(a / 2), 0, 0, math.sin(a / 2)])
+        body = wb.add_body(
+            name=f"furn{i}_{f.kind}",
+            pos=[f.center[0], f.center[1], 0.0],
+            quat=[math.cos(a / 2), 0, 0, math.sin(a / 2)],
+        )
         furniture.BUILDERS[f.kind](body, f"furn{i}", f.half, f.height, rng)
     for i, light in enumerate(layout.lights):
-        wb.add_light(name=f"light_{i}", pos=list(light.pos), dir=[0, 0, -1], diffuse=list(light.diffuse),
-                     specular=[0.1, 0.1, 0.1], castshadow=False, attenuation=[1, 0.02, 0.0])
+        wb.add_light(
+            name=f"light_{i}",
+            pos=list(light.pos),
+            dir=[0, 0, -1],
+            diffuse=list(light.diffuse),
+            specular=[0.1, 0.1, 0.1],
+            castshadow=False,
+            attenuation=[1, 0.02, 0.0],
+        )
 
 
 def main(cfg: dict) -> None:
@@ -325,8 +410,10 @@ def main(cfg: dict) -> None:
     for i in range(N_SCENES):
         lay = generate_room(i)
         kinds = ", ".join(sorted({f.kind for f in lay.furniture}))
-        print(f"scene {i:2d} [{split_of_scene(i):5}] {lay.width:.1f} x {lay.depth:.1f} x "
-              f"{lay.height:.2f} m, floor {lay.floor_kind}, {len(lay.furniture)} pieces: {kinds}")
+        print(
+            f"scene {i:2d} [{split_of_scene(i):5}] {lay.width:.1f} x {lay.depth:.1f} x "
+            f"{lay.height:.2f} m, floor {lay.floor_kind}, {len(lay.furniture)} pieces: {kinds}"
+        )
     if cfg.get("render"):
         from pathlib import Path
 

@@ -109,8 +109,13 @@ def compile_scene(layout: RoomLayout) -> SceneModel:
         model.dof_damping[dof + 3 : dof + 6] = cat.angular_drag * model.body_inertia[b]
         geoms = np.flatnonzero(model.geom_bodyid == b)
         handles[name] = ObjectHandle(
-            name=name, body=b, geoms=geoms, collide=model.geom_contype[geoms].copy(),
-            group=model.geom_group[geoms].copy(), qpos=int(model.jnt_qposadr[j]), dof=int(dof),
+            name=name,
+            body=b,
+            geoms=geoms,
+            collide=model.geom_contype[geoms].copy(),
+            group=model.geom_group[geoms].copy(),
+            qpos=int(model.jnt_qposadr[j]),
+            dof=int(dof),
             park=np.array(model.body_pos[b]),
         )
     mujoco.mj_setConst(model, mujoco.MjData(model))
@@ -128,11 +133,15 @@ def compile_scene(layout: RoomLayout) -> SceneModel:
     db = model.body(drone.BODY_NAME).id
     dj = [model.joint(f"drone_{a}").id for a in "xyz"]
     return SceneModel(
-        layout=layout, model=model, objects=handles, drone_body=db,
+        layout=layout,
+        model=model,
+        objects=handles,
+        drone_body=db,
         drone_qpos=np.array([model.jnt_qposadr[j] for j in dj]),
         drone_dof=np.array([model.jnt_dofadr[j] for j in dj]),
         launcher_mocap=int(model.body_mocapid[model.body(launcher.BODY_NAME).id]),
-        ego_camera=model.camera(drone.EGO_CAMERA).id, geom_kind=kinds,
+        ego_camera=model.camera(drone.EGO_CAMERA).id,
+        geom_kind=kinds,
         geom_owner=model.geom_bodyid.copy(),
     )
 

@@ -1,0 +1,44 @@
+"""The command line: subcommands run their job and bad input exits with a clear error."""
+
+import json
+
+from vreact.cli import main
+from vreact.task.calibrate import calibrate
+
+
+def test_objects_prints_every_category(capsys):
+    assert main(["objects"]) == 0
+    out = capsys.readouterr().out
+    assert "basketball" in out and "watering_can" in out
+    assert (
+        len([line for line in out.splitlines() if line and line[0].isalpha()]) == 21
+    )  # header + 20
+
+
+def test_calibrate_shares_sum_to_one_and_are_reproducible(tmp_path):
+    a = calibrate("val", throws=12, seed=3, progress=False)
+    b = calibrate("val", throws=12, seed=3, progress=False)
+    assert a == b
+    assert abs(sum(a["difficulty_share"].values()) - 1.0) < 1e-9
+    assert abs(sum(a["termination_share"].values()) - 1.0) < 1e-9
+    assert main(["calibrate", "--split", "val", "--throws", "4", "--out", str(tmp_path)]) == 0
+    saved = json.loads((tmp_path / "calibration.json").read_text())
+    assert saved["throws"] == 4 and saved["split"] == "val"
+
+
+def test_demo_writes_videos_and_lines(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--throws", "1", "--image-size", "32"]) == 0
+    lines = (tmp_path / "throws.jsonl").read_text().splitlines()
+    assert len(lines) == 1
+    rec = json.loads(lines[0])
+    assert rec["reason"] in {"floor", "rest", "timeout", "caught"}
+    video = tmp_path / rec["video"].split("/")[-1]
+    assert video.exists() and video.stat().st_size > 1000
+
+
+def test_bad_split_is_a_clear_error(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):  # argparse rejects it with the allowed choices
+        main(["calibrate", "--split", "nope"])
+    assert "invalid choice" in capsys.readouterr().err
