@@ -212,14 +212,39 @@ class MujocoWorld(World):
 
     def render_ego(self, pitch: float, yaw: float, size: int) -> np.ndarray:
         r = self._ensure_renderer()
-        d, sm = self.data, self.scene
+        m, d, sm = self.model, self.data, self.scene
         cid = sm.ego_camera
-        d.cam_xpos[cid] = self.to_world(self.drone_position() + np.array(drone_mod.CAMERA_OFFSET))
-        d.cam_xmat[cid] = (self._rot @ camera_axes(pitch, yaw)).ravel()
+        pos = self.to_world(self.drone_position() + np.array(drone_mod.CAMERA_OFFSET))
+        axes = self._rot @ camera_axes(pitch, yaw)
+        d.cam_xpos[cid] = pos
+        d.cam_xmat[cid] = axes.ravel()
         cam = self._ego_cam
         cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         cam.fixedcamid = cid
-        return r.render(d, cam, size, size)
+        # Frustum culling: software rendering pays ~9 us per drawn geom, so geoms whose
+        # bounding sphere lies outside the camera's view cone are hidden for this frame.
+        groups = m.geom_group.copy()
+        m.geom_group[:] = np.where(
+            self._in_view(pos, -axes[:, 2], float(m.cam_fovy[cid])), groups, HIDDEN_GROUP
+        )
+        try:
+            return r.render(d, cam, size, size)
+        finally:
+            m.geom_group[:] = groups
+
+    def _in_view(self, pos: np.ndarray, forward: np.ndarray, fovy_deg: float) -> np.ndarray:
+        """Per geom: whether its bounding sphere may intersect the square view cone."""
+        m, d = self.model, self.data
+        rel = d.geom_xpos - pos
+        dist = np.linalg.norm(rel, axis=1)
+        half = math.atan(math.tan(math.radians(fovy_deg) / 2) * math.sqrt(2.0))  # diagonal
+        rb = m.geom_rbound
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cosang = (rel @ forward) / dist
+            widen = np.arcsin(np.clip(rb / dist, 0.0, 1.0))
+        limit = np.cos(np.minimum(math.pi, half + widen))
+        inside = (dist <= rb) | (cosang >= limit)
+        return inside | (m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE) | (rb <= 0)
 
     def _place_third_person_camera(self) -> None:
         """A high spot in the room (a corner or a wall's middle) that sees the launcher and
