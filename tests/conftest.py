@@ -10,14 +10,13 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import vreact  # noqa: E402,F401  (sets MUJOCO_GL / PYOPENGL_PLATFORM, registers the env)
-
 import dataclasses  # noqa: E402
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+import vreact  # noqa: E402,F401  (sets MUJOCO_GL / PYOPENGL_PLATFORM, registers the env)
 from vreact.env import DroneCatchEnv  # noqa: E402
 from vreact.task.throws import sample_throw  # noqa: E402
 from vreact.world.launcher import Throw  # noqa: E402

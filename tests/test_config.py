@@ -24,26 +24,29 @@ def test_config_is_frozen():
         EnvConfig().image_size = 32
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    ({"split": "training"}, "training"),
-    ({"image_size": 8}, "8"),
-    ({"image_size": 1000}, "1000"),
-    ({"image_size": 64.0}, "64.0"),
-    ({"image_size": True}, "True"),
-    ({"camera_mode": "chase"}, "chase"),
-    ({"mobility": 0}, "mobility"),
-    ({"mobility": 1.5}, "1.5"),
-    ({"mobility": -0.5}, "-0.5"),
-    ({"mobility": math.nan}, "nan"),
-    ({"movement_noise": -0.1}, "-0.1"),
-    ({"movement_noise": math.inf}, "inf"),
-    ({"launch_tau": 0.0}, "launch_tau"),
-    ({"launch_tau": 2.0}, "launch_tau"),
-    ({"categories": ["frisbee"]}, "frisbee"),
-    ({"categories": []}, "empty"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"split": "training"}, "training"),
+        ({"image_size": 8}, "got 8"),
+        ({"image_size": 1000}, "got 1000"),
+        ({"image_size": 64.0}, r"got 64\.0"),
+        ({"image_size": True}, "True"),
+        ({"camera_mode": "chase"}, "chase"),
+        ({"mobility": 0}, "mobility must be in .*got 0"),
+        ({"mobility": 1.5}, r"got 1\.5"),
+        ({"mobility": -0.5}, r"got -0\.5"),
+        ({"mobility": math.nan}, "nan"),
+        ({"movement_noise": -0.1}, r"got -0\.1"),
+        ({"movement_noise": math.inf}, "inf"),
+        ({"launch_tau": 0.0}, "launch_tau"),
+        ({"launch_tau": 2.0}, "launch_tau"),
+        ({"categories": ["frisbee"]}, "frisbee"),
+        ({"categories": []}, "empty"),
+    ],
+)
 def test_bad_values_raise_with_the_value_in_the_message(kwargs, needle):
-    with pytest.raises(ValueError, match=needle.replace(".", r"\.")):
+    with pytest.raises(ValueError, match=needle):
         EnvConfig(**kwargs)
 
 
@@ -71,9 +74,6 @@ def test_categories_are_canonicalised():
     assert EnvConfig(mobility=0.25).mobility == 0.25
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: EnvConfig validates launch_tau with math.isfinite before any type check, so a "
-    "non-numeric value raises TypeError instead of the documented ValueError"))
 def test_non_numeric_launch_tau_raises_value_error():
     with pytest.raises(ValueError, match="launch_tau"):
         EnvConfig(launch_tau="fast")
@@ -96,8 +96,9 @@ def test_paper_preset():
 
 def test_preset_from_a_file(tmp_path):
     f = tmp_path / "mine.yaml"
-    f.write_text("name: mine\nenv:\n  image_size: 48\n  camera_mode: oracle\n"
-                 "  categories: [apple, Mug]\n")
+    f.write_text(
+        "name: mine\nenv:\n  image_size: 48\n  camera_mode: oracle\n  categories: [apple, Mug]\n"
+    )
     p = load_preset(str(f))
     assert p.name == "mine"
     assert p.env.image_size == 48 and p.env.camera_mode == "oracle"
@@ -155,9 +156,6 @@ def test_bad_value_in_file_raises_value_error(tmp_path):
         load_preset(str(f))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: load_preset passes a non-mapping 'env:' section straight to _from_dict, which calls "
-    "set() on it / cls(**it): 'env: 64' raises TypeError instead of a ValueError naming the file"))
 def test_non_mapping_env_section_raises_value_error(tmp_path):
     f = tmp_path / "scalar_env.yaml"
     f.write_text("env: 64\n")

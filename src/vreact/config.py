@@ -65,7 +65,11 @@ class EnvConfig:
             raise ValueError(
                 f"movement_noise must be a finite std >= 0 (m), got {self.movement_noise!r}"
             )
-        if not (math.isfinite(self.launch_tau) and 0 < self.launch_tau <= 1):
+        if not (
+            isinstance(self.launch_tau, int | float)
+            and math.isfinite(self.launch_tau)
+            and 0 < self.launch_tau <= 1
+        ):
             raise ValueError(f"launch_tau must be in (0, 1] s, got {self.launch_tau!r}")
         if self.categories is not None:
             object.__setattr__(self, "categories", resolve_categories(self.categories))
@@ -111,7 +115,10 @@ def load_preset(name_or_path: str = "cpu") -> Preset:
         ) from e
     if not isinstance(raw, dict):
         raise ValueError(f"{where}: expected a mapping at the top level, got {type(raw).__name__}")
-    env = _from_dict(EnvConfig, raw.pop("env", {}) or {}, f"{where} [env]")
+    env_raw = raw.pop("env", {}) or {}
+    if not isinstance(env_raw, dict):
+        raise ValueError(f"{where}: 'env' must be a mapping of EnvConfig fields, got {env_raw!r}")
+    env = _from_dict(EnvConfig, env_raw, f"{where} [env]")
     return _from_dict(
         Preset, {"name": raw.pop("name", str(name_or_path)), "env": env, **raw}, where
     )

@@ -24,11 +24,15 @@ FAR = np.array([1.5, 0.0, 0.5])
 
 
 def _update(t: EpisodeTracker, *, rel=FAR, floor=False, hits=0, speed=3.0, ang=0.0):
-    return t.update(new_hits=hits, touched_floor=floor, rel_object=rel, speed=speed, angular_speed=ang)
+    return t.update(
+        new_hits=hits, touched_floor=floor, rel_object=rel, speed=speed, angular_speed=ang
+    )
 
 
-@pytest.mark.parametrize("collisions, expected", [(0, "easy"), (1, "medium"), (2, "difficult"),
-                                                  (3, "difficult"), (17, "difficult")])
+@pytest.mark.parametrize(
+    "collisions, expected",
+    [(0, "easy"), (1, "medium"), (2, "difficult"), (3, "difficult"), (17, "difficult")],
+)
 def test_difficulty(collisions, expected):
     assert rules.difficulty(collisions) == expected
 

@@ -36,16 +36,19 @@ def test_seen_and_unseen_categories():
     assert not set(SEEN_CATEGORIES) & set(UNSEEN_CATEGORIES)
 
 
-@pytest.mark.parametrize("spec, expected", [
-    (None, CATEGORY_NAMES),
-    ("all", CATEGORY_NAMES),
-    ("seen", SEEN_CATEGORIES),
-    ("unseen", UNSEEN_CATEGORIES),
-    ("apple", ("apple",)),
-    ("Apple,GlassBottle", ("apple", "glass_bottle")),
-    (["Basketball", "watering can"], ("basketball", "watering_can")),
-    (("mug",), ("mug",)),
-])
+@pytest.mark.parametrize(
+    "spec, expected",
+    [
+        (None, CATEGORY_NAMES),
+        ("all", CATEGORY_NAMES),
+        ("seen", SEEN_CATEGORIES),
+        ("unseen", UNSEEN_CATEGORIES),
+        ("apple", ("apple",)),
+        ("Apple,GlassBottle", ("apple", "glass_bottle")),
+        (["Basketball", "watering can"], ("basketball", "watering_can")),
+        (("mug",), ("mug",)),
+    ],
+)
 def test_resolve_categories(spec, expected):
     assert resolve_categories(spec) == tuple(expected)
 

@@ -22,7 +22,7 @@ from vreact.world.launcher import (
 from vreact.world.mujoco_world import MujocoWorld
 from vreact.world.room import N_SCENES, generate_room
 
-SEED = 2028  # every draw these tests make from it currently finds a placement (see the xfail below)
+SEED = 2028
 
 
 def _throws(split, n, seed=SEED, categories=None):
@@ -106,7 +106,9 @@ def test_categories_filter_is_respected():
         assert t.category in ("apple", "mug")
     assert {t.category for t in _throws("test", 20, categories="unseen")} <= set(UNSEEN_CATEGORIES)
     assert {t.category for t in _throws("val", 5, categories="basketball")} == {"basketball"}
-    assert {t.category for t in _throws("train", 20, categories="seen")}.isdisjoint(UNSEEN_CATEGORIES)
+    assert {t.category for t in _throws("train", 20, categories="seen")}.isdisjoint(
+        UNSEEN_CATEGORIES
+    )
 
 
 def test_all_categories_are_sampled_by_default():
@@ -130,11 +132,6 @@ def test_unknown_category_raises_naming_it():
         sample_throw(np.random.default_rng(0), "train", categories=["apple", "frisbee"])
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: with EXTRA_PIECES = 12 some rooms are so cluttered that sample_placement's 2000 "
-    "rejection tries often find no launcher/drone spot (scene 2 fails ~60% of calls, scene 8 "
-    "~20%, scenes 14 and 21 a few %), so sample_throw / env.reset raise RuntimeError for ~6% "
-    "of train seeds (e.g. DroneCatchEnv().reset(seed=35))"))
 def test_every_scene_always_has_a_placement():
     for index in range(N_SCENES):
         layout = generate_room(index)
@@ -145,12 +142,26 @@ def test_every_scene_always_has_a_placement():
 
 
 def test_throw_validation():
-    good = dict(scene=0, category="apple", launcher_xy=(0.0, 0.0), heading=0.0, force=50.0,
-                elevation=50.0, azimuth=0.0)
+    good = dict(
+        scene=0,
+        category="apple",
+        launcher_xy=(0.0, 0.0),
+        heading=0.0,
+        force=50.0,
+        elevation=50.0,
+        azimuth=0.0,
+    )
     assert Throw(**good).category == "apple"
     assert Throw(**{**good, "category": "Glass Bottle"}).category == "glass_bottle"
-    for key, bad in (("scene", 30), ("category", "frisbee"), ("force", 0.0), ("force", math.nan),
-                     ("elevation", 90.0), ("elevation", -90.0), ("azimuth", math.inf)):
+    for key, bad in (
+        ("scene", 30),
+        ("category", "frisbee"),
+        ("force", 0.0),
+        ("force", math.nan),
+        ("elevation", 90.0),
+        ("elevation", -90.0),
+        ("azimuth", math.inf),
+    ):
         with pytest.raises(ValueError):
             Throw(**{**good, key: bad})
 

@@ -19,10 +19,26 @@ from vreact.world.scene import load_scene
 
 # REFERENCE.md masses (kg), keyed by the names the paper uses
 REFERENCE_MASSES = {
-    "Cup": 0.4, "Toaster": 1.0, "Bowl": 0.47, "WateringCan": 1.0, "Book": 0.5,
-    "SaltShaker": 0.4, "GlassBottle": 0.2, "Vase": 1.0, "Statue": 1.0, "SoapBottle": 0.4,
-    "ToiletPaper": 0.2, "AlarmClock": 0.8, "Bread": 0.7, "Newspaper": 0.2, "TissueBox": 0.35,
-    "Basketball": 0.6, "Apple": 0.2, "Mug": 1.0, "Lettuce": 0.47, "Candle": 0.2,
+    "Cup": 0.4,
+    "Toaster": 1.0,
+    "Bowl": 0.47,
+    "WateringCan": 1.0,
+    "Book": 0.5,
+    "SaltShaker": 0.4,
+    "GlassBottle": 0.2,
+    "Vase": 1.0,
+    "Statue": 1.0,
+    "SoapBottle": 0.4,
+    "ToiletPaper": 0.2,
+    "AlarmClock": 0.8,
+    "Bread": 0.7,
+    "Newspaper": 0.2,
+    "TissueBox": 0.35,
+    "Basketball": 0.6,
+    "Apple": 0.2,
+    "Mug": 1.0,
+    "Lettuce": 0.47,
+    "Candle": 0.2,
 }
 
 
@@ -58,7 +74,9 @@ def test_compiled_contacts_use_the_category_restitution_and_priority():
         collidable = h.geoms[h.collide > 0]
         assert len(collidable) >= 1, f"{name} has no collidable geom"
         np.testing.assert_allclose(m.geom_solref[collidable, 0], objects.CONTACT_TIMECONST)
-        np.testing.assert_allclose(m.geom_solref[collidable, 1], restitution_to_dampratio(cat.restitution))
+        np.testing.assert_allclose(
+            m.geom_solref[collidable, 1], restitution_to_dampratio(cat.restitution)
+        )
         assert np.all(m.geom_priority[collidable] == 1), name
         np.testing.assert_allclose(m.geom_friction[collidable, 0], cat.friction)
 
@@ -78,8 +96,17 @@ def test_compiled_shapes_roughly_match_the_declared_sizes():
         np.testing.assert_allclose(hi - lo, CATEGORIES[name].size, rtol=0.25, err_msg=name)
 
 
-@pytest.mark.parametrize("alias", ["GlassBottle", "glass bottle", "glass_bottle", "  Glass_Bottle ",
-                                   "glassbottle", "GLASS BOTTLE"])
+@pytest.mark.parametrize(
+    "alias",
+    [
+        "GlassBottle",
+        "glass bottle",
+        "glass_bottle",
+        "  Glass_Bottle ",
+        "glassbottle",
+        "GLASS BOTTLE",
+    ],
+)
 def test_get_category_aliases(alias):
     assert get_category(alias) is CATEGORIES["glass_bottle"]
 
@@ -119,7 +146,13 @@ def test_restitution_to_dampratio_inverts_the_oscillator_formula(e):
 def test_restitution_to_dampratio_clamps_the_extremes():
     assert restitution_to_dampratio(0.0) == restitution_to_dampratio(-1.0)
     assert restitution_to_dampratio(1.0) == restitution_to_dampratio(5.0)
-    assert 0 < restitution_to_dampratio(1.0) < restitution_to_dampratio(0.5) < restitution_to_dampratio(0.0) < 1
+    assert (
+        0
+        < restitution_to_dampratio(1.0)
+        < restitution_to_dampratio(0.5)
+        < restitution_to_dampratio(0.0)
+        < 1
+    )
 
 
 def test_physical_parameters_are_in_range():

@@ -27,8 +27,11 @@ def _free_spot(layout, avoid_xy, clearance=0.5):
     more than 1 m from ``avoid_xy`` (the drone)."""
     for x in np.linspace(-layout.width / 2, layout.width / 2, 41):
         for y in np.linspace(-layout.depth / 2, layout.depth / 2, 41):
-            if (layout.contains(x, y, clearance) and not layout.blocked(x, y, clearance)
-                    and math.dist((x, y), avoid_xy) > 1.0):
+            if (
+                layout.contains(x, y, clearance)
+                and not layout.blocked(x, y, clearance)
+                and math.dist((x, y), avoid_xy) > 1.0
+            ):
                 return float(x), float(y)
     raise AssertionError("no free floor spot in the room")
 
@@ -57,10 +60,13 @@ def _rebound(zs, first_floor):
     return float(zs[first_floor:].max() - zs.min())
 
 
-def test_basketball_rebounds_higher_than_book_and_newspaper(world, base_throw, with_category,
-                                                            place_object):
-    rebounds = {c: _rebound(*_drop(world, with_category(base_throw, c), place_object))
-                for c in ("basketball", "book", "newspaper")}
+def test_basketball_rebounds_higher_than_book_and_newspaper(
+    world, base_throw, with_category, place_object
+):
+    rebounds = {
+        c: _rebound(*_drop(world, with_category(base_throw, c), place_object))
+        for c in ("basketball", "book", "newspaper")
+    }
     assert rebounds["basketball"] > rebounds["book"] + 0.1
     assert rebounds["basketball"] > rebounds["newspaper"] + 0.1
     assert rebounds["book"] < 0.15 and rebounds["newspaper"] < 0.15
@@ -116,7 +122,8 @@ def test_launch_tau_scales_the_launch_speed(base_throw):
         w1.reset(base_throw)
         w2.reset(base_throw)
         assert np.linalg.norm(w2.object_velocity()) == pytest.approx(
-            2 * np.linalg.norm(w1.object_velocity()))
+            2 * np.linalg.norm(w1.object_velocity())
+        )
     finally:
         w1.close()
         w2.close()
@@ -127,16 +134,20 @@ def test_start_frame_geometry(world, base_throw):
     np.testing.assert_allclose(world.drone_position(), 0.0, atol=1e-12)
     np.testing.assert_allclose(world.to_start_frame(base_throw.drone_start), 0.0, atol=1e-12)
     # the launcher is straight ahead, LAUNCH_DISTANCE away, 0.3 m higher
-    np.testing.assert_allclose(world.to_start_frame(base_throw.launcher_pos),
-                               [LAUNCH_DISTANCE, 0.0, LAUNCHER_HEIGHT - drone_mod.START_HEIGHT],
-                               atol=1e-9)
-    np.testing.assert_allclose(world.object_position(), world.to_start_frame(base_throw.launcher_pos),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        world.to_start_frame(base_throw.launcher_pos),
+        [LAUNCH_DISTANCE, 0.0, LAUNCHER_HEIGHT - drone_mod.START_HEIGHT],
+        atol=1e-9,
+    )
+    np.testing.assert_allclose(
+        world.object_position(), world.to_start_frame(base_throw.launcher_pos), atol=1e-9
+    )
     p = np.array([0.3, -1.2, 0.7])
     np.testing.assert_allclose(world.to_start_frame(world.to_world(p)), p, atol=1e-12)
     # the drone body sits at the start position in the world
-    np.testing.assert_allclose(world.data.xpos[world.scene.drone_body], base_throw.drone_start,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        world.data.xpos[world.scene.drone_body], base_throw.drone_start, atol=1e-9
+    )
 
 
 def test_drone_holds_still_without_command(world, base_throw, place_object):
@@ -178,19 +189,22 @@ def test_displace_drone_moves_it_exactly(world, base_throw):
     delta = np.array([0.01, -0.02, 0.03])
     world.displace_drone(delta)
     np.testing.assert_allclose(world.drone_position(), delta, atol=1e-12)
-    np.testing.assert_allclose(world.data.xpos[world.scene.drone_body], world.to_world(delta),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        world.data.xpos[world.scene.drone_body], world.to_world(delta), atol=1e-9
+    )
 
 
-def test_floor_contact_is_reported_and_not_counted_as_a_hit(world, base_throw, with_category,
-                                                            place_object):
+def test_floor_contact_is_reported_and_not_counted_as_a_hit(
+    world, base_throw, with_category, place_object
+):
     zs, first_floor = _drop(world, with_category(base_throw, "book"), place_object)
     assert 0 < first_floor < 30
     assert zs.min() < 0.1
 
 
-def test_basket_contact_is_reported_and_not_counted_as_a_hit(world, base_throw, with_category,
-                                                             place_object):
+def test_basket_contact_is_reported_and_not_counted_as_a_hit(
+    world, base_throw, with_category, place_object
+):
     t = with_category(base_throw, "apple")
     world.reset(t)
     place_object(world, world.to_world([0.0, 0.0, drone_mod.DRONE_HALF[2] + 0.12]))

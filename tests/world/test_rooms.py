@@ -20,8 +20,6 @@ from vreact.world.room import (
 )
 from vreact.world.scene import KIND_BASKET, KIND_FLOOR, KIND_OBJECT, load_scene
 
-ALL_LAYOUTS = [generate_room(i) for i in range(N_SCENES)]
-
 
 def test_thirty_scenes():
     assert N_SCENES == 30
@@ -35,11 +33,12 @@ def test_generate_room_is_deterministic(index):
 
 
 def test_different_indices_give_different_rooms():
-    sizes = {(lay.width, lay.depth, lay.height) for lay in ALL_LAYOUTS}
+    layouts = [generate_room(i) for i in range(N_SCENES)]
+    sizes = {(lay.width, lay.depth, lay.height) for lay in layouts}
     assert len(sizes) == N_SCENES
-    furniture = {lay.furniture for lay in ALL_LAYOUTS}
+    furniture = {lay.furniture for lay in layouts}
     assert len(furniture) == N_SCENES
-    assert len({lay.texture_seed for lay in ALL_LAYOUTS}) == N_SCENES
+    assert len({lay.texture_seed for lay in layouts}) == N_SCENES
 
 
 def test_size_ranges_are_the_documented_ones():
@@ -48,16 +47,18 @@ def test_size_ranges_are_the_documented_ones():
     assert CEILING_RANGE == (2.4, 3.0)
 
 
-@pytest.mark.parametrize("layout", ALL_LAYOUTS, ids=lambda lay: f"scene{lay.index}")
-def test_room_sizes_within_range(layout):
+@pytest.mark.parametrize("index", range(N_SCENES))
+def test_room_sizes_within_range(index):
+    layout = generate_room(index)
     lo, hi = ROOM_SIZE_RANGE
     assert lo <= layout.width <= hi
     assert lo <= layout.depth <= hi
     assert CEILING_RANGE[0] <= layout.height <= CEILING_RANGE[1]
 
 
-@pytest.mark.parametrize("layout", ALL_LAYOUTS, ids=lambda lay: f"scene{lay.index}")
-def test_furniture_inside_room_and_not_overlapping(layout):
+@pytest.mark.parametrize("index", range(N_SCENES))
+def test_furniture_inside_room_and_not_overlapping(index):
+    layout = generate_room(index)
     assert len(layout.furniture) >= 3
     kinds = [f.kind for f in layout.furniture]
     assert "sofa" in kinds  # the room is built around a sofa
@@ -75,8 +76,9 @@ def test_furniture_inside_room_and_not_overlapping(layout):
         assert separated, f"{f.kind} and {g.kind} overlap in scene {layout.index}"
 
 
-@pytest.mark.parametrize("layout", ALL_LAYOUTS[:5], ids=lambda lay: f"scene{lay.index}")
-def test_lights_and_paintings_inside_room(layout):
+@pytest.mark.parametrize("index", range(5))
+def test_lights_and_paintings_inside_room(index):
+    layout = generate_room(index)
     assert 1 <= len(layout.lights) <= 3
     for light in layout.lights:
         x, y, z = light.pos
@@ -93,8 +95,9 @@ def test_footprint_swaps_extents_when_rotated():
     f90 = Furniture("sofa", (1.0, 2.0), 90, (1.0, 0.4), 0.8)
     assert f0.footprint == pytest.approx((0.0, 1.6, 2.0, 2.4))
     assert f90.footprint == pytest.approx((0.6, 1.0, 1.4, 3.0))
-    assert Furniture("sofa", (0, 0), 180, (1.0, 0.4), 0.8).footprint == pytest.approx(f0.footprint
-                                                                                     - np.array([1, 2, 1, 2]))
+    assert Furniture("sofa", (0, 0), 180, (1.0, 0.4), 0.8).footprint == pytest.approx(
+        f0.footprint - np.array([1, 2, 1, 2])
+    )
 
 
 def _rect_distance(x, y, rect):
@@ -126,8 +129,18 @@ def test_contains_and_blocked():
     assert checked > 0
 
 
-@pytest.mark.parametrize("index, split", [(0, "train"), (7, "train"), (19, "train"), (20, "val"),
-                                          (24, "val"), (25, "test"), (29, "test")])
+@pytest.mark.parametrize(
+    "index, split",
+    [
+        (0, "train"),
+        (7, "train"),
+        (19, "train"),
+        (20, "val"),
+        (24, "val"),
+        (25, "test"),
+        (29, "test"),
+    ],
+)
 def test_split_of_scene(index, split):
     assert split_of_scene(index) == split
 

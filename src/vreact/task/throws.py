@@ -28,27 +28,88 @@ FURNITURE_MARGIN_LAUNCHER = 0.05  # m
 FURNITURE_MARGIN_DRONE = 0.35  # m
 
 
-def sample_placement(
-    layout: RoomLayout, rng: np.random.Generator, max_tries: int = 2000
-) -> tuple[tuple[float, float], float]:
-    """A valid (launcher_xy, heading) in ``layout``, by rejection sampling."""
-    for _ in range(max_tries):
-        lx = rng.uniform(-layout.width / 2, layout.width / 2)
-        ly = rng.uniform(-layout.depth / 2, layout.depth / 2)
-        heading = rng.uniform(-math.pi, math.pi)
-        dx, dy = lx + LAUNCH_DISTANCE * math.cos(heading), ly + LAUNCH_DISTANCE * math.sin(heading)
-        if not layout.contains(lx, ly, WALL_MARGIN_LAUNCHER) or not layout.contains(
-            dx, dy, WALL_MARGIN_DRONE
-        ):
-            continue
-        if layout.blocked(lx, ly, FURNITURE_MARGIN_LAUNCHER) or layout.blocked(
-            dx, dy, FURNITURE_MARGIN_DRONE
-        ):
-            continue
-        return (float(lx), float(ly)), float(heading)
-    raise RuntimeError(
-        f"scene {layout.index}: no free launcher/drone placement in {max_tries} tries"
+PLACEMENT_GRID = 0.1  # m, launcher positions are drawn from this grid (plus jitter)
+PLACEMENT_HEADINGS = 72  # headings tried per grid point (5 degree steps)
+
+
+def _blocked(layout: RoomLayout, x: np.ndarray, y: np.ndarray, margin: float) -> np.ndarray:
+    rects = np.array([f.footprint for f in layout.furniture]).reshape(-1, 4)
+    if rects.size == 0:
+        return np.zeros(x.shape, dtype=bool)
+    x, y = x[..., None], y[..., None]
+    return np.any(
+        (x >= rects[:, 0] - margin)
+        & (x <= rects[:, 2] + margin)
+        & (y >= rects[:, 1] - margin)
+        & (y <= rects[:, 3] + margin),
+        axis=-1,
     )
+
+
+def valid_placements(layout: RoomLayout) -> np.ndarray:
+    """All valid (launcher x, launcher y, heading) on a 0.1 m x 5 degree grid, shape (K, 3).
+
+    Valid: the launcher's foot and the drone's start (2 m along the heading) are inside the
+    room, clear of the walls and off every piece of furniture.
+    """
+    hw, hd = layout.width / 2 - WALL_MARGIN_LAUNCHER, layout.depth / 2 - WALL_MARGIN_LAUNCHER
+    xs = np.arange(-hw, hw + 1e-9, PLACEMENT_GRID)
+    ys = np.arange(-hd, hd + 1e-9, PLACEMENT_GRID)
+    lx, ly = (a.ravel() for a in np.meshgrid(xs, ys))
+    keep = ~_blocked(layout, lx, ly, FURNITURE_MARGIN_LAUNCHER)
+    lx, ly = lx[keep], ly[keep]
+    headings = np.linspace(-math.pi, math.pi, PLACEMENT_HEADINGS, endpoint=False)
+    dx = lx[:, None] + LAUNCH_DISTANCE * np.cos(headings)[None, :]
+    dy = ly[:, None] + LAUNCH_DISTANCE * np.sin(headings)[None, :]
+    ok = (np.abs(dx) <= layout.width / 2 - WALL_MARGIN_DRONE) & (
+        np.abs(dy) <= layout.depth / 2 - WALL_MARGIN_DRONE
+    )
+    ok &= ~_blocked(layout, dx, dy, FURNITURE_MARGIN_DRONE)
+    i, j = np.nonzero(ok)
+    return np.column_stack([lx[i], ly[i], headings[j]])
+
+
+def _is_valid(layout: RoomLayout, lx: float, ly: float, heading: float) -> bool:
+    dx, dy = lx + LAUNCH_DISTANCE * math.cos(heading), ly + LAUNCH_DISTANCE * math.sin(heading)
+    return (
+        layout.contains(lx, ly, WALL_MARGIN_LAUNCHER)
+        and layout.contains(dx, dy, WALL_MARGIN_DRONE)
+        and not layout.blocked(lx, ly, FURNITURE_MARGIN_LAUNCHER)
+        and not layout.blocked(dx, dy, FURNITURE_MARGIN_DRONE)
+    )
+
+
+def sample_placement(
+    layout: RoomLayout, rng: np.random.Generator
+) -> tuple[tuple[float, float], float]:
+    """A valid (launcher_xy, heading), uniform over the valid grid placements of ``layout``
+    with sub-grid jitter (kept only if still valid). Never fails: every room is generated
+    with enough free floor (``room.MIN_PLACEMENTS``)."""
+    pairs = _placements(layout)
+    if len(pairs) == 0:
+        raise RuntimeError(
+            f"scene {layout.index}: no free launcher/drone placement; "
+            "the room is too cluttered (lower room.EXTRA_PIECES)"
+        )
+    lx, ly, heading = pairs[int(rng.integers(len(pairs)))]
+    jitter = rng.uniform(-0.5, 0.5, 3) * [
+        PLACEMENT_GRID,
+        PLACEMENT_GRID,
+        2 * math.pi / PLACEMENT_HEADINGS,
+    ]
+    cand = (lx + jitter[0], ly + jitter[1], math.remainder(heading + jitter[2], 2 * math.pi))
+    if _is_valid(layout, *cand):
+        lx, ly, heading = cand
+    return (float(lx), float(ly)), float(heading)
+
+
+_PLACEMENTS: dict[int, np.ndarray] = {}
+
+
+def _placements(layout: RoomLayout) -> np.ndarray:
+    if layout.index not in _PLACEMENTS or len(_PLACEMENTS) > 64:
+        _PLACEMENTS[layout.index] = valid_placements(layout)
+    return _PLACEMENTS[layout.index]
 
 
 def sample_throw(

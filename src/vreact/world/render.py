@@ -26,10 +26,15 @@ def _gl_context_class():
     return importlib.import_module(f"mujoco.{backend}").GLContext
 
 
+_current: Renderer | None = None  # the renderer whose GL context is current in this process
+
+
 class Renderer:
     def __init__(self, max_width: int, max_height: int, max_geom: int = 3000):
         self._gl = _gl_context_class()(max_width, max_height)
+        global _current
         self._gl.make_current()
+        _current = self
         self._max = (max_width, max_height)
         self._max_geom = max_geom
         self._model: mujoco.MjModel | None = None
@@ -39,10 +44,17 @@ class Renderer:
         self._pert = mujoco.MjvPerturb()
         self._buffers: dict[tuple[int, int], tuple[mujoco.MjrRect, np.ndarray]] = {}
 
+    def _make_current(self) -> None:
+        """Make this renderer's context current, unless it already is (switching costs)."""
+        global _current
+        if _current is not self:
+            self._gl.make_current()
+            _current = self
+
     def set_model(self, model: mujoco.MjModel, hidden_group: int | None = None) -> None:
         if model is self._model:
             return
-        self._gl.make_current()
+        self._make_current()
         if self._con is not None:
             self._con.free()
         self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
@@ -70,6 +82,7 @@ class Renderer:
                 f"image {width}x{height} exceeds the framebuffer {self._max[0]}x{self._max[1]}"
             )
         assert self._model is not None and self._scn is not None and self._con is not None
+        self._make_current()
         mujoco.mjv_updateScene(
             self._model,
             data,
@@ -104,9 +117,14 @@ class Renderer:
         return buf[::-1].copy()
 
     def close(self) -> None:
+        global _current
+        if self._gl is not None:
+            self._make_current()
         if self._con is not None:
             self._con.free()
             self._con = None
         if self._gl is not None:
             self._gl.free()
             self._gl = None
+        if _current is self:
+            _current = None

@@ -22,6 +22,7 @@ from vreact.world.furniture import Materials
 N_SCENES = 30
 ROOM_SIZE_RANGE = (4.0, 7.0)  # m, floor side length (calibrated: docs/calibration.md)
 EXTRA_PIECES = 12.0  # mean number of extra pieces (ottomans, chairs, plants, tables) tried
+MIN_PLACEMENTS = 2000  # valid launcher/drone placements (0.1 m x 5 deg grid) a room keeps
 CEILING_RANGE = (2.4, 3.0)  # m
 WALL_THICKNESS = 0.1  # m
 FLOOR_GEOM_PREFIX = "floor"  # geoms whose contact with the object ends the episode
@@ -249,8 +250,28 @@ def generate_room(index: int, clutter: float = 1.0) -> RoomLayout:
         if rng.random() < 0.6:
             p.in_corner("plant", int(c))
     n_extra = int(rng.poisson(EXTRA_PIECES * clutter))
+    n_core = len(p.items)
     for _ in range(n_extra):
         p.anywhere(str(rng.choice(["ottoman", "chair", "plant", "side_table"])))
+    # keep enough free floor for throws: drop extra pieces (last placed first) until the
+    # room has at least MIN_PLACEMENTS valid launcher/drone placements
+    from vreact.task.throws import valid_placements
+
+    while True:
+        probe = RoomLayout(
+            index=index,
+            width=width,
+            depth=depth,
+            height=height,
+            furniture=tuple(p.items),
+            rug=None,
+            paintings=(),
+            lights=(),
+            texture_seed=0,
+        )
+        if len(p.items) <= n_core or len(valid_placements(probe)) >= MIN_PLACEMENTS:
+            break
+        p.items.pop()
 
     paintings = []
     for w in range(4):
