@@ -18,8 +18,7 @@ from vreact.task.throws import sample_throw
 from vreact.world import drone as drone_mod
 from vreact.world.base import look_at_angles
 
-# Seeds used below; with the drone still, the object thrown for each
-# is not hit by the object.
+# Seeds used below: for each, the drone (held still) is not hit by the thrown object.
 SEEDS = (0, 1, 2, 3, 4, 5)
 
 INFO_KEYS = {
@@ -519,7 +518,7 @@ def test_reset_works_for_every_seed():
         env.close()
 
 
-# ---------------------------------------------------------------------------- several envs, one process
+# ---------------------------------------------------------------- several envs, one process
 def _reference_frames(seed, n_steps=3):
     env = DroneCatchEnv(image_size=32)
     try:
