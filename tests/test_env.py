@@ -445,6 +445,26 @@ def test_sideways_action_moves_to_the_left(make_env):
     assert info["drone_velocity"][1] == pytest.approx(drone_mod.MAX_ACCELERATION * 0.08, rel=1e-6)
 
 
+@pytest.mark.parametrize(
+    "direction",
+    [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1), (1, 1, 1), (-1, -1, -1)],
+)
+def test_drone_cannot_leave_the_room(make_env, direction):
+    """Full throttle into a wall, the ceiling or the floor: the room's geometry stops it."""
+    env = make_env(image_size=16)
+    env.reset(seed=0)
+    w = env.unwrapped.world
+    lay = w.scene.layout
+    action = np.array([*direction, 0.0, 0.0], dtype=np.float32)
+    for _ in range(rules.MAX_STEPS):
+        _, _, term, trunc, info = env.step(action)
+        x, y, z = w.to_world(info["drone_position"])
+        assert abs(x) < lay.width / 2 and abs(y) < lay.depth / 2, (x, y)
+        assert 0.0 < z < lay.height, z
+        if term or trunc:
+            break
+
+
 def test_movement_noise(make_env, run_episode):
     still = make_env(movement_noise=0.0)
     _, _, infos, _, _ = run_episode(still, seed=1)

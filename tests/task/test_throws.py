@@ -174,11 +174,6 @@ def test_throw_dict_round_trip():
     assert Throw.from_dict({**d, "launcher_xy": list(d["launcher_xy"])}) == t
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: sample_placement caches the valid placements per layout.index only (_PLACEMENTS), "
-    "so another layout with the same index (generate_room(i, clutter=...), or any custom "
-    "RoomLayout) gets the placements computed for the first one: about half of them put the "
-    "launcher or the drone on furniture"))
 def test_sample_placement_respects_the_layout_it_is_given(monkeypatch):
     monkeypatch.setattr(throws_mod, "_PLACEMENTS", {})  # leave the module's cache untouched
     default, cluttered = generate_room(3), generate_room(3, clutter=3.0)

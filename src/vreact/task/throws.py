@@ -103,13 +103,16 @@ def sample_placement(
     return (float(lx), float(ly)), float(heading)
 
 
-_PLACEMENTS: dict[int, np.ndarray] = {}
+_PLACEMENTS: dict[RoomLayout, np.ndarray] = {}
 
 
 def _placements(layout: RoomLayout) -> np.ndarray:
-    if layout.index not in _PLACEMENTS or len(_PLACEMENTS) > 64:
-        _PLACEMENTS[layout.index] = valid_placements(layout)
-    return _PLACEMENTS[layout.index]
+    """Valid placements, cached per layout (the whole frozen layout is the key)."""
+    if layout not in _PLACEMENTS:
+        if len(_PLACEMENTS) >= 64:
+            _PLACEMENTS.pop(next(iter(_PLACEMENTS)))
+        _PLACEMENTS[layout] = valid_placements(layout)
+    return _PLACEMENTS[layout]
 
 
 def sample_throw(
