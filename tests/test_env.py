@@ -16,7 +16,7 @@ from vreact.task import rules
 from vreact.task.splits import SPLITS
 from vreact.task.throws import sample_throw
 from vreact.world import drone as drone_mod
-from vreact.world.base import look_at_angles
+from vreact.world.base import StepEvents, World, look_at_angles
 
 # Seeds used below: for each, the drone (held still) is not hit by the thrown object.
 SEEDS = (0, 1, 2, 3, 4, 5)
@@ -618,3 +618,111 @@ def test_episode_is_identical_in_a_fresh_process(make_env, run_episode):
         h.update(info["drone_position"].tobytes())
         h.update(np.float64(r).tobytes())
     assert out.stdout.strip() == h.hexdigest()
+
+
+# ---------------------------------------------------------------------------- the World interface
+class _ScriptedWorld(World):
+    """A physics-free backend: the object flies in a straight line from the launcher
+    (2, 0, 0.3) to the basket's centre (0, 0, 0.17) of a drone that holds still, arriving
+    after 10 control steps; frames encode the camera angles and the time."""
+
+    control_timestep = 0.02
+    ARRIVAL = 10  # control steps
+
+    def __init__(self):
+        self.displacements = []
+        self.closed = False
+
+    def reset(self, throw):
+        self.k = 0
+        self.drone = np.zeros(3)
+        self.drone_v = np.zeros(3)
+        self.start = np.array([2.0, 0.0, 0.3])
+        target = np.array([0.0, 0.0, drone_mod.DRONE_HALF[2] + drone_mod.BASKET_HEIGHT / 2])
+        self.v = (target - self.start) / (self.ARRIVAL * self.control_timestep)
+
+    def step(self, acceleration):
+        self.drone_v = self.drone_v + np.asarray(acceleration) * self.control_timestep
+        self.drone = self.drone + self.drone_v * self.control_timestep
+        self.k += 1
+        return StepEvents()
+
+    def displace_drone(self, delta):
+        self.displacements.append(np.asarray(delta).copy())
+        self.drone = self.drone + delta
+
+    def drone_position(self):
+        return self.drone.copy()
+
+    def drone_velocity(self):
+        return self.drone_v.copy()
+
+    def object_position(self):
+        return self.start + self.v * self.k * self.control_timestep
+
+    def object_velocity(self):
+        return self.v.copy()
+
+    def object_angular_speed(self):
+        return 0.0
+
+    def render_ego(self, pitch, yaw, size):
+        img = np.zeros((size, size, 3), dtype=np.uint8)
+        img[..., 0] = int(100 + 50 * pitch) % 256
+        img[..., 1] = int(100 + 30 * yaw) % 256
+        img[..., 2] = self.k
+        return img
+
+    def render_third_person(self, width, height, markers=None):
+        return np.full((height, width, 3), 7, dtype=np.uint8)
+
+    def close(self):
+        self.closed = True
+
+
+def test_env_runs_on_any_world_backend():
+    world = _ScriptedWorld()
+    env = DroneCatchEnv(world=world, image_size=16, render_mode="rgb_array", render_size=(20, 10))
+    assert env.world is world
+    obs, info = env.reset(seed=0)
+    # the passive steps are rendered: the time channel of the 3 frames is 0, 1, 2
+    assert [int(obs["frames"][3 * i + 2, 0, 0]) for i in range(3)] == [0, 1, 2]
+    rewards, term, trunc = [], False, False
+    while not (term or trunc):
+        obs, r, term, trunc, info = env.step(np.zeros(5, dtype=np.float32))
+        rewards.append(r)
+    assert info["termination_reason"] == rules.CAUGHT and info["caught"] is True
+    assert term is True and trunc is False
+    assert info["step"] == _ScriptedWorld.ARRIVAL
+    # in the basket's centre, 0.17 m above the drone's centre
+    assert rewards[-1] == pytest.approx(1.0 - 0.01 * (drone_mod.DRONE_HALF[2] + 0.1))
+    assert all(r < 0 for r in rewards[:-1])
+    assert info["collisions"] == 0 and info["difficulty"] == "easy"
+    np.testing.assert_allclose(info["object_velocity"], world.v, atol=1e-9)
+    np.testing.assert_allclose(info["object_acceleration"], 0.0, atol=1e-6)
+    assert env.render().shape == (10, 20, 3)
+    assert world.displacements == []  # no movement noise asked for
+    env.close()
+    assert world.closed
+
+
+def test_movement_noise_goes_through_the_world_backend():
+    world = _ScriptedWorld()
+    env = DroneCatchEnv(world=world, image_size=16, movement_noise=0.02)
+    env.reset(seed=0)
+    env.step(np.zeros(5))
+    assert len(world.displacements) == rules.N_PASSIVE_FRAMES  # 2 passive steps + 1 step
+    d = np.array(world.displacements)
+    assert d.shape == (3, 3) and np.all(d != 0) and np.all(np.abs(d) < 0.2)
+
+
+def test_oracle_camera_with_a_scripted_world():
+    world = _ScriptedWorld()
+    env = DroneCatchEnv(world=world, image_size=16, camera_mode="oracle")
+    env.reset(seed=0)
+    offset = np.array(drone_mod.CAMERA_OFFSET)
+    for _ in range(5):
+        obs, *_, info = env.step(np.array([0, 0, 0, 0.9, -0.9], dtype=np.float32))
+        pitch, yaw = look_at_angles(world.object_position() - (world.drone_position() + offset))
+        assert (info["camera_pitch"], info["camera_yaw"]) == pytest.approx((pitch, yaw))
+        assert int(obs["frames"][6, 0, 0]) == int(100 + 50 * pitch) % 256

@@ -186,3 +186,24 @@ def test_sample_placement_respects_the_layout_it_is_given(monkeypatch):
         assert not cluttered.blocked(lx, ly, throws_mod.FURNITURE_MARGIN_LAUNCHER)
         assert not cluttered.blocked(dx, dy, throws_mod.FURNITURE_MARGIN_DRONE)
         assert cluttered.contains(dx, dy, throws_mod.WALL_MARGIN_DRONE)
+
+
+def test_scenes_and_categories_are_drawn_uniformly():
+    rng = np.random.default_rng(SEED)
+    draws = [sample_throw(rng, "val") for _ in range(1000)]
+    scenes = np.bincount([t.scene for t in draws], minlength=25)[20:25]
+    assert np.all(np.abs(scenes - 200) < 60), scenes
+    counts = {}
+    for t in draws:
+        counts[t.category] = counts.get(t.category, 0) + 1
+    assert len(counts) == 20
+    assert all(20 <= c <= 80 for c in counts.values()), counts
+    # forces, elevations and azimuths cover their ranges
+    for attr, (lo, hi) in (
+        ("force", FORCE_RANGE),
+        ("elevation", ELEVATION_RANGE),
+        ("azimuth", AZIMUTH_RANGE),
+    ):
+        values = np.array([getattr(t, attr) for t in draws])
+        assert values.min() < lo + 0.05 * (hi - lo) and values.max() > hi - 0.05 * (hi - lo)
+        assert abs(values.mean() - (lo + hi) / 2) < 0.05 * (hi - lo)

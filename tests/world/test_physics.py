@@ -251,3 +251,61 @@ def test_rooms_of_each_split_compile_and_reset():
             np.testing.assert_allclose(w.drone_position(), 0.0)
     finally:
         w.close()
+
+
+def test_an_object_at_rest_on_furniture_adds_no_collisions(
+    world, base_throw, with_category, place_object
+):
+    layout = generate_room(base_throw.scene)
+    seat = next(f for f in layout.furniture if f.kind == "ottoman")
+    hits_at_rest = {}
+    for category in ("book", "mug", "toaster", "vase", "apple", "cup"):
+        world.reset(with_category(base_throw, category))
+        z = seat.height + CATEGORIES[category].size[2] / 2 + 0.05
+        place_object(world, [seat.center[0], seat.center[1], z])
+        hits = [world.step(np.zeros(3)).new_hits for _ in range(50)]
+        assert sum(hits[:25]) >= 1, f"{category} did not land on the ottoman"
+        assert np.linalg.norm(world.object_velocity()) < 0.05, f"{category} is not at rest"
+        hits_at_rest[category] = sum(hits[25:])
+    assert hits_at_rest == dict.fromkeys(hits_at_rest, 0)
+
+
+@pytest.mark.parametrize("azimuth", [-25.0, 0.0, 20.0])
+def test_azimuth_turns_the_throw_counter_clockwise(world, base_throw, azimuth):
+    """Seen from above, a positive azimuth turns the launcher-to-drone direction (-x in the
+    drone-start frame) counter-clockwise, i.e. towards -y."""
+    import dataclasses
+
+    world.reset(dataclasses.replace(base_throw, azimuth=azimuth))
+    v = world.object_velocity()
+    expected = math.radians(azimuth) - math.pi
+    assert math.remainder(math.atan2(v[1], v[0]) - expected, 2 * math.pi) == pytest.approx(
+        0.0, abs=1e-9
+    )
+    if azimuth > 0:
+        assert v[1] < 0
+
+
+_TUNNEL_BUG = (
+    "BUG: the basket walls are 1 cm thick (BASKET_WALL) while a fast object moves ~1.8 cm per "
+    "2 ms physics step: a candle (0.2 kg, launched at up to 9 m/s) flying at 9 m/s into the "
+    "side of the basket tunnels through the wall and ends inside it, which counts as a catch"
+)
+
+
+@pytest.mark.parametrize(
+    "speed", [4.0, 6.0, pytest.param(9.0, marks=pytest.mark.xfail(strict=True, reason=_TUNNEL_BUG))]
+)
+def test_objects_do_not_pass_through_the_basket_wall(
+    world, base_throw, with_category, place_object, speed
+):
+    world.reset(with_category(base_throw, "candle"))
+    z = drone_mod.DRONE_HALF[2] + 0.12  # basket mid-height
+    vel = world.to_world([0.0, -speed, 0.0]) - world.to_world([0.0, 0.0, 0.0])
+    place_object(world, world.to_world([0.0, 0.45, z]), vel)  # beside the basket, flying at it
+    for _ in range(8):
+        world.step(np.zeros(3))
+        rel = world.object_position() - world.drone_position()
+        assert not drone_mod.in_basket(rel), (
+            f"the candle got into the basket through its wall: {rel}"
+        )

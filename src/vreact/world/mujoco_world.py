@@ -24,6 +24,8 @@ from vreact.world.scene import (
     load_scene,
 )
 
+CONTACT_GAP_SUBSTEPS = 10  # physics steps (20 ms) without contact before a re-contact counts
+
 
 def _yaw_quat(angle: float) -> np.ndarray:
     return np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
@@ -47,7 +49,8 @@ class MujocoWorld(World):
         self._data: mujoco.MjData | None = None
         self._renderer = None
         self._active: objects.ObjectCategory | None = None
-        self._touching: set[int] = set()
+        self._last_touch: dict[int, int] = {}
+        self._substep = 0
         self._origin = np.zeros(3)
         self._rot = np.eye(3)
         self._third_cam = mujoco.MjvCamera()
@@ -127,7 +130,8 @@ class MujocoWorld(World):
         d.qpos[h.qpos + 3 : h.qpos + 7] = _yaw_quat(throw.heading + math.radians(throw.azimuth))
         d.qvel[h.dof : h.dof + 3] = v0
         self._drone_mass = float(m.body_mass[sm.drone_body])
-        self._touching = set()
+        self._last_touch: dict[int, int] = {}
+        self._substep = 0
         mujoco.mj_forward(m, d)
         self._place_third_person_camera()
 
@@ -166,8 +170,13 @@ class MujocoWorld(World):
                     elif kind != KIND_OBJECT:
                         body = int(owners[other])
                         touching.add(body if body != 0 else -1 - other)
-            ev.new_hits += len(touching - self._touching)
-            self._touching = touching
+            # a contact is a new event only if that body was out of contact for at least
+            # CONTACT_GAP_SUBSTEPS: resting contacts flicker between substeps
+            self._substep += 1
+            for body in touching:
+                if self._substep - self._last_touch.get(body, -(10**9)) > CONTACT_GAP_SUBSTEPS:
+                    ev.new_hits += 1
+                self._last_touch[body] = self._substep
         d.qfrc_applied[dof] = 0.0
         mujoco.mj_forward(m, d)  # bring positions, cameras and contacts up to date
         return ev
