@@ -213,6 +213,7 @@ class DroneCatchEnv(gym.Env):
             rel_object=rel,
             speed=speed,
             angular_speed=self.world.object_angular_speed(),
+            entered_basket=ev.entered_basket,
         )
 
     def _update_camera(self, angles: np.ndarray | None) -> None:

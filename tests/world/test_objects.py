@@ -71,7 +71,7 @@ def test_compiled_contacts_use_the_category_restitution_and_priority():
     m = sm.model
     for name, h in sm.objects.items():
         cat = CATEGORIES[name]
-        collidable = h.geoms[h.collide > 0]
+        collidable = h.geoms[h.contype > 0]
         assert len(collidable) >= 1, f"{name} has no collidable geom"
         np.testing.assert_allclose(m.geom_solref[collidable, 0], objects.CONTACT_TIMECONST)
         np.testing.assert_allclose(

@@ -202,22 +202,17 @@ def test_floor_contact_is_reported_and_not_counted_as_a_hit(
     assert zs.min() < 0.1
 
 
-def test_basket_contact_is_reported_and_not_counted_as_a_hit(
+def test_an_object_dropped_into_the_basket_is_caught_and_not_a_hit(
     world, base_throw, with_category, place_object
 ):
     t = with_category(base_throw, "apple")
     world.reset(t)
-    place_object(world, world.to_world([0.0, 0.0, drone_mod.DRONE_HALF[2] + 0.12]))
-    touched_basket, hits, floor = False, 0, False
-    for _ in range(15):
-        ev = world.step(np.zeros(3))
-        touched_basket |= ev.touched_basket
-        hits += ev.new_hits
-        floor |= ev.touched_floor
-    assert touched_basket and not floor
-    assert hits == 0
-    # it lies in the basket now
-    assert drone_mod.in_basket(world.object_position() - world.drone_position())
+    place_object(world, world.to_world([0.0, 0.0, drone_mod.DRONE_HALF[2] + 0.35]))
+    events = [world.step(np.zeros(3)) for _ in range(15)]
+    caught_at = next(i for i, ev in enumerate(events) if ev.entered_basket)
+    assert 0 < caught_at < 15  # it fell in, it was not there from the start
+    assert sum(ev.new_hits for ev in events[: caught_at + 1]) == 0
+    assert not any(ev.touched_floor for ev in events[: caught_at + 1])
 
 
 def test_wall_contact_counts_as_a_hit(world, base_throw, with_category, place_object):
@@ -286,26 +281,28 @@ def test_azimuth_turns_the_throw_counter_clockwise(world, base_throw, azimuth):
         assert v[1] < 0
 
 
-_TUNNEL_BUG = (
-    "BUG: the basket walls are 1 cm thick (BASKET_WALL) while a fast object moves ~1.8 cm per "
-    "2 ms physics step: a candle (0.2 kg, launched at up to 9 m/s) flying at 9 m/s into the "
-    "side of the basket tunnels through the wall and ends inside it, which counts as a catch"
-)
-
-
-@pytest.mark.parametrize(
-    "speed", [4.0, 6.0, pytest.param(9.0, marks=pytest.mark.xfail(strict=True, reason=_TUNNEL_BUG))]
-)
-def test_objects_do_not_pass_through_the_basket_wall(
+@pytest.mark.parametrize("speed", [4.0, 9.0])
+def test_the_basket_is_a_catch_volume_from_any_side(
     world, base_throw, with_category, place_object, speed
 ):
+    """Basket walls do not block thrown objects: entering through a side is a catch, caught at
+    the physics step it happens even at 9 m/s (1.8 cm per step)."""
     world.reset(with_category(base_throw, "candle"))
     z = drone_mod.DRONE_HALF[2] + 0.12  # basket mid-height
     vel = world.to_world([0.0, -speed, 0.0]) - world.to_world([0.0, 0.0, 0.0])
     place_object(world, world.to_world([0.0, 0.45, z]), vel)  # beside the basket, flying at it
-    for _ in range(8):
-        world.step(np.zeros(3))
-        rel = world.object_position() - world.drone_position()
-        assert not drone_mod.in_basket(rel), (
-            f"the candle got into the basket through its wall: {rel}"
-        )
+    events = [world.step(np.zeros(3)) for _ in range(8)]
+    assert any(ev.entered_basket for ev in events)
+    rel = world.object_position() - world.drone_position()
+    assert drone_mod.in_basket(rel)  # the world froze at the catch
+
+
+def test_basket_walls_still_collide_with_the_room(world, base_throw):
+    """The drone cannot push its basket through a wall: flying up at full throttle stops
+    below the ceiling by at least the basket's height."""
+    world.reset(base_throw)
+    ceiling = world.scene.layout.height - world.throw.drone_start[2]
+    for _ in range(40):
+        world.step(np.array([0.0, 0.0, 25.0]))
+    top = world.drone_position()[2] + drone_mod.DRONE_HALF[2] + drone_mod.BASKET_HEIGHT
+    assert top <= ceiling + 0.02

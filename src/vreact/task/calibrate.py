@@ -65,6 +65,7 @@ def run_throw(
             rel_object=p - world.drone_position(),
             speed=speeds[-1],
             angular_speed=world.object_angular_speed(),
+            entered_basket=ev.entered_basket,
         )
         t_move = (tracker.steps - (rules.N_PASSIVE_FRAMES - 1)) * dt
         if reason != rules.FLOOR:

@@ -49,13 +49,14 @@ class EpisodeTracker:
         rel_object: np.ndarray,
         speed: float,
         angular_speed: float,
+        entered_basket: bool = False,
     ) -> str | None:
         """Advance one control step; returns the termination reason, if the episode ended."""
         self.steps += 1
         self.collisions += int(new_hits)
         slow = speed < REST_SPEED and angular_speed < REST_ANGULAR_SPEED
         self.still_steps = self.still_steps + 1 if slow else 0
-        if in_basket(rel_object):
+        if entered_basket or in_basket(rel_object):
             self.reason = CAUGHT
         elif touched_floor:
             self.reason = FLOOR

@@ -23,6 +23,8 @@ class StepEvents:
     new_hits: int = 0  # distinct new contacts with anything but the floor and the basket
     touched_floor: bool = False
     touched_basket: bool = False
+    entered_basket: bool = False  # the object's centre was inside the basket's volume at
+    # some physics step (the step stops there: a catch freezes the world)
 
 
 class World(ABC):

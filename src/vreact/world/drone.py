@@ -22,6 +22,17 @@ CAMERA_FOVY = 60.0  # degrees
 MAX_ACCELERATION = 25.0  # m/s^2 per axis at mobility 1
 MAX_SPEED = 40.0  # m/s
 
+# Collision bits. Room and drone body: contype 1, conaffinity 1. Thrown objects: contype 2,
+# conaffinity 1|2 (they hit the room and the drone's body and basket floor). Basket walls:
+# contype 4, conaffinity 1 (they hit the room, so the drone cannot fly through furniture,
+# but not the object): the basket is a catch volume. The object is caught when its centre
+# enters the volume at any physics step, whichever side it comes from; walls that blocked
+# objects made side entries impossible and the perfect-forecast MPC caught ~15% instead of
+# ~60% (docs/calibration.md).
+ROOM_BIT = 1
+OBJECT_CONTYPE, OBJECT_CONAFFINITY = 2, 3
+BASKET_WALL_CONTYPE = 4
+
 BODY_NAME = "drone"
 BASKET_PREFIX = "basket"
 EGO_CAMERA = "ego"
@@ -79,6 +90,8 @@ def add_drone(spec: mujoco.MjSpec) -> mujoco.MjsBody:
             size=size,
             rgba=color,
             mass=DRONE_MASS * 0.04,
+            contype=BASKET_WALL_CONTYPE,
+            conaffinity=ROOM_BIT,
         )
     body.add_geom(
         name=f"{BASKET_PREFIX}_floor",

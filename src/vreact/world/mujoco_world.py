@@ -89,8 +89,8 @@ class MujocoWorld(World):
         sm, m, d = self.scene, self.model, self.data
         for h in sm.objects.values():
             active = h.name == name
-            m.geom_contype[h.geoms] = h.collide if active else 0
-            m.geom_conaffinity[h.geoms] = h.collide if active else 0
+            m.geom_contype[h.geoms] = h.contype if active else 0
+            m.geom_conaffinity[h.geoms] = h.conaffinity if active else 0
             m.geom_group[h.geoms] = h.group if active else HIDDEN_GROUP
             m.body_gravcomp[h.body] = 0.0 if active else 1.0
             d.qpos[h.qpos : h.qpos + 3] = h.park
@@ -145,9 +145,15 @@ class MujocoWorld(World):
         obj_geoms = self._handle.geoms
         lo, hi = obj_geoms[0], obj_geoms[-1]
         ev = StepEvents()
+        h = self._handle
+        rot_t = self._rot.T
         for _ in range(N_SUBSTEPS):
             d.qfrc_applied[dof] = force
             mujoco.mj_step(m, d)
+            rel = rot_t @ (d.qpos[h.qpos : h.qpos + 3] - self._origin) - d.qpos[sm.drone_qpos]
+            if drone_mod.in_basket(rel):
+                ev.entered_basket = True
+                break
             v = d.qvel[dof]
             speed = float(np.sqrt(v @ v))
             if speed > drone_mod.MAX_SPEED:

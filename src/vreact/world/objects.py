@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from vreact.world.drone import OBJECT_CONAFFINITY, OBJECT_CONTYPE
+
 # Contact time constant of every object contact (seconds). MuJoCo needs it to be at least
 # twice the physics timestep (0.002 s); 0.01 s let the basketball gain energy on contact
 # (speeds of 100s of m/s), 0.02 s is stable for every category (tested).
@@ -521,6 +523,8 @@ def add_object_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, category: Object
 
     def add(**kw):
         decorative = kw.get("contype", 1) == 0
+        if not decorative:
+            kw["contype"], kw["conaffinity"] = OBJECT_CONTYPE, OBJECT_CONAFFINITY
         kw.setdefault("priority", 1)
         kw.setdefault("friction", [category.friction, 0.005, 0.0001])
         kw.setdefault("solref", [CONTACT_TIMECONST, dampratio])

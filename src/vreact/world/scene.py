@@ -34,7 +34,8 @@ class ObjectHandle:
     name: str
     body: int
     geoms: np.ndarray  # geom ids
-    collide: np.ndarray  # original contype of each geom
+    contype: np.ndarray  # contype of each geom when the object is active
+    conaffinity: np.ndarray
     group: np.ndarray  # original render group of each geom
     qpos: int  # qpos address of the free joint
     dof: int  # dof address of the free joint
@@ -112,7 +113,8 @@ def compile_scene(layout: RoomLayout) -> SceneModel:
             name=name,
             body=b,
             geoms=geoms,
-            collide=model.geom_contype[geoms].copy(),
+            contype=model.geom_contype[geoms].copy(),
+            conaffinity=model.geom_conaffinity[geoms].copy(),
             group=model.geom_group[geoms].copy(),
             qpos=int(model.jnt_qposadr[j]),
             dof=int(dof),

@@ -1,0 +1,81 @@
+"""The agent interface every method of the paper implements."""
+
+from __future__ import annotations
+
+import dataclasses
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+COSTS = ("l1", "l2")
+SAMPLERS = ("uniform", "discrete")
+POSITION_MODELS = ("exact", "euler")
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """Planner and agent settings (validated at construction).
+
+    ``n_samples`` (N) action sequences of ``horizon`` (H) steps; ``cost`` over the H steps
+    (``l1`` or ``l2`` distance); ``height_offset`` (m): the target is the forecast object
+    position lowered by this much, so the basket (not the drone's centre) meets the object;
+    ``sampler``: ``uniform`` (continuous) or ``discrete`` (the release's 21 levels per axis);
+    ``position_model``: ``exact`` (constant acceleration over a step, as the env integrates)
+    or ``euler`` (the paper's d += v dt, v += a dt); ``seed`` for the sampler.
+    """
+
+    n_samples: int = 1000
+    horizon: int = 3
+    cost: str = "l1"
+    height_offset: float = 0.25  # m: just under the basket rim (0.27 m above the drone centre)
+    sampler: str = "uniform"
+    position_model: str = "exact"
+    seed: int = 0
+    device: str = "cpu"
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.n_samples, bool)
+            or not isinstance(self.n_samples, int)
+            or self.n_samples < 1
+        ):
+            raise ValueError(f"n_samples (N) must be an integer >= 1, got {self.n_samples!r}")
+        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
+            raise ValueError(f"horizon (H) must be an integer >= 1, got {self.horizon!r}")
+        if self.cost not in COSTS:
+            raise ValueError(f"unknown cost {self.cost!r}; allowed: {', '.join(COSTS)}")
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"unknown sampler {self.sampler!r}; allowed: {', '.join(SAMPLERS)}")
+        if self.position_model not in POSITION_MODELS:
+            raise ValueError(
+                f"unknown position_model {self.position_model!r}; "
+                f"allowed: {', '.join(POSITION_MODELS)}"
+            )
+        if not np.isfinite(self.height_offset):
+            raise ValueError(f"height_offset must be finite (m), got {self.height_offset!r}")
+
+    def replace(self, **kw) -> AgentConfig:
+        return dataclasses.replace(self, **kw)
+
+
+class Agent(ABC):
+    """``reset(obs, info)`` at the start of an episode (``info`` is the env's reset info:
+    an agent may use only what the method is allowed to know, e.g. the oracle reads the
+    throw), then ``act(obs) -> action`` once per step: a float32 array of 5 entries in
+    [-1, 1] (acceleration x3, camera pitch, yaw), as ``DroneCatchEnv`` takes it."""
+
+    name: str = "agent"
+
+    @abstractmethod
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None: ...
+
+    @abstractmethod
+    def act(self, obs: dict) -> np.ndarray: ...
+
+    def episode_stats(self) -> dict:
+        """Per-episode extras for the evaluation log (e.g. forecast errors); {} by default."""
+        return {}
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        pass

@@ -1,0 +1,74 @@
+"""Shared machinery of the forecasting agents: forecast -> MPC -> active camera.
+
+Subclasses implement :meth:`ForecastingAgent.forecast`, the object's positions at the next
+H steps; this class keeps the dead-reckoned drone state (or reads proprioception when the
+env gives it), plans with the MPC and points the camera at the forecast.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+
+import numpy as np
+
+from vreact.agents.base import Agent, AgentConfig
+from vreact.config import EnvConfig
+from vreact.plan.camera import active_camera_action
+from vreact.plan.dynamics import DeadReckoning, DroneModel
+from vreact.plan.mpc import MPC, Plan
+from vreact.plan.samplers import ActionSampler, make_sampler
+
+
+class ForecastingAgent(Agent):
+    def __init__(
+        self, agent_cfg: AgentConfig, env_cfg: EnvConfig, sampler: ActionSampler | None = None
+    ):
+        self.cfg, self.env_cfg = agent_cfg, env_cfg
+        self.model = DroneModel.for_mobility(env_cfg.mobility, agent_cfg.position_model)
+        self.sampler = sampler or make_sampler(
+            agent_cfg.sampler, self.model.max_acceleration, agent_cfg.seed, agent_cfg.device
+        )
+        self.mpc = MPC(
+            self.model,
+            self.sampler,
+            agent_cfg.n_samples,
+            agent_cfg.horizon,
+            agent_cfg.cost,
+            agent_cfg.height_offset,
+        )
+        self.dr = DeadReckoning(self.model)
+        self.step_index = 0
+        self.last_plan: Plan | None = None
+        self.last_forecast: np.ndarray | None = None
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        if seed is not None:
+            self.sampler.seed(seed)
+        self.dr.reset()
+        self.step_index = int(info.get("step", 0))
+        self.last_plan = None
+        self.last_forecast = None
+
+    def drone_state(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+        """(position, velocity): true with proprioception, dead-reckoned otherwise."""
+        if "proprio" in obs:
+            p = np.asarray(obs["proprio"], dtype=np.float64)
+            return p[0:3], p[3:6]
+        return self.dr.pos, self.dr.vel
+
+    @abstractmethod
+    def forecast(self, obs: dict) -> np.ndarray:
+        """The object's positions at the next ``horizon`` steps, ``(H, 3)`` (drone-start frame)."""
+
+    def act(self, obs: dict) -> np.ndarray:
+        pos, vel = self.drone_state(obs)
+        fc = np.asarray(self.forecast(obs), dtype=np.float64).reshape(-1, 3)
+        plan = self.mpc.plan(pos, vel, fc)
+        self.last_plan, self.last_forecast = plan, fc
+        acc = self.model.clip(plan.acceleration)
+        next_pos, _ = self.model.step(pos, vel, acc)
+        self.dr.update(acc)
+        self.step_index += 1
+        cam = active_camera_action(fc[0], next_pos)
+        action = np.concatenate([acc / self.model.max_acceleration, cam])
+        return np.clip(action, -1.0, 1.0).astype(np.float32)

@@ -1,0 +1,61 @@
+"""The MPC upper bound: a perfect forecast plus the uniform sampler.
+
+The perfect forecast is the object's true future: the same throw rolled out once, offline,
+in a private copy of the world with the drone out of the way (its geoms do not collide),
+recorded at every control step and cached per throw.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vreact.agents.base import AgentConfig
+from vreact.agents.mpc_agent import ForecastingAgent
+from vreact.config import EnvConfig
+from vreact.task.rules import MAX_STEPS
+from vreact.world.launcher import Throw
+from vreact.world.mujoco_world import MujocoWorld
+from vreact.world.scene import KIND_BASKET, KIND_DRONE
+
+
+def free_trajectory(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> np.ndarray:
+    """Object positions (drone-start frame) at control steps 0..steps with no drone in the
+    room, ``(steps + 1, 3)``."""
+    world.reset(throw)
+    m, sm = world.model, world.scene
+    drone_geoms = np.flatnonzero((sm.geom_kind == KIND_DRONE) | (sm.geom_kind == KIND_BASKET))
+    m.geom_contype[drone_geoms] = 0
+    m.geom_conaffinity[drone_geoms] = 0
+    traj = [world.object_position()]
+    for _ in range(steps):
+        world.step(np.zeros(3))
+        traj.append(world.object_position())
+    return np.array(traj)
+
+
+class OracleAgent(ForecastingAgent):
+    name = "oracle"
+
+    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig):
+        super().__init__(agent_cfg, env_cfg)
+        self._world = MujocoWorld(launch_tau=env_cfg.launch_tau)
+        self._cache: dict[Throw, np.ndarray] = {}
+        self.trajectory: np.ndarray | None = None
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        throw = Throw.from_dict(info["throw"])
+        if throw not in self._cache:
+            if len(self._cache) > 256:
+                self._cache.clear()
+            self._cache[throw] = free_trajectory(self._world, throw)
+        self.trajectory = self._cache[throw]
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        assert self.trajectory is not None, "call reset() first"
+        k = self.step_index
+        idx = np.clip(np.arange(k + 1, k + 1 + self.cfg.horizon), 0, len(self.trajectory) - 1)
+        return self.trajectory[idx]
+
+    def close(self) -> None:
+        self._world.close()

@@ -1,0 +1,76 @@
+"""Model-predictive control: sample N action sequences, roll them out, keep the cheapest.
+
+Cost of a sequence = sum over the H steps of the distance (L1 or L2) between the predicted
+drone position and the forecast object position lowered by ``height_offset`` (so the
+basket, on top of the drone, meets the object). The first action of the cheapest sequence
+is executed; the planner re-plans every step. Fully vectorized in torch (CPU or GPU).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from vreact.plan.dynamics import DroneModel
+from vreact.plan.samplers import ActionSampler, PlanContext
+
+
+@dataclass
+class Plan:
+    acceleration: np.ndarray  # (3,) m/s^2, the first action of the best sequence
+    sequence: np.ndarray  # (H, 3) the best sequence
+    positions: np.ndarray  # (H, 3) its predicted drone positions
+    cost: float
+
+
+class MPC:
+    def __init__(
+        self,
+        model: DroneModel,
+        sampler: ActionSampler,
+        n_samples: int,
+        horizon: int,
+        cost: str = "l1",
+        height_offset: float = 0.17,
+    ):
+        if n_samples < 1 or horizon < 1:
+            raise ValueError(f"need n_samples >= 1 and horizon >= 1, got {n_samples}, {horizon}")
+        if cost not in ("l1", "l2"):
+            raise ValueError(f"unknown cost {cost!r}; allowed: l1, l2")
+        self.model, self.sampler = model, sampler
+        self.n_samples, self.horizon, self.cost = int(n_samples), int(horizon), cost
+        self.height_offset = float(height_offset)
+        self.device = sampler.device
+
+    def plan(
+        self,
+        drone_position: np.ndarray,
+        drone_velocity: np.ndarray,
+        forecast: np.ndarray,
+        extras: dict | None = None,
+    ) -> Plan:
+        """``forecast``: the object's positions at the next H steps, ``(H, 3)`` (m)."""
+        f = np.asarray(forecast, dtype=np.float32).reshape(-1, 3)
+        if f.shape[0] < self.horizon:
+            f = np.concatenate([f, np.repeat(f[-1:], self.horizon - f.shape[0], axis=0)])
+        with torch.no_grad():
+            pos = torch.as_tensor(np.asarray(drone_position, dtype=np.float32), device=self.device)
+            vel = torch.as_tensor(np.asarray(drone_velocity, dtype=np.float32), device=self.device)
+            fc = torch.as_tensor(f[: self.horizon], device=self.device)
+            ctx = PlanContext(pos, vel, fc, extras or {})
+            actions = self.sampler.sample(self.n_samples, self.horizon, ctx)
+            traj = self.model.rollout(pos, vel, actions)
+            target = fc.clone()
+            target[:, 2] -= self.height_offset
+            diff = traj - target
+            if self.cost == "l1":
+                cost = diff.abs().sum(dim=(1, 2))
+            else:
+                cost = torch.linalg.vector_norm(diff, dim=2).sum(dim=1)
+            best = int(torch.argmin(cost))
+            seq = actions[best].cpu().numpy().astype(np.float64)
+            return Plan(
+                seq[0].copy(), seq, traj[best].cpu().numpy().astype(np.float64), float(cost[best])
+            )
