@@ -1,7 +1,7 @@
-"""``vreact demo``: throw a few objects in a test room at a drone that holds still, and write
-a video per throw (third-person and ego view side by side) plus one line per throw.
+"""``vreact demo``: the oracle (perfect forecast + MPC) on a handful of test throws.
 
-(The planner issue upgrades this to the oracle catching them.)
+Writes a video per throw (third-person and ego view side by side; object path in yellow,
+drone path in blue, the agent's forecast in red) and prints a success table.
 """
 
 from __future__ import annotations
@@ -11,47 +11,78 @@ from pathlib import Path
 
 import numpy as np
 
+from vreact.agents import AgentConfig, make_agent
+from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
 from vreact.report.video import side_by_side, write_video
+from vreact.task.throws import sample_throw
+
+OBJECT_RGBA = (1.0, 0.85, 0.1, 1.0)
+DRONE_RGBA = (0.2, 0.5, 1.0, 1.0)
+FORECAST_RGBA = (1.0, 0.15, 0.1, 1.0)
+
+
+def run_episode(env: DroneCatchEnv, agent, throw, seed: int, video: Path | None) -> dict:
+    obs, info = env.reset(seed=seed, options={"throw": throw})
+    agent.reset(obs, info, seed=seed)
+    obj_path, drone_path, frames = [info["object_position"]], [info["drone_position"]], []
+    done = False
+    while not done:
+        action = agent.act(obs)
+        obs, _, term, trunc, info = env.step(action)
+        done = term or trunc
+        obj_path.append(info["object_position"])
+        drone_path.append(info["drone_position"])
+        if video is not None:
+            markers = [(p, 0.015, OBJECT_RGBA) for p in obj_path[::2]]
+            markers += [(p, 0.02, DRONE_RGBA) for p in drone_path[::2]]
+            forecast = getattr(agent, "last_forecast", None)
+            if forecast is not None:
+                markers += [(p, 0.03, FORECAST_RGBA) for p in forecast]
+            third = env.world.render_third_person(*env.render_size, markers=markers)
+            frames.append(side_by_side(third, obs["frames"][-3:].transpose(1, 2, 0)))
+    d = np.linalg.norm(np.array(obj_path) - np.array(drone_path), axis=1)
+    rec = {
+        "scene": info["throw"]["scene"],
+        "category": info["category"],
+        "caught": info["caught"],
+        "reason": info["termination_reason"],
+        "steps": info["step"],
+        "difficulty": info["difficulty"],
+        "min_distance": float(d.min()),
+    }
+    if video is not None:
+        rec["video"] = str(write_video(video, frames))
+    return rec
 
 
 def main(cfg: dict) -> list[dict]:
     out = Path(cfg.get("out", "runs/demo"))
-    throws = int(cfg.get("throws", 4))
+    throws = int(cfg.get("throws", 6))
     seed = int(cfg.get("seed", 0))
-    image_size = int(cfg.get("image_size", 64))
+    agents = [a for a in str(cfg.get("agents", "oracle")).split(",") if a]
+    env_cfg = EnvConfig(split="test", image_size=int(cfg.get("image_size", 64)))
+    agent_cfg = AgentConfig(n_samples=int(cfg.get("n_samples", 1000)), seed=seed)
     out.mkdir(parents=True, exist_ok=True)
-    env = DroneCatchEnv(
-        split="test", image_size=image_size, render_mode="rgb_array", render_size=(384, 288)
-    )
-    lines = []
-    for i in range(throws):
-        obs, info = env.reset(seed=seed + i)
-        frames = [side_by_side(env.render(), obs["frames"][-3:].transpose(1, 2, 0))]
-        done = False
-        trail = [info["object_position"]]
-        while not done:
-            obs, r, term, trunc, info = env.step(np.zeros(5, dtype=np.float32))
-            trail.append(info["object_position"])
-            markers = [(p, 0.015, (1.0, 0.9, 0.1, 1.0)) for p in trail[::2]]
-            third = env.world.render_third_person(*env.render_size, markers=markers)
-            frames.append(side_by_side(third, obs["frames"][-3:].transpose(1, 2, 0)))
-            done = term or trunc
-        video = write_video(out / f"throw_{i:02d}_{info['category']}.mp4", frames)
-        line = {
-            "throw": i,
-            "scene": info["throw"]["scene"],
-            "category": info["category"],
-            "caught": info["caught"],
-            "reason": info["termination_reason"],
-            "steps": info["step"],
-            "collisions": info["collisions"],
-            "difficulty": info["difficulty"],
-            "video": str(video),
-        }
-        print(json.dumps(line))
-        lines.append(line)
+    env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=(384, 288))
+    records = []
+    for name in agents:
+        agent = make_agent(name, agent_cfg, env_cfg)
+        for i in range(throws):
+            throw = sample_throw(np.random.default_rng([seed, i]), "test")
+            path = out / f"{name}_{i:02d}_{throw.category}.mp4"
+            rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, path)}
+            print(json.dumps(rec))
+            records.append(rec)
+        agent.close()
     env.close()
-    (out / "throws.jsonl").write_text("".join(json.dumps(x) + "\n" for x in lines))
-    print(f"wrote {len(lines)} videos and {out / 'throws.jsonl'}")
-    return lines
+    (out / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    print()
+    print("| agent | caught | success |")
+    print("|---|---|---|")
+    for name in agents:
+        mine = [r for r in records if r["agent"] == name]
+        k = sum(r["caught"] for r in mine)
+        print(f"| {name} | {k}/{len(mine)} | {100 * k / len(mine):.0f}% |")
+    print(f"\nvideos and episodes.jsonl in {out}")
+    return records

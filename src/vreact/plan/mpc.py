@@ -44,6 +44,33 @@ class MPC:
         self.height_offset = float(height_offset)
         self.device = sampler.device
 
+    def _best(
+        self, pos: torch.Tensor, vel: torch.Tensor, forecast: torch.Tensor, actions: torch.Tensor
+    ) -> tuple[float, int]:
+        """Roll all N sequences out at once and return (cost, index) of the cheapest.
+
+        One pass over the H steps, each a handful of in-place vector operations over the
+        ``3 x N`` layout (no loop over samples, no re-sampling or concatenation)."""
+        dt, c = self.model.dt, self.model.c
+        n = actions.shape[2]
+        target = forecast.clone()
+        target[:, 2] -= self.height_offset
+        p = pos[:, None].expand(3, n).clone()  # position d_k
+        v = vel[:, None].expand(3, n).clone()  # velocity v_k
+        cost = torch.zeros(n, device=actions.device)
+        tmp = torch.empty_like(p)
+        for k in range(self.horizon):
+            a = actions[k]
+            p.add_(v, alpha=dt).add_(a, alpha=c * dt * dt)  # d_{k+1} = d_k + v_k dt + c a_k dt^2
+            v.add_(a, alpha=dt)  # v_{k+1} = v_k + a_k dt
+            torch.sub(p, target[k][:, None], out=tmp)
+            if self.cost == "l1":
+                cost.add_(tmp.abs_().sum(dim=0))
+            else:
+                cost.add_(torch.linalg.vector_norm(tmp, dim=0))
+        best = int(torch.argmin(cost))
+        return float(cost[best]), best
+
     def plan(
         self,
         drone_position: np.ndarray,
@@ -60,17 +87,8 @@ class MPC:
             vel = torch.as_tensor(np.asarray(drone_velocity, dtype=np.float32), device=self.device)
             fc = torch.as_tensor(f[: self.horizon], device=self.device)
             ctx = PlanContext(pos, vel, fc, extras or {})
-            actions = self.sampler.sample(self.n_samples, self.horizon, ctx)
-            traj = self.model.rollout(pos, vel, actions)
-            target = fc.clone()
-            target[:, 2] -= self.height_offset
-            diff = traj - target
-            if self.cost == "l1":
-                cost = diff.abs().sum(dim=(1, 2))
-            else:
-                cost = torch.linalg.vector_norm(diff, dim=2).sum(dim=1)
-            best = int(torch.argmin(cost))
-            seq = actions[best].cpu().numpy().astype(np.float64)
-            return Plan(
-                seq[0].copy(), seq, traj[best].cpu().numpy().astype(np.float64), float(cost[best])
-            )
+            actions = self.sampler.sample(self.n_samples, self.horizon, ctx)  # (H, 3, N)
+            cost, best = self._best(pos, vel, fc, actions)
+            seq = actions[:, :, best].cpu().numpy().astype(np.float64)  # (H, 3)
+            traj = self.model.rollout(pos, vel, actions[:, :, best][None])[0]  # (H, 3)
+            return Plan(seq[0].copy(), seq, traj.cpu().numpy().astype(np.float64), cost)

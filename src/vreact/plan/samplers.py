@@ -1,8 +1,10 @@
 """Action samplers: where the MPC's N candidate sequences come from.
 
-A sampler returns ``(N, H, 3)`` accelerations in m/s^2 inside the action box. The MPC only
-calls :meth:`ActionSampler.sample`, so a learned sampler (a policy conditioned on the
-forecast and the drone state, given in ``context``) plugs in without touching the MPC.
+A sampler returns accelerations in m/s^2 inside the action box, laid out component-major,
+``(H, 3, N)``: step, axis, sample (contiguous along the N samples, which makes the MPC's
+rollout a few large vector operations). The MPC only calls :meth:`ActionSampler.sample`,
+so a learned sampler (a policy conditioned on the forecast and the drone state, given in
+``context``) plugs in without touching the MPC.
 """
 
 from __future__ import annotations
@@ -36,7 +38,8 @@ class ActionSampler(ABC):
         self.generator.manual_seed(int(seed) % (2**63))
 
     @abstractmethod
-    def sample(self, n: int, horizon: int, context: PlanContext) -> torch.Tensor: ...
+    def sample(self, n: int, horizon: int, context: PlanContext) -> torch.Tensor:
+        """``(horizon, 3, n)`` accelerations (m/s^2)."""
 
 
 class UniformSampler(ActionSampler):
@@ -47,8 +50,8 @@ class UniformSampler(ActionSampler):
         self._buf: torch.Tensor | None = None
 
     def sample(self, n: int, horizon: int, context: PlanContext) -> torch.Tensor:
-        if self._buf is None or self._buf.shape != (n, horizon, 3):
-            self._buf = torch.empty((n, horizon, 3), device=self.device)
+        if self._buf is None or self._buf.shape != (horizon, 3, n):
+            self._buf = torch.empty((horizon, 3, n), device=self.device)
         self._buf.uniform_(-self.max_acceleration, self.max_acceleration, generator=self.generator)
         return self._buf
 
