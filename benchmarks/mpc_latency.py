@@ -61,17 +61,33 @@ def main() -> None:
         mpc = MPC(model, UniformSampler(model.max_acceleration, seed=0), n, a.horizon)
         gen = torch.Generator().manual_seed(0)
         fast = timeit(lambda mpc=mpc: mpc.plan(pos, vel, forecast), a.repeats)
-        slow = timeit(lambda n=n, gen=gen: naive_plan(model, n, a.horizon, pos, vel, forecast, 0.25, gen),
-                      a.repeats)
-        rows.append({"n_samples": n, "vectorized_ms": fast, "per_step_loop_ms": slow, "ratio": slow / fast})
+        slow = timeit(
+            lambda n=n, gen=gen: naive_plan(model, n, a.horizon, pos, vel, forecast, 0.25, gen),
+            a.repeats,
+        )
+        rows.append(
+            {"n_samples": n, "vectorized_ms": fast, "per_step_loop_ms": slow, "ratio": slow / fast}
+        )
     print(f"torch threads: {torch.get_num_threads()}")
     print(f"{'N':>8}{'vectorized ms':>15}{'loop ms':>10}{'ratio':>8}")
     for r in rows:
-        print(f"{r['n_samples']:>8}{r['vectorized_ms']:>15.3f}{r['per_step_loop_ms']:>10.3f}{r['ratio']:>8.2f}")
+        print(
+            f"{r['n_samples']:>8}{r['vectorized_ms']:>15.3f}{r['per_step_loop_ms']:>10.3f}{r['ratio']:>8.2f}"
+        )
     top = rows[-1]
-    print(json.dumps({"benchmark": "mpc_latency", "horizon": a.horizon, "torch_threads": torch.get_num_threads(),
-                      "results": rows, "n100000_ms": top["vectorized_ms"], "target_ms": 5.0,
-                      "meets_target": top["vectorized_ms"] < 5.0}))
+    print(
+        json.dumps(
+            {
+                "benchmark": "mpc_latency",
+                "horizon": a.horizon,
+                "torch_threads": torch.get_num_threads(),
+                "results": rows,
+                "n100000_ms": top["vectorized_ms"],
+                "target_ms": 5.0,
+                "meets_target": top["vectorized_ms"] < 5.0,
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

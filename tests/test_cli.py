@@ -26,14 +26,17 @@ def test_calibrate_shares_sum_to_one_and_are_reproducible(tmp_path):
     assert saved["throws"] == 4 and saved["split"] == "val"
 
 
-def test_demo_writes_videos_and_lines(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path), "--throws", "1", "--image-size", "32"]) == 0
-    lines = (tmp_path / "throws.jsonl").read_text().splitlines()
-    assert len(lines) == 1
-    rec = json.loads(lines[0])
-    assert rec["reason"] in {"floor", "rest", "timeout", "caught"}
-    video = tmp_path / rec["video"].split("/")[-1]
-    assert video.exists() and video.stat().st_size > 1000
+def test_demo_writes_videos_lines_and_a_table(tmp_path, capsys):
+    args = ["demo", "--out", str(tmp_path), "--throws", "2", "--image-size", "32"]
+    assert main([*args, "--agents", "oracle,still", "--n-samples", "100"]) == 0
+    recs = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    assert [r["agent"] for r in recs] == ["oracle", "oracle", "still", "still"]
+    for rec in recs:
+        assert rec["reason"] in {"floor", "rest", "timeout", "caught"}
+        video = tmp_path / rec["video"].split("/")[-1]
+        assert video.exists() and video.stat().st_size > 1000
+    out = capsys.readouterr().out
+    assert "| oracle |" in out and "| still | 0/2 | 0% |" in out
 
 
 def test_bad_split_is_a_clear_error(capsys):
