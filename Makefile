@@ -48,6 +48,7 @@ format: install
 
 bench: install
 	$(PY) benchmarks/env_throughput.py
+	$(PY) benchmarks/mpc_latency.py
 
 calibrate: install
 	$(VENV)/bin/vreact calibrate --split test --throws 1000 --out runs/calibration
