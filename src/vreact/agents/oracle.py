@@ -26,6 +26,7 @@ def free_trajectory(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) ->
     drone_geoms = np.flatnonzero((sm.geom_kind == KIND_DRONE) | (sm.geom_kind == KIND_BASKET))
     m.geom_contype[drone_geoms] = 0
     m.geom_conaffinity[drone_geoms] = 0
+    world.displace_drone(np.array([0.0, 0.0, -50.0]))  # and far below: no catch volume either
     traj = [world.object_position()]
     for _ in range(steps):
         world.step(np.zeros(3))

@@ -68,7 +68,7 @@ class DiscreteSampler(ActionSampler):
 
     def sample(self, n: int, horizon: int, context: PlanContext) -> torch.Tensor:
         idx = torch.randint(
-            0, N_LEVELS, (n, horizon, 3), generator=self.generator, device=self.device
+            0, N_LEVELS, (horizon, 3, n), generator=self.generator, device=self.device
         )
         return self.levels[idx]
 

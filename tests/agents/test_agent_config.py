@@ -1,0 +1,78 @@
+"""AgentConfig validation and the make_agent factory."""
+
+from __future__ import annotations
+
+import pytest
+
+from vreact.agents import AGENT_NAMES, Agent, AgentConfig, make_agent
+from vreact.config import EnvConfig
+
+
+def test_defaults_are_the_papers():
+    cfg = AgentConfig()
+    assert (cfg.n_samples, cfg.horizon, cfg.cost) == (1000, 3, "l1")
+    assert (cfg.sampler, cfg.position_model) == ("uniform", "exact")
+
+
+@pytest.mark.parametrize(
+    "kw, needles",
+    [
+        ({"n_samples": 0}, ["n_samples", "0"]),
+        ({"n_samples": -5}, ["n_samples", "-5"]),
+        ({"n_samples": 2.5}, ["n_samples", "2.5"]),
+        ({"n_samples": True}, ["n_samples", "True"]),
+        ({"horizon": 0}, ["horizon", "0"]),
+        ({"horizon": -1}, ["horizon", "-1"]),
+        ({"horizon": "3"}, ["horizon", "'3'"]),
+        ({"cost": "l3"}, ["'l3'", "l1", "l2"]),
+        ({"sampler": "gaussian"}, ["'gaussian'", "uniform", "discrete"]),
+        ({"position_model": "rk4"}, ["'rk4'", "exact", "euler"]),
+        ({"height_offset": float("nan")}, ["height_offset", "nan"]),
+        ({"height_offset": float("inf")}, ["height_offset", "inf"]),
+    ],
+)
+def test_invalid_values_raise_naming_the_value(kw, needles):
+    with pytest.raises(ValueError) as e:
+        AgentConfig(**kw)
+    for needle in needles:
+        assert needle in str(e.value)
+
+
+def test_replace_validates():
+    cfg = AgentConfig().replace(n_samples=10, horizon=5)
+    assert (cfg.n_samples, cfg.horizon) == (10, 5)
+    with pytest.raises(ValueError, match="horizon"):
+        cfg.replace(horizon=0)
+
+
+def test_make_agent_unknown_name_lists_the_allowed():
+    with pytest.raises(ValueError) as e:
+        make_agent("telepathic")
+    msg = str(e.value)
+    assert "telepathic" in msg
+    for name in AGENT_NAMES:
+        assert name in msg
+
+
+@pytest.mark.parametrize("name", AGENT_NAMES)
+def test_make_agent_builds_each_named_agent(name):
+    agent = make_agent(name)
+    try:
+        assert isinstance(agent, Agent)
+        assert agent.name == name
+        assert agent.episode_stats() == {}
+    finally:
+        agent.close()
+
+
+def test_make_agent_passes_the_configs_to_the_oracle():
+    cfg = AgentConfig(n_samples=77, horizon=5, cost="l2", height_offset=0.1, seed=4)
+    agent = make_agent("oracle", cfg, EnvConfig(mobility=0.5, image_size=16))
+    try:
+        assert agent.cfg is cfg
+        assert (agent.mpc.n_samples, agent.mpc.horizon, agent.mpc.cost) == (77, 5, "l2")
+        assert agent.mpc.height_offset == pytest.approx(0.1)
+        assert agent.model.max_acceleration == pytest.approx(12.5)
+        assert agent.sampler.max_acceleration == pytest.approx(12.5)
+    finally:
+        agent.close()
