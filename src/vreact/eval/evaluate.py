@@ -213,6 +213,11 @@ def _init_worker(spec: tuple, parent_pid: int) -> None:
     pool cannot notice."""
     global _SPEC
     _SPEC = spec
+    # one torch thread per worker: W workers x N threads oversubscribe the cores, and
+    # torch's spinning threads then slow everything down by 10-100x
+    import torch
+
+    torch.set_num_threads(1)
     threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
     with contextlib.suppress(Exception):
         _worker_runner(spec)
