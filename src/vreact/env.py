@@ -22,6 +22,12 @@ GRAVITY = 9.81  # m/s^2
 PROPRIO_SIZE = 11  # position (3), velocity (3), acceleration (3), camera pitch, yaw
 
 
+def initial_camera_angles() -> tuple[float, float]:
+    """(pitch, yaw) in rad of the ego camera at reset: it looks at the launcher (2 m ahead,
+    0.3 m higher), which the agent knows, as it knows where it starts."""
+    return look_at_angles(np.array([2.0, 0.0, 0.3]))
+
+
 class DroneCatchEnv(gym.Env):
     """Catch a thrown object with a basket-carrying drone, from its ego camera.
 
@@ -68,7 +74,10 @@ class DroneCatchEnv(gym.Env):
     the paper preset), ``camera_mode`` (agent/fixed/oracle), ``mobility`` in (0, 1],
     ``movement_noise`` (m, std per step), ``proprioception``, ``categories`` (names, or
     "seen"/"unseen"), ``throw`` (a :class:`~vreact.world.launcher.Throw` or dict used for
-    every reset; ``reset(options={"throw": ...})`` overrides it once), ``render_mode``
+    every reset; ``reset(options={"throw": ...})`` overrides it once), ``throw_table`` (where
+    ``reset(options={"throw_id": N})`` looks throw ``N`` up: None for the canonical table of
+    :mod:`vreact.data.table`, a parquet path or a ``ThrowTable``; an unknown id raises
+    ``ValueError``), ``render_mode``
     (``rgb_array``: third-person view), ``render_size`` (width, height of that view),
     ``launch_tau`` (s, the launcher's force-to-velocity model), ``world`` (a backend).
 
@@ -94,6 +103,7 @@ class DroneCatchEnv(gym.Env):
         launch_tau: float = 0.03,
         world: World | None = None,
         config: EnvConfig | None = None,
+        throw_table: Any = None,
     ):
         super().__init__()
         self.config = config or EnvConfig(
@@ -111,6 +121,8 @@ class DroneCatchEnv(gym.Env):
         self.render_mode = render_mode
         self.render_size = tuple(int(v) for v in render_size)
         self._fixed_throw = _as_throw(throw) if throw is not None else None
+        self._throw_table_arg = throw_table
+        self._throw_table = None  # loaded on the first reset that names a throw id
         if world is None:
             from vreact.world.mujoco_world import MujocoWorld
 
@@ -130,7 +142,11 @@ class DroneCatchEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
-        if options.get("throw") is not None:
+        if options.get("throw_id") is not None:
+            if options.get("throw") is not None:
+                raise ValueError("reset options name both a throw and a throw_id; give one")
+            throw = self._table_throw(options["throw_id"])
+        elif options.get("throw") is not None:
             throw = _as_throw(options["throw"])
         elif self._fixed_throw is not None:
             throw = self._fixed_throw
@@ -146,7 +162,7 @@ class DroneCatchEnv(gym.Env):
         self._prev_drone_vel = np.zeros(3)
         self._drone_acc = np.zeros(3)
         # the camera starts on the launcher (the agent knows where it is)
-        self._pitch, self._yaw = look_at_angles(np.array([2.0, 0.0, 0.3]))
+        self._pitch, self._yaw = initial_camera_angles()
         self._update_camera(None)
         self._frames = [self._render_frame()]
         self._last_terms = {"success": 0.0, "distance": 0.0}
@@ -193,6 +209,13 @@ class DroneCatchEnv(gym.Env):
         self.world.close()
 
     # ------------------------------------------------------------------ internals
+    def _table_throw(self, throw_id) -> Throw:
+        if self._throw_table is None:
+            from vreact.data.table import load_throw_table
+
+            self._throw_table = load_throw_table(self._throw_table_arg)
+        return self._throw_table.throw(throw_id)
+
     def _advance(self, accel: np.ndarray) -> None:
         ev = self.world.step(accel)
         if self.config.movement_noise > 0:

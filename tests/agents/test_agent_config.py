@@ -55,8 +55,19 @@ def test_make_agent_unknown_name_lists_the_allowed():
 
 
 @pytest.mark.parametrize("name", AGENT_NAMES)
-def test_make_agent_builds_each_named_agent(name):
-    agent = make_agent(name)
+def test_make_agent_builds_each_named_agent(name, tmp_path):
+    from vreact.agents import LEARNED
+    from vreact.forecast.checkpoint import save_forecaster
+    from vreact.forecast.model import Forecaster, ForecasterConfig
+
+    cfg = AgentConfig()
+    if name in LEARNED:  # a freshly initialised forecaster of the right kind
+        heads = (
+            ("position",) if LEARNED[name] == "cpp" else ("position", "velocity", "acceleration")
+        )
+        save_forecaster(Forecaster(ForecasterConfig(image_size=64, heads=heads)), tmp_path)
+        cfg = AgentConfig(forecaster=str(tmp_path))
+    agent = make_agent(name, cfg)
     try:
         assert isinstance(agent, Agent)
         assert agent.name == name
@@ -76,3 +87,19 @@ def test_make_agent_passes_the_configs_to_the_oracle():
         assert agent.sampler.max_acceleration == pytest.approx(12.5)
     finally:
         agent.close()
+
+
+@pytest.mark.parametrize("name", ["ours-uniform", "cpp"])
+def test_learned_agents_refuse_missing_or_mismatched_forecasters(name, tmp_path):
+    from vreact.forecast.checkpoint import save_forecaster
+    from vreact.forecast.model import Forecaster, ForecasterConfig
+
+    with pytest.raises(FileNotFoundError, match="vreact train forecaster"):
+        make_agent(name, AgentConfig(forecaster=str(tmp_path / "nothing")))
+    wrong = ("position", "velocity", "acceleration") if name == "cpp" else ("position",)
+    save_forecaster(Forecaster(ForecasterConfig(image_size=64, heads=wrong)), tmp_path)
+    with pytest.raises(ValueError, match="heads"):
+        make_agent(name, AgentConfig(forecaster=str(tmp_path)))
+    (tmp_path / "forecaster.safetensors").write_bytes(b"not a checkpoint")
+    with pytest.raises(ValueError, match="corrupt"):
+        make_agent(name, AgentConfig(forecaster=str(tmp_path)))

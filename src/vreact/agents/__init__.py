@@ -2,10 +2,24 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from vreact.agents.base import Agent, AgentConfig
 from vreact.config import EnvConfig
 
-AGENT_NAMES: tuple[str, ...] = ("oracle", "still", "random")
+AGENT_NAMES: tuple[str, ...] = (
+    "oracle",
+    "still",
+    "random",
+    "ours-uniform",
+    "cpp",
+    "cpp-kf",
+    "me-uniform",
+)
+LEARNED = {"ours-uniform": "forecaster", "me-uniform": "forecaster", "cpp": "cpp", "cpp-kf": "cpp"}
+# shipped cpu-preset checkpoints (checkpoints/README.md says how they were made)
+CHECKPOINTS = Path(__file__).resolve().parents[3] / "checkpoints"
+DEFAULT_RUNS = {"forecaster": CHECKPOINTS / "forecaster_cpu", "cpp": CHECKPOINTS / "cpp_cpu"}
 
 
 def make_agent(
@@ -26,6 +40,27 @@ def make_agent(
         from vreact.agents.oracle import OracleAgent
 
         return OracleAgent(agent_cfg, env_cfg)
+    if name in LEARNED:
+        from vreact.agents import learned
+        from vreact.forecast.checkpoint import load_forecaster
+
+        run = Path(agent_cfg.forecaster) if agent_cfg.forecaster else DEFAULT_RUNS[LEARNED[name]]
+        net = load_forecaster(run, device="cpu")
+        wants_cpp = LEARNED[name] == "cpp"
+        if wants_cpp != (net.cfg.heads == ("position",)):
+            kind = (
+                "a current-position predictor (heads: position)"
+                if wants_cpp
+                else "a full forecaster"
+            )
+            raise ValueError(f"agent {name} needs {kind}, but {run} has heads {net.cfg.heads}")
+        cls = {
+            "ours-uniform": learned.OursUniformAgent,
+            "me-uniform": learned.MEUniformAgent,
+            "cpp": learned.CPPAgent,
+            "cpp-kf": learned.CPPKalmanAgent,
+        }[name]
+        return cls(agent_cfg, env_cfg, net)
     raise ValueError(f"unknown agent {name!r}; allowed: {', '.join(AGENT_NAMES)}")
 
 

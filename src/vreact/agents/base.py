@@ -33,6 +33,7 @@ class AgentConfig:
     position_model: str = "exact"
     seed: int = 0
     device: str = "cpu"
+    forecaster: str | None = None  # run directory of a trained forecaster (learned agents)
 
     def __post_init__(self) -> None:
         if (
@@ -72,6 +73,10 @@ class Agent(ABC):
 
     @abstractmethod
     def act(self, obs: dict) -> np.ndarray: ...
+
+    def observe(self, info: dict) -> None:  # noqa: B027 - optional hook
+        """Called by the evaluation harness after every step with the env's info, for
+        logging only (e.g. forecast errors against the truth); never used to act."""
 
     def episode_stats(self) -> dict:
         """Per-episode extras for the evaluation log (e.g. forecast errors); {} by default."""

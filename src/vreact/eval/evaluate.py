@@ -154,6 +154,7 @@ class EpisodeRunner:
         total_reward = 0.0
         for _ in range(10 * MAX_STEPS):  # the env truncates after MAX_STEPS; this is a guard
             obs, reward, terminated, truncated, info = env.step(agent.act(obs))
+            agent.observe(info)
             total_reward += float(reward)
             min_distance = min(min_distance, _distance(info))
             if terminated or truncated:

@@ -1,0 +1,162 @@
+"""The forecaster-based agents of the paper, all planning with the same MPC.
+
+- ``ours-uniform``: forecaster (o_t, v_t, a_t) + NME rollout + uniform sampler.
+- ``cpp``: current position predictor (a forecaster trained with the position head only);
+  the MPC plans to that position at every step of the horizon.
+- ``cpp-kf``: CPP followed by a constant-velocity Kalman filter (filterpy) over its position
+  estimates; the filter's state is rolled out H steps.
+- ``me-uniform``: the motion-equation ablation: the object state is estimated once, at the
+  first action, and rolled out with the motion equation with no further visual update.
+
+The forecaster's state input is the dead-reckoned drone position, velocity, acceleration
+and the camera pitch and yaw of the current frame (rad), as in the paper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from vreact.agents.base import AgentConfig
+from vreact.agents.mpc_agent import ForecastingAgent
+from vreact.config import EnvConfig
+from vreact.env import PITCH_SCALE, YAW_SCALE, initial_camera_angles
+from vreact.forecast.model import Forecaster
+from vreact.forecast.nme import nme_rollout
+
+# Constant-velocity Kalman filter of the cpp-kf baseline (REFERENCE.md): measurement
+# variance 3e-2 m^2; the process noise comes from the spread of per-step displacements in
+# the training trajectories (see :func:`kf_process_std`).
+KF_MEASUREMENT_VAR = 3e-2
+KF_DEFAULT_PROCESS_STD = 0.05  # m per step, used when the run does not record one
+
+
+class LearnedForecastAgent(ForecastingAgent):
+    """A ForecastingAgent whose forecast comes from a trained forecaster."""
+
+    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig, forecaster: Forecaster):
+        super().__init__(agent_cfg, env_cfg)
+        self.net = forecaster
+        if forecaster.cfg.image_size != env_cfg.image_size:
+            raise ValueError(
+                f"the forecaster was trained on {forecaster.cfg.image_size} px frames but the "
+                f"env renders {env_cfg.image_size} px; pass --image-size "
+                f"{forecaster.cfg.image_size} or use a matching forecaster"
+            )
+        self._errors: list[float] = []
+        self._cam = initial_camera_angles()
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        self._cam = initial_camera_angles() if self.env_cfg.camera_mode == "agent" else (0.0, 0.0)
+        self._errors = []
+        self._truth = np.asarray(info["object_position"])  # for logging errors only
+
+    def state_vector(self, obs: dict) -> np.ndarray:
+        pos, vel = self.drone_state(obs)
+        return np.concatenate([pos, vel, self.dr.acc, self._cam]).astype(np.float32)
+
+    def estimate(self, obs: dict) -> dict[str, np.ndarray]:
+        frames = torch.as_tensor(obs["frames"])[None]
+        state = torch.as_tensor(self.state_vector(obs))[None]
+        with torch.no_grad():
+            out = self.net(frames, state)
+        return {k: v[0].numpy().astype(np.float64) for k, v in out.items() if k != "features"}
+
+    def act(self, obs: dict) -> np.ndarray:
+        action = super().act(obs)
+        if self.env_cfg.camera_mode == "agent":
+            self._cam = (float(action[3]) * PITCH_SCALE, float(action[4]) * YAW_SCALE)
+        return action
+
+    def observe(self, info: dict) -> None:
+        """Logging only: the true object position of the frame the next estimate sees."""
+        self._truth = np.asarray(info["object_position"])
+
+    def _log(self, position: np.ndarray) -> None:
+        self._errors.append(float(np.linalg.norm(position - self._truth)))
+
+    def episode_stats(self) -> dict:
+        return {"forecast_position_l2": float(np.mean(self._errors))} if self._errors else {}
+
+
+def _rollout(state: dict[str, np.ndarray], horizon: int) -> np.ndarray:
+    t = {
+        k: torch.as_tensor(state.get(k, np.zeros(3)))[None]
+        for k in ("position", "velocity", "acceleration")
+    }
+    return nme_rollout(t["position"], t["velocity"], t["acceleration"], horizon)[0].numpy()
+
+
+class OursUniformAgent(LearnedForecastAgent):
+    name = "ours-uniform"
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        est = self.estimate(obs)
+        self._log(est["position"])
+        return _rollout(est, self.cfg.horizon)
+
+
+class CPPAgent(LearnedForecastAgent):
+    name = "cpp"
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        est = self.estimate(obs)
+        self._log(est["position"])
+        return np.repeat(est["position"][None], self.cfg.horizon, axis=0)
+
+
+class CPPKalmanAgent(LearnedForecastAgent):
+    name = "cpp-kf"
+
+    def __init__(self, agent_cfg, env_cfg, forecaster, process_std: float = KF_DEFAULT_PROCESS_STD):
+        super().__init__(agent_cfg, env_cfg, forecaster)
+        self.process_std = float(process_std)
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        self.kf = None
+
+    def _make_filter(self, z: np.ndarray):
+        from filterpy.common import Q_discrete_white_noise
+        from filterpy.kalman import KalmanFilter
+
+        dt = self.model.dt
+        kf = KalmanFilter(dim_x=6, dim_z=3)
+        kf.F = np.eye(6)
+        kf.F[:3, 3:] = dt * np.eye(3)
+        kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
+        kf.R = KF_MEASUREMENT_VAR * np.eye(3)
+        q = Q_discrete_white_noise(dim=2, dt=dt, var=(self.process_std / dt) ** 2)
+        kf.Q = np.kron(q, np.eye(3))[[0, 2, 4, 1, 3, 5]][:, [0, 2, 4, 1, 3, 5]]
+        kf.x = np.concatenate([z, np.zeros(3)])
+        kf.P = np.diag([KF_MEASUREMENT_VAR] * 3 + [9.0] * 3)
+        return kf
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        z = self.estimate(obs)["position"]
+        if self.kf is None:
+            self.kf = self._make_filter(z)
+        else:
+            self.kf.predict()
+            self.kf.update(z)
+        self._log(self.kf.x[:3])
+        pos, vel = self.kf.x[:3], self.kf.x[3:]
+        return _rollout({"position": pos, "velocity": vel}, self.cfg.horizon)
+
+
+class MEUniformAgent(LearnedForecastAgent):
+    name = "me-uniform"
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        self._initial: dict | None = None
+        self._t0 = 0
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        if self._initial is None:
+            self._initial, self._t0 = self.estimate(obs), self.step_index
+        k = self.step_index - self._t0
+        future = _rollout(self._initial, k + self.cfg.horizon)
+        self._log(future[k - 1] if k > 0 else self._initial["position"])
+        return future[k : k + self.cfg.horizon]
