@@ -60,6 +60,17 @@ def make_agent(
             "cpp": learned.CPPAgent,
             "cpp-kf": learned.CPPKalmanAgent,
         }[name]
+        if name == "cpp-kf" and (run / learned.KF_STATS).is_file():
+            import json
+
+            stats = json.loads((run / learned.KF_STATS).read_text())
+            return cls(
+                agent_cfg,
+                env_cfg,
+                net,
+                process_std=float(stats["process_std"]),
+                mean_displacement=stats["mean_displacement"],
+            )
         return cls(agent_cfg, env_cfg, net)
     raise ValueError(f"unknown agent {name!r}; allowed: {', '.join(AGENT_NAMES)}")
 

@@ -31,6 +31,31 @@ KF_MEASUREMENT_VAR = 3e-2
 KF_DEFAULT_PROCESS_STD = 0.05  # m per step, used when the run does not record one
 
 
+KF_STATS = "kf.json"  # in the CPP run directory
+
+
+def kf_statistics(data_dir: str, max_episodes: int = 2000) -> dict:
+    """The cpp-kf filter's parameters from training recordings (REFERENCE.md): the average
+    per-step displacement of the object (m) and the std of the displacements (m per step),
+    which sets the process noise."""
+    from vreact.data import shards
+
+    steps = []
+    for path in shards.shard_paths(data_dir):
+        with shards.open_shard(path, "r") as f:
+            for name in list(f["data"])[:max_episodes]:
+                pos = f["data"][name]["obs/object_pos"][()]
+                steps.append(np.diff(pos, axis=0))
+    d = np.concatenate(steps)
+    return {
+        "mean_displacement": d.mean(axis=0).tolist(),
+        "process_std": float(d.std(axis=0).mean()),
+        "measurement_var": KF_MEASUREMENT_VAR,
+        "steps": int(len(d)),
+        "data": str(data_dir),
+    }
+
+
 class LearnedForecastAgent(ForecastingAgent):
     """A ForecastingAgent whose forecast comes from a trained forecaster."""
 
@@ -109,9 +134,18 @@ class CPPAgent(LearnedForecastAgent):
 class CPPKalmanAgent(LearnedForecastAgent):
     name = "cpp-kf"
 
-    def __init__(self, agent_cfg, env_cfg, forecaster, process_std: float = KF_DEFAULT_PROCESS_STD):
+    def __init__(
+        self,
+        agent_cfg,
+        env_cfg,
+        forecaster,
+        process_std: float = KF_DEFAULT_PROCESS_STD,
+        mean_displacement=(0.0, 0.0, 0.0),
+    ):
         super().__init__(agent_cfg, env_cfg, forecaster)
         self.process_std = float(process_std)
+        # the filter starts at the average training velocity (mean per-step displacement / dt)
+        self.initial_velocity = np.asarray(mean_displacement, dtype=np.float64) / self.model.dt
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         super().reset(obs, info, seed)
@@ -127,9 +161,11 @@ class CPPKalmanAgent(LearnedForecastAgent):
         kf.F[:3, 3:] = dt * np.eye(3)
         kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
         kf.R = KF_MEASUREMENT_VAR * np.eye(3)
-        q = Q_discrete_white_noise(dim=2, dt=dt, var=(self.process_std / dt) ** 2)
-        kf.Q = np.kron(q, np.eye(3))[[0, 2, 4, 1, 3, 5]][:, [0, 2, 4, 1, 3, 5]]
-        kf.x = np.concatenate([z, np.zeros(3)])
+        # white-noise acceleration model, scaled so the position noise per step has the
+        # std of the training displacements (the release's process variance)
+        q = Q_discrete_white_noise(dim=2, dt=dt, var=4 * self.process_std**2 / dt**4)
+        kf.Q = np.kron(q, np.eye(3))  # state [x, y, z, vx, vy, vz]
+        kf.x = np.concatenate([z, self.initial_velocity])
         kf.P = np.diag([KF_MEASUREMENT_VAR] * 3 + [9.0] * 3)
         return kf
 

@@ -1,0 +1,101 @@
+"""``vreact evaluate-forecaster``: L2 errors of the estimated object position, velocity and
+acceleration on recorded val/test episodes (the paper's appendix table), and a plot of
+forecast vs true trajectories for a few throws (the paper's forecast figure)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+from tqdm import tqdm
+
+from vreact.forecast.checkpoint import load_forecaster
+
+HEADS = {"position": "object_pos", "velocity": "object_vel", "acceleration": "object_acc"}
+
+
+@torch.no_grad()
+def forecast_errors(
+    run: str | Path,
+    data: str | Path,
+    max_samples: int | None = None,
+    batch_size: int = 128,
+    progress: bool = True,
+) -> dict:
+    """Mean L2 error of each head over the windows of ``data``."""
+    from vreact.data.dataset import ThrowWindows
+
+    net = load_forecaster(run)
+    ds = ThrowWindows(data)
+    n = len(ds) if max_samples is None else min(len(ds), int(max_samples))
+    idx = np.linspace(0, len(ds) - 1, n).astype(int).tolist()
+    loader = DataLoader(torch.utils.data.Subset(ds, idx), batch_size=batch_size)
+    sums = {h: 0.0 for h in net.cfg.heads}
+    for batch in tqdm(loader, disable=not progress, desc="forecast errors", unit="batch"):
+        out = net(batch["frames"], batch["drone_state"].float())
+        for h in net.cfg.heads:
+            sums[h] += float(
+                torch.linalg.vector_norm(out[h] - batch[HEADS[h]].float(), dim=1).sum()
+            )
+    return {"samples": n, **{f"l2_{h}": v / n for h, v in sums.items()}}
+
+
+@torch.no_grad()
+def plot_forecasts(
+    run: str | Path, data: str | Path, out_png: str | Path, episodes: int = 4, horizon: int = 10
+) -> Path:
+    """3D plot: true object trajectory and, every 5 steps, the H-step NME forecast."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vreact.data.dataset import ThrowWindows
+
+    net = load_forecaster(run)
+    ds = ThrowWindows(data, horizon=horizon)
+    rows = np.asarray(ds._row)
+    fig = plt.figure(figsize=(4 * episodes, 4))
+    for j, r in enumerate(np.unique(rows)[:episodes]):
+        ax = fig.add_subplot(1, episodes, j + 1, projection="3d")
+        samples = np.flatnonzero(rows == r)
+        truth = np.stack([ds[int(i)]["object_pos"].numpy() for i in samples])
+        ax.plot(truth[:, 0], truth[:, 1], truth[:, 2], "k-", label="true")
+        for i in samples[::5]:
+            s = ds[int(i)]
+            f = net.forecast(s["frames"][None], s["drone_state"][None].float(), horizon)["future"][
+                0
+            ].numpy()
+            ax.plot(f[:, 0], f[:, 1], f[:, 2], "r-", alpha=0.8)
+        ax.set_title(f"episode {int(r)}")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+    fig.tight_layout()
+    out_png = Path(out_png)
+    out_png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=80)
+    plt.close(fig)
+    return out_png
+
+
+def main(cfg: dict) -> dict:
+    """cfg: run, data, out (dir for errors.json and forecast.png), max_samples, plot_episodes."""
+    run, data = cfg.get("run"), cfg.get("data")
+    if not data or not Path(data).exists():
+        raise FileNotFoundError(
+            f"no recordings at {data!r}; record some with "
+            "`vreact generate --split test --episodes 200 --out DIR`"
+        )
+    res = forecast_errors(run, data, cfg.get("max_samples"))
+    out = Path(cfg.get("out") or Path(run) / "forecast_eval")
+    out.mkdir(parents=True, exist_ok=True)
+    res["plot"] = str(
+        plot_forecasts(run, data, out / "forecast.png", int(cfg.get("plot_episodes", 4)))
+    )
+    (out / "errors.json").write_text(json.dumps(res, indent=2))
+    print(json.dumps(res))
+    return res

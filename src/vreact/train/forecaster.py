@@ -1,0 +1,271 @@
+"""``vreact train forecaster``: supervised training of the forecaster (or the CPP baseline).
+
+Reads top to bottom: data -> model -> optimizer -> loop (L1 on position, velocity and
+acceleration with weights 1 / 0.1 / 0.1) -> validation every ``val_every`` iterations
+(best checkpoint kept) -> checkpoint (resume from it after an interruption).
+
+Presets: ``paper``: SGD lr 0.1 (momentum 0.9), divided by 10 every 15K iterations, batch
+128, MobileNetV2, 300 px. ``cpu``: Adam lr 1e-3 with cosine decay, batch 64, the small CNN,
+64 px: it trains in minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Subset
+from tqdm import tqdm
+
+from vreact.forecast.checkpoint import load_training_state, save_forecaster
+from vreact.forecast.model import Forecaster, ForecasterConfig
+
+HEADS_ALL = ("position", "velocity", "acceleration")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    data: str
+    out: str
+    val_data: str | None = None  # default: hold out 10% of the episodes of ``data``
+    preset: str = "cpu"
+    heads: tuple[str, ...] = HEADS_ALL  # ("position",) trains the CPP baseline
+    iterations: int = 3000
+    batch_size: int = 64
+    lr: float = 1e-3
+    optimizer: str = "adam"  # adam (cosine decay) | sgd (step decay, the paper's)
+    lr_step: int = 15000  # sgd: divide the lr by 10 every lr_step iterations
+    weights: dict = field(
+        default_factory=lambda: {"position": 1.0, "velocity": 0.1, "acceleration": 0.1}
+    )
+    val_every: int = 250
+    val_batches: int = 20
+    seed: int = 0
+    workers: int = 0
+    backbone: str = "small_cnn"
+    image_size: int = 64
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in ("adam", "sgd"):
+            raise ValueError(f"unknown optimizer {self.optimizer!r}; allowed: adam, sgd")
+        for name in ("iterations", "batch_size", "val_every", "val_batches"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+
+    @classmethod
+    def for_preset(cls, preset: str, **kw) -> TrainConfig:
+        if preset == "paper":
+            base = dict(
+                iterations=45000,
+                batch_size=128,
+                lr=0.1,
+                optimizer="sgd",
+                backbone="mobilenet_v2",
+                image_size=300,
+                val_every=1000,
+            )
+        elif preset == "cpu":
+            base = {}
+        else:
+            raise ValueError(f"unknown preset {preset!r}; allowed: cpu, paper")
+        base.update({k: v for k, v in kw.items() if v is not None})
+        return cls(preset=preset, **base)
+
+
+def _datasets(cfg: TrainConfig):
+    from vreact.data.dataset import ThrowWindows
+
+    train = ThrowWindows(cfg.data)
+    if cfg.val_data:
+        return train, ThrowWindows(cfg.val_data)
+    # hold out whole episodes (windows of one throw are strongly correlated)
+    episodes = np.asarray(train._row)  # the episode (row) of every window
+    ids = np.unique(episodes)
+    rng = np.random.default_rng(cfg.seed)
+    held = set(rng.choice(ids, size=max(1, len(ids) // 10), replace=False).tolist())
+    mask = np.isin(episodes, list(held))
+    return Subset(train, np.flatnonzero(~mask).tolist()), Subset(
+        train, np.flatnonzero(mask).tolist()
+    )
+
+
+TARGET_KEYS = {"position": "object_pos", "velocity": "object_vel", "acceleration": "object_acc"}
+
+
+def _targets(batch: dict) -> dict[str, torch.Tensor]:
+    return {h: batch[k].float() for h, k in TARGET_KEYS.items() if k in batch}
+
+
+def loss_fn(out: dict, target: dict, weights: dict) -> tuple[torch.Tensor, dict]:
+    terms = {h: (out[h] - target[h]).abs().sum(dim=1).mean() for h in out if h in target}
+    total = sum(weights.get(h, 0.0) * v for h, v in terms.items())
+    return total, {h: float(v.detach()) for h, v in terms.items()}
+
+
+@torch.no_grad()
+def validate(model: Forecaster, loader, max_batches: int) -> dict:
+    """Mean L2 error (m, m/s, m/s^2) of each head on up to ``max_batches`` batches."""
+    model.eval()
+    sums: dict[str, float] = {}
+    n = 0
+    for i, batch in enumerate(loader):
+        if i >= max_batches:
+            break
+        out = model(batch["frames"], batch["drone_state"].float())
+        tgt = _targets(batch)
+        for h in model.cfg.heads:
+            sums[h] = sums.get(h, 0.0) + float(
+                torch.linalg.vector_norm(out[h] - tgt[h], dim=1).sum()
+            )
+        n += batch["frames"].shape[0]
+    model.train()
+    return {f"val_l2_{h}": v / max(n, 1) for h, v in sums.items()}
+
+
+def _loop(loader):
+    while True:
+        yield from loader
+
+
+def train(cfg: TrainConfig, progress: bool = True) -> dict:
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg_file = out / "train_config.json"
+    if cfg_file.exists():
+        old = json.loads(cfg_file.read_text())
+        mine = json.loads(json.dumps(asdict(cfg)))
+        diff = sorted(
+            k for k in set(old) | set(mine) if old.get(k) != mine.get(k) and k != "iterations"
+        )
+        if diff:
+            raise ValueError(
+                f"{out} holds a training run with another config (differs in {diff}); "
+                "use a new --out or delete the directory"
+            )
+    cfg_file.write_text(json.dumps(asdict(cfg), indent=2))
+    torch.manual_seed(cfg.seed)
+    train_set, val_set = _datasets(cfg)
+    g = torch.Generator().manual_seed(cfg.seed)
+    loader = DataLoader(
+        train_set,
+        batch_size=cfg.batch_size,
+        shuffle=True,
+        generator=g,
+        drop_last=True,
+        num_workers=cfg.workers,
+        persistent_workers=cfg.workers > 0,
+    )
+    val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
+    model = Forecaster(ForecasterConfig(cfg.backbone, cfg.image_size, tuple(cfg.heads)))
+    if cfg.optimizer == "sgd":
+        opt = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=0.9)
+        sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_step, gamma=0.1)
+    else:
+        opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+        sched = torch.optim.lr_scheduler.LambdaLR(
+            opt,
+            lambda i: (
+                0.05
+                + 0.95 * 0.5 * (1 + math.cos(math.pi * min(i, cfg.iterations) / cfg.iterations))
+            ),
+        )
+    start, best = 0, math.inf
+    state_file = out / "state.pt"
+    if state_file.exists():  # resume
+        st = load_training_state(state_file)
+        model.load_state_dict(st["model"])
+        opt.load_state_dict(st["optimizer"])
+        sched.load_state_dict(st["scheduler"])
+        start, best = int(st["iteration"]), float(st["best"])
+        torch.set_rng_state(st["torch_rng"])
+    from torch.utils.tensorboard import SummaryWriter
+
+    tb = SummaryWriter(str(out / "tb"), purge_step=start)
+    log = (out / "log.jsonl").open("a")
+    model.train()
+    batches = _loop(loader)
+    bar = tqdm(
+        range(start, cfg.iterations),
+        initial=start,
+        total=cfg.iterations,
+        disable=not progress,
+        desc="train forecaster",
+        unit="it",
+    )
+    t0, metrics = time.time(), {}
+    for it in bar:
+        batch = next(batches)
+        pred = model(batch["frames"], batch["drone_state"].float())
+        loss, terms = loss_fn({h: pred[h] for h in model.cfg.heads}, _targets(batch), cfg.weights)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        sched.step()
+        if it % 25 == 0:
+            tb.add_scalar("train/loss", float(loss.detach()), it)
+            for h, v in terms.items():
+                tb.add_scalar(f"train/l1_{h}", v, it)
+            tb.add_scalar("train/lr", opt.param_groups[0]["lr"], it)
+            bar.set_postfix(loss=f"{float(loss.detach()):.3f}")
+        if (it + 1) % cfg.val_every == 0 or it + 1 == cfg.iterations:
+            metrics = validate(model, val_loader, cfg.val_batches)
+            for k, v in metrics.items():
+                tb.add_scalar(f"val/{k[7:]}", v, it + 1)
+            score = metrics.get("val_l2_position", math.inf)
+            if score < best:
+                best = score
+                save_forecaster(model, out, extra={"iteration": it + 1, **metrics})
+            save_forecaster(model, out, name="last.safetensors")
+            torch.save(
+                {
+                    "model": model.state_dict(),
+                    "optimizer": opt.state_dict(),
+                    "scheduler": sched.state_dict(),
+                    "iteration": it + 1,
+                    "best": best,
+                    "torch_rng": torch.get_rng_state(),
+                },
+                out / ".state.pt.tmp",
+            )
+            (out / ".state.pt.tmp").replace(state_file)
+            log.write(
+                json.dumps({"iteration": it + 1, "loss": float(loss.detach()), **metrics}) + "\n"
+            )
+            log.flush()
+    tb.close()
+    log.close()
+    summary = {
+        "iterations": cfg.iterations,
+        "best_val_l2_position": best,
+        "seconds": time.time() - t0,
+        **metrics,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def main(cfg: dict) -> dict:
+    """``vreact train forecaster``; cfg keys as :class:`TrainConfig` fields plus ``preset``."""
+    cfg = dict(cfg)
+    preset = cfg.pop("preset", "cpu") or "cpu"
+    if cfg.get("heads") and isinstance(cfg["heads"], str):
+        cfg["heads"] = tuple(h for h in cfg["heads"].split(",") if h)
+    known = set(TrainConfig.__dataclass_fields__)
+    unknown = set(cfg) - known
+    if unknown:
+        raise ValueError(f"unknown training options {sorted(unknown)}; allowed: {sorted(known)}")
+    if not cfg.get("data") or not Path(cfg["data"]).exists():
+        raise FileNotFoundError(
+            f"no dataset at {cfg.get('data')!r}; record one with "
+            "`vreact generate --split train --episodes 2000 --out DIR`"
+        )
+    summary = train(TrainConfig.for_preset(preset, **cfg))
+    print(json.dumps(summary))
+    return summary
