@@ -43,6 +43,123 @@ def _table(args) -> None:
     table.main(vars(args))
 
 
+def _throws(args) -> None:
+    from vreact.data import table
+
+    table.main(vars(args))
+
+
+def _generate(args) -> None:
+    from vreact.data import generate
+
+    generate.main(vars(args))
+
+
+def _stats(args) -> None:
+    from vreact.data import stats
+
+    stats.main(vars(args))
+
+
+def _add_data_commands(sub) -> None:
+    """``throws``, ``generate`` and ``stats``: the throw dataset (vreact.data)."""
+    s = sub.add_parser(
+        "throws",
+        help="write the canonical throw table (30K throws, parquet)",
+        description="Write the throw table: 20K train / 5K val / 5K test throws (ids 0-19999, "
+        "20000-24999, 25000-29999), uniform over the 20 categories, plus the unseen-category "
+        "split (column unseen_split). Deterministic from --seed (0: the canonical table).",
+    )
+    s.add_argument("--out", required=True, help="parquet file to write")
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(fn=_throws)
+    from vreact.data.mix import __doc__ as policy_doc
+
+    s = sub.add_parser(
+        "generate",
+        help="record episodes (frames + states) into HDF5 shards (parallel, resumable)",
+        description="Record episodes k = 0..K-1 of a split (throw k of the split in the throw "
+        "table) into OUT/shard_{w}.h5, one shard per worker. Rerunning the same command "
+        "resumes; a different config is refused.",
+        epilog=policy_doc,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    s.add_argument("--split", default="train", choices=["train", "val", "test"])
+    s.add_argument("--episodes", type=int, default=100, help="K: the first K throws of the split")
+    s.add_argument(
+        "--policy",
+        default="mixed",
+        choices=["oracle", "still", "random", "mixed"],
+        help="behavior policy (default mixed, see below)",
+    )
+    s.add_argument("--workers", type=int, default=1, help="parallel recorders (1: in-process)")
+    s.add_argument("--out", required=True, help="dataset directory (resumed if it exists)")
+    s.add_argument("--seed", type=int, default=0, help="env and policy seeds of every episode")
+    s.add_argument("--image-size", dest="image_size", type=int, default=64)
+    s.add_argument("--n-samples", dest="n_samples", type=int, default=1000, help="oracle MPC N")
+    s.add_argument("--horizon", type=int, default=3, help="oracle MPC H")
+    s.add_argument("--movement-noise", dest="movement_noise", type=float, default=0.0)
+    s.add_argument("--categories", default=None, help="only these (comma list, seen, unseen)")
+    s.add_argument("--table", default=None, help="throw table parquet (default: canonical)")
+    s.add_argument("--backend", default="process", choices=["process", "ray"])
+    s.add_argument("--ray-address", dest="ray_address", default=None)
+    s.add_argument(
+        "--min-free-mb",
+        dest="min_free_mb",
+        type=float,
+        default=1024,
+        help="stop when the disk has less free space than this (MB)",
+    )
+    s.add_argument("--repair", action="store_true", help="set damaged shards/episodes aside")
+    s.add_argument("--verify", action="store_true", help="check every array's CRC on resume")
+    s.add_argument("--no-progress", dest="progress", action="store_false")
+    s.set_defaults(fn=_generate)
+    s = sub.add_parser("stats", help="per-category dataset statistics (text + PNG plots)")
+    s.add_argument("dir", metavar="DIR", help="dataset directory (vreact generate --out)")
+    s.add_argument("--out", default=None, help="where to write the PNGs (default: DIR/stats)")
+    s.set_defaults(fn=_stats)
+
+
+def _train(args) -> None:
+    cfg = {
+        k: v for k, v in vars(args).items() if k not in ("command", "fn", "what") and v is not None
+    }
+    if args.what == "forecaster":
+        from vreact.train import forecaster
+
+        forecaster.main(cfg)
+
+
+def _evaluate_forecaster(args) -> None:
+    from vreact.forecast import evaluate
+
+    evaluate.main(vars(args))
+
+
+def _add_model_commands(sub) -> None:
+    """``train`` and ``evaluate-forecaster``: the learned models."""
+    s = sub.add_parser("train", help="train a model: forecaster (or the CPP baseline)")
+    s.add_argument("what", choices=["forecaster"])
+    s.add_argument("--data", required=True, help="training recordings (vreact generate)")
+    s.add_argument("--val-data", dest="val_data", default=None, help="validation recordings")
+    s.add_argument("--preset", default="cpu", choices=["cpu", "paper"])
+    s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
+    s.add_argument("--heads", default=None, help="'position' trains the CPP baseline")
+    s.add_argument("--iterations", type=int, default=None)
+    s.add_argument("--batch-size", dest="batch_size", type=int, default=None)
+    s.add_argument("--lr", type=float, default=None)
+    s.add_argument("--val-every", dest="val_every", type=int, default=None)
+    s.add_argument("--workers", type=int, default=None, help="DataLoader workers")
+    s.add_argument("--seed", type=int, default=None)
+    s.set_defaults(fn=_train)
+    s = sub.add_parser("evaluate-forecaster", help="forecast errors (L2) and a forecast plot")
+    s.add_argument("--run", required=True, help="forecaster run or checkpoint directory")
+    s.add_argument("--data", required=True, help="val/test recordings (vreact generate)")
+    s.add_argument("--out", default=None)
+    s.add_argument("--max-samples", dest="max_samples", type=int, default=None)
+    s.set_defaults(fn=_evaluate_forecaster)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vreact", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -88,11 +205,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--cost", default="l1", choices=["l1", "l2"])
     s.add_argument("--sampler", default="uniform", choices=["uniform", "discrete"])
     s.add_argument("--device", default="cpu", help="planner device (cpu, cuda)")
+    s.add_argument(
+        "--forecaster",
+        default=None,
+        help="forecaster run directory (learned agents; default: checkpoints/)",
+    )
     s.add_argument("--no-progress", dest="progress", action="store_false")
     s.set_defaults(fn=_evaluate)
     s = sub.add_parser("table", help="markdown results table (method x N) from run directories")
     s.add_argument("dirs", nargs="+", metavar="DIR")
     s.set_defaults(fn=_table)
+    _add_data_commands(sub)
+    _add_model_commands(sub)
     return p
 
 

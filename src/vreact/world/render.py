@@ -13,6 +13,22 @@ import mujoco
 import numpy as np
 
 
+def _preload_triton() -> None:
+    """Import triton (if installed) before the first GL context exists.
+
+    Mesa's llvmpipe and triton each bring their own LLVM; loading triton's library after an
+    EGL context has pulled in Mesa's LLVM segfaults the process (seen with the CUDA build of
+    torch, where torchvision and torch.compile import triton). Loaded first, both coexist.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("triton") is not None:
+        try:
+            import triton  # noqa: F401
+        except Exception:  # noqa: BLE001 - a broken triton is torch's business, not ours
+            pass
+
+
 def _gl_context_class():
     """The GL context for ``MUJOCO_GL`` (default ``egl``), chosen explicitly so that
     rendering works even if ``mujoco`` was imported before ``vreact`` set the variable."""
@@ -31,6 +47,7 @@ _current: Renderer | None = None  # the renderer whose GL context is current in 
 
 class Renderer:
     def __init__(self, max_width: int, max_height: int, max_geom: int = 3000):
+        _preload_triton()
         self._gl = _gl_context_class()(max_width, max_height)
         global _current
         self._gl.make_current()
