@@ -160,13 +160,13 @@ class CPPKalmanAgent(LearnedForecastAgent):
         kf.F = np.eye(6)
         kf.F[:3, 3:] = dt * np.eye(3)
         kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
-        kf.R = KF_MEASUREMENT_VAR * np.eye(3)
+        kf.R = self.measurement_var * np.eye(3)
         # white-noise acceleration model, scaled so the position noise per step has the
         # std of the training displacements (the release's process variance)
         q = Q_discrete_white_noise(dim=2, dt=dt, var=4 * self.process_std**2 / dt**4)
         kf.Q = np.kron(q, np.eye(3))  # state [x, y, z, vx, vy, vz]
         kf.x = np.concatenate([z, self.initial_velocity])
-        kf.P = np.diag([KF_MEASUREMENT_VAR] * 3 + [9.0] * 3)
+        kf.P = np.diag([self.measurement_var] * 3 + [9.0] * 3)
         return kf
 
     def forecast(self, obs: dict) -> np.ndarray:
