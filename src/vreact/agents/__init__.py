@@ -70,6 +70,7 @@ def make_agent(
                 net,
                 process_std=float(stats["process_std"]),
                 mean_displacement=stats["mean_displacement"],
+                measurement_var=float(stats.get("measurement_var", learned.KF_MEASUREMENT_VAR)),
             )
         return cls(agent_cfg, env_cfg, net)
     raise ValueError(f"unknown agent {name!r}; allowed: {', '.join(AGENT_NAMES)}")

@@ -141,9 +141,11 @@ class CPPKalmanAgent(LearnedForecastAgent):
         forecaster,
         process_std: float = KF_DEFAULT_PROCESS_STD,
         mean_displacement=(0.0, 0.0, 0.0),
+        measurement_var: float = KF_MEASUREMENT_VAR,
     ):
         super().__init__(agent_cfg, env_cfg, forecaster)
         self.process_std = float(process_std)
+        self.measurement_var = float(measurement_var)
         # the filter starts at the average training velocity (mean per-step displacement / dt)
         self.initial_velocity = np.asarray(mean_displacement, dtype=np.float64) / self.model.dt
 
