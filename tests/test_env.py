@@ -726,3 +726,23 @@ def test_oracle_camera_with_a_scripted_world():
         pitch, yaw = look_at_angles(world.object_position() - (world.drone_position() + offset))
         assert (info["camera_pitch"], info["camera_yaw"]) == pytest.approx((pitch, yaw))
         assert int(obs["frames"][6, 0, 0]) == int(100 + 50 * pitch) % 256
+
+
+def test_oracle_camera_mode_observes_the_camera_angles():
+    env = DroneCatchEnv(split="test", image_size=16, camera_mode="oracle")
+    try:
+        obs, info = env.reset(seed=0)
+        assert set(obs) == {"frames", "camera"}
+        assert env.observation_space.contains(obs)
+        for _ in range(3):
+            obs, _, _, _, info = env.step(np.zeros(5, dtype=np.float32))
+            np.testing.assert_allclose(
+                obs["camera"], [info["camera_pitch"], info["camera_yaw"]], atol=1e-6
+            )
+    finally:
+        env.close()
+    agent_env = DroneCatchEnv(split="test", image_size=16, camera_mode="agent")
+    try:
+        assert "camera" not in agent_env.reset(seed=0)[0]
+    finally:
+        agent_env.close()

@@ -42,6 +42,8 @@ class DroneCatchEnv(gym.Env):
 
     - ``frames``: ``Box(0, 255, (9, S, S), uint8)``, the 3 most recent ego RGB frames stacked
       along channels, oldest first (channels-first, so SB3 and others see an image).
+    - ``camera`` (only in ``oracle`` camera mode, where the env turns the camera):
+      ``Box(-pi, pi, (2,), float32)``, the camera pitch and yaw (rad) of the latest frame.
     - ``proprio`` (only with ``proprioception=True``): ``Box(-inf, inf, (11,), float32)``,
       the true drone position, velocity, acceleration and the camera pitch and yaw (rad).
       By default, as in the paper, the agent knows only its own commands.
@@ -132,6 +134,9 @@ class DroneCatchEnv(gym.Env):
         obs = {"frames": spaces.Box(0, 255, (9, s, s), dtype=np.uint8)}
         if self.config.proprioception:
             obs["proprio"] = spaces.Box(-np.inf, np.inf, (PROPRIO_SIZE,), dtype=np.float32)
+        if self.config.camera_mode == "oracle":
+            # the env, not the agent, turns the camera: its angles are observed
+            obs["camera"] = spaces.Box(-np.pi, np.pi, (2,), dtype=np.float32)
         self.observation_space = spaces.Dict(obs)
         self.action_space = spaces.Box(-1.0, 1.0, (5,), dtype=np.float32)
         self.max_acceleration = drone_mod.MAX_ACCELERATION * self.config.mobility
@@ -267,6 +272,8 @@ class DroneCatchEnv(gym.Env):
                     [self._pitch, self._yaw],
                 ]
             ).astype(np.float32)
+        if self.config.camera_mode == "oracle":
+            obs["camera"] = np.array([self._pitch, self._yaw], dtype=np.float32)
         return obs
 
     def _info(self) -> dict:

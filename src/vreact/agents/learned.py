@@ -79,7 +79,8 @@ class LearnedForecastAgent(ForecastingAgent):
 
     def state_vector(self, obs: dict) -> np.ndarray:
         pos, vel = self.drone_state(obs)
-        return np.concatenate([pos, vel, self.dr.acc, self._cam]).astype(np.float32)
+        cam = obs["camera"] if "camera" in obs else self._cam  # oracle camera: observed angles
+        return np.concatenate([pos, vel, self.dr.acc, cam]).astype(np.float32)
 
     def estimate(self, obs: dict) -> dict[str, np.ndarray]:
         frames = torch.as_tensor(obs["frames"])[None]
