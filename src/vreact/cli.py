@@ -89,7 +89,7 @@ def _add_data_commands(sub) -> None:
     s.add_argument(
         "--policy",
         default="mixed",
-        choices=["oracle", "still", "random", "mixed"],
+        choices=["oracle", "still", "random", "mixed", "learner"],
         help="behavior policy (default mixed, see below)",
     )
     s.add_argument("--workers", type=int, default=1, help="parallel recorders (1: in-process)")
@@ -151,6 +151,7 @@ def _add_model_commands(sub) -> None:
     s.add_argument("--val-every", dest="val_every", type=int, default=None)
     s.add_argument("--workers", type=int, default=None, help="DataLoader workers")
     s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--init", default=None, help="start from this forecaster run (fine-tune)")
     s.set_defaults(fn=_train)
     s = sub.add_parser("evaluate-forecaster", help="forecast errors (L2) and a forecast plot")
     s.add_argument("--run", required=True, help="forecaster run or checkpoint directory")

@@ -70,3 +70,14 @@ def test_bad_input(tmp_path):
         train({"data": str(tmp_path / "nope"), "out": str(tmp_path / "r")})
     with pytest.raises(ValueError, match="unknown training options"):
         train({"data": str(tmp_path), "out": str(tmp_path / "r"), "learning_rate": 1})
+
+
+def test_init_starts_from_the_given_weights(data, tmp_path):
+    import torch
+
+    train(_cfg(data, tmp_path / "a", iterations=10))
+    train(_cfg(data, tmp_path / "b", iterations=1, val_every=1, lr=1e-12, init=str(tmp_path / "a")))
+    a, b = load_forecaster(tmp_path / "a"), load_forecaster(tmp_path / "b")
+    for (name, pa), (_, pb) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+        if pa.dtype.is_floating_point and "running" not in name:
+            torch.testing.assert_close(pa, pb, atol=1e-6, rtol=0)

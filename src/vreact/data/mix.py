@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-POLICIES: tuple[str, ...] = ("oracle", "still", "random", "mixed")
-MODES: tuple[str, ...] = ("oracle", "oracle_noisy", "still_tracking", "still", "random")
+POLICIES: tuple[str, ...] = ("oracle", "still", "random", "mixed", "learner")
+MODES: tuple[str, ...] = ("oracle", "oracle_noisy", "still_tracking", "still", "random", "learner")
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,11 @@ class BehaviorPolicy:
             else None
         )
         self.random = make_agent("random", agent_config, env_config) if policy == "random" else None
+        # "learner" (DAgger-style data): fly the learned ours-uniform agent (the shipped or
+        # the given forecaster) so the recordings cover the views it produces itself
+        self.learner = (
+            make_agent("ours-uniform", agent_config, env_config) if policy == "learner" else None
+        )
         self.mode: str | None = None
         self._rng = np.random.default_rng(0)
         self._noise: np.ndarray | None = None
@@ -58,6 +63,8 @@ class BehaviorPolicy:
             self.oracle.reset(obs, info, seed=agent_seed)
         if self.random is not None:
             self.random.reset(obs, info, seed=agent_seed)
+        if self.learner is not None:
+            self.learner.reset(obs, info, seed=agent_seed)
         self._rng = rng
         self._noise = None
         return self.mode
@@ -79,6 +86,8 @@ class BehaviorPolicy:
             a = np.zeros(5)
         elif mode == "random":
             a = np.asarray(self.random.act(obs), dtype=np.float64)
+        elif mode == "learner":
+            a = np.asarray(self.learner.act(obs), dtype=np.float64)
         elif mode == "still_tracking":
             o = self.oracle
             fc = o.forecast(obs)
@@ -99,6 +108,6 @@ class BehaviorPolicy:
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def close(self) -> None:
-        for agent in (self.oracle, self.random):
+        for agent in (self.oracle, self.random, self.learner):
             if agent is not None:
                 agent.close()

@@ -49,6 +49,7 @@ class TrainConfig:
     workers: int = 0
     backbone: str = "small_cnn"
     image_size: int = 64
+    init: str | None = None  # start from this forecaster run's weights (fine-tuning)
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
@@ -164,6 +165,13 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     )
     val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
     model = Forecaster(ForecasterConfig(cfg.backbone, cfg.image_size, tuple(cfg.heads)))
+    if cfg.init:
+        from vreact.forecast.checkpoint import load_forecaster
+
+        start_net = load_forecaster(cfg.init)
+        if start_net.cfg != model.cfg:
+            raise ValueError(f"--init {cfg.init} is a {start_net.cfg} forecaster, not {model.cfg}")
+        model.load_state_dict(start_net.state_dict())
     if cfg.optimizer == "sgd":
         opt = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=0.9)
         sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_step, gamma=0.1)
