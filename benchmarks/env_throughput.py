@@ -23,6 +23,10 @@ from vreact.env import DroneCatchEnv  # noqa: E402
 def bench_size(size: int, steps: int, repeats: int) -> dict:
     env = DroneCatchEnv(split="test", image_size=size)
     rng = np.random.default_rng(0)
+    # warm-up: compile every test scene and build its placement grid once (one-off costs
+    # of ~0.1 s per scene that a long run amortises)
+    for seed in range(40):
+        env.reset(seed=1000 + seed)
     rates, frame_ms = [], []
     for rep in range(repeats):
         env.reset(seed=rep)

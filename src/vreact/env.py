@@ -158,6 +158,7 @@ class DroneCatchEnv(gym.Env):
         else:
             throw = sample_throw(self.np_random, self.config.split, self.config.categories)
         self.throw = throw
+        self._throw_dict = throw.to_dict()
         self.world.reset(throw)
         self.tracker = rules.EpisodeTracker()
         # finite-difference object state (the paper's targets); free flight at the start
@@ -295,7 +296,7 @@ class DroneCatchEnv(gym.Env):
             "termination_reason": t.reason,
             "step": t.steps,
             "reward_terms": dict(self._last_terms),
-            "throw": self.throw.to_dict(),
+            "throw": dict(self._throw_dict),
         }
 
 

@@ -248,18 +248,31 @@ class MujocoWorld(World):
             m.geom_group[:] = groups
 
     def _in_view(self, pos: np.ndarray, forward: np.ndarray, fovy_deg: float) -> np.ndarray:
-        """Per geom: whether its bounding sphere may intersect the square view cone."""
+        """Per geom: whether its bounding sphere may intersect the square view cone.
+
+        A sphere of radius r at distance d is visible iff d <= r or its angle to the axis is
+        at most ``half + asin(r / d)`` (``half``: the half diagonal field of view), i.e.
+        ``rel . forward >= cos(half) sqrt(d^2 - r^2) - sin(half) r``: no trigonometry per geom.
+        """
         m, d = self.model, self.data
+        key = (id(m), fovy_deg)
+        if getattr(self, "_cull_key", None) != key:
+            half = math.atan(math.tan(math.radians(fovy_deg) / 2) * math.sqrt(2.0))
+            rb = m.geom_rbound.copy()
+            self._cull = (
+                math.cos(half),
+                math.sin(half),
+                rb,
+                rb * rb,
+                (m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE) | (rb <= 0),
+            )
+            self._cull_key = key
+        ch, sh, rb, rb2, always = self._cull
         rel = d.geom_xpos - pos
-        dist = np.linalg.norm(rel, axis=1)
-        half = math.atan(math.tan(math.radians(fovy_deg) / 2) * math.sqrt(2.0))  # diagonal
-        rb = m.geom_rbound
-        with np.errstate(divide="ignore", invalid="ignore"):
-            cosang = (rel @ forward) / dist
-            widen = np.arcsin(np.clip(rb / dist, 0.0, 1.0))
-        limit = np.cos(np.minimum(math.pi, half + widen))
-        inside = (dist <= rb) | (cosang >= limit)
-        return inside | (m.geom_type == mujoco.mjtGeom.mjGEOM_PLANE) | (rb <= 0)
+        d2 = np.einsum("ij,ij->i", rel, rel)
+        dot = rel @ forward
+        inside = dot >= ch * np.sqrt(np.maximum(d2 - rb2, 0.0)) - sh * rb
+        return inside | (d2 <= rb2) | always
 
     def _place_third_person_camera(self) -> None:
         """A high spot in the room (a corner or a wall's middle) that sees the launcher and

@@ -42,6 +42,7 @@ def _gl_context_class():
     return importlib.import_module(f"mujoco.{backend}").GLContext
 
 
+MAX_CACHED_CONTEXTS = 6  # scenes whose GPU-side resources stay uploaded
 _current: Renderer | None = None  # the renderer whose GL context is current in this process
 
 
@@ -59,6 +60,7 @@ class Renderer:
         self._scn: mujoco.MjvScene | None = None
         self.option = mujoco.MjvOption()
         self._pert = mujoco.MjvPerturb()
+        self._contexts: dict[int, tuple] = {}  # id(model) -> (model, MjrContext, MjvScene)
         self._buffers: dict[tuple[int, int], tuple[mujoco.MjrRect, np.ndarray]] = {}
 
     def _make_current(self) -> None:
@@ -72,14 +74,22 @@ class Renderer:
         if model is self._model:
             return
         self._make_current()
-        if self._con is not None:
-            self._con.free()
-        self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+        # one MjrContext (textures uploaded) per recently used model: switching scenes
+        # between episodes then costs nothing instead of ~15 ms
+        cached = self._contexts.pop(id(model), None)
+        if cached is not None and cached[0] is model:
+            _, self._con, self._scn = cached
+        else:
+            self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
+            self._scn = mujoco.MjvScene(model, maxgeom=self._max_geom)
+            self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            self._scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+            self._scn.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
+        self._contexts[id(model)] = (model, self._con, self._scn)
+        while len(self._contexts) > MAX_CACHED_CONTEXTS:
+            _, con, _ = self._contexts.pop(next(iter(self._contexts)))
+            con.free()
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
-        self._scn = mujoco.MjvScene(model, maxgeom=self._max_geom)
-        self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        self._scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        self._scn.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
         if hidden_group is not None:
             self.option.geomgroup[hidden_group] = 0
         self._model = model
@@ -137,9 +147,10 @@ class Renderer:
         global _current
         if self._gl is not None:
             self._make_current()
-        if self._con is not None:
-            self._con.free()
-            self._con = None
+        for _, con, _ in self._contexts.values():
+            con.free()
+        self._contexts.clear()
+        self._con = None
         if self._gl is not None:
             self._gl.free()
             self._gl = None
