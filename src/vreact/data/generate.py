@@ -49,7 +49,6 @@ import threading
 import time
 import warnings
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -64,19 +63,19 @@ from vreact.data.mix import MODES, MixConfig, check_policy
 from vreact.data.policy import BehaviorPolicy
 from vreact.data.shards import CorruptShardError, DiskFullError, Problem
 from vreact.data.table import load_throw_table
-from vreact.eval.evaluate import (
+from vreact.eval.evaluate import code_version, config_diff, episode_seeds
+from vreact.jobs import (
     BACKENDS,
-    _check_int,
-    _import_ray,
-    _jsonable,
-    _progress,
-    _take,
-    _version_key,
-    _write_json,
-    code_version,
-    config_diff,
-    episode_seeds,
+    check_int,
+    import_ray,
+    jsonable,
+    run_pool,
+    take,
+    version_key,
+    watch_parent,
+    write_json,
 )
+from vreact.jobs import progress as progress_bar
 from vreact.plan.dynamics import DeadReckoning, DroneModel
 from vreact.task.rules import MAX_STEPS
 from vreact.task.splits import SPLITS
@@ -205,7 +204,7 @@ class EpisodeRecorder:
             "mode": mode,
             "env_seed": task.env_seed,
             "policy_seed": task.policy_seed,
-            "throw": _jsonable(throw),
+            "throw": jsonable(throw),
         }
         return {"attrs": attrs, "arrays": arrays}
 
@@ -218,7 +217,7 @@ def record_of(attrs: dict, shard: str) -> dict:
     """The index row of an episode from its attributes (as ``shards.episode_record``)."""
     rec = {"shard": shard, "group": f"/data/{shards.group_name(int(attrs['episode']))}"}
     rec.update({k: attrs[k] for k in shards.RECORD_ATTRS})
-    return _jsonable(rec)
+    return jsonable(rec)
 
 
 def free_bytes(path: Path) -> int:
@@ -307,17 +306,9 @@ def _init_worker(spec: tuple, slots, parent_pid: int) -> None:
 
     torch.set_num_threads(1)
     _SPEC, _SLOT = spec, slots.get()
-    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
+    watch_parent(parent_pid, period=0.5, lock=_WRITE_LOCK)
     with contextlib.suppress(Exception):
         _worker()
-
-
-def _exit_with_parent(parent_pid: int, period: float = 0.5) -> None:
-    while True:
-        time.sleep(period)
-        if os.getppid() != parent_pid:
-            _WRITE_LOCK.acquire()  # wait for a write in progress to finish (and never release)
-            os._exit(1)
 
 
 def _pool_task(task: GenTask) -> dict:
@@ -343,28 +334,14 @@ def _run_in_process(spec: tuple, tasks: list[GenTask]) -> Iterator[dict]:
 
 
 def _run_pool(spec: tuple, tasks: list[GenTask], workers: int) -> Iterator[dict]:
-    ctx = multiprocessing.get_context("spawn")
-    n = min(workers, len(tasks))
-    slots = ctx.Queue()
-    for w in range(n):
+    slots = multiprocessing.get_context("spawn").Queue()  # one shard slot per worker
+    for w in range(min(workers, len(tasks))):
         slots.put(w)
-    pool = ProcessPoolExecutor(
-        max_workers=n,
-        mp_context=ctx,
-        initializer=_init_worker,
-        initargs=(spec, slots, os.getpid()),
-    )
-    try:
-        futures = [pool.submit(_pool_task, task) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        # on an error or interrupt: drop the queued episodes, let the running ones finish
-        pool.shutdown(wait=True, cancel_futures=True)
+    return run_pool(tasks, workers, _pool_task, _init_worker, (spec, slots, os.getpid()))
 
 
 def _run_ray(spec: tuple, tasks: list[GenTask], workers: int, address: str | None):
-    ray = _import_ray()
+    ray = import_ray()
     started = not ray.is_initialized()
     if started:
         ray.init(address=address) if address else ray.init()
@@ -375,14 +352,14 @@ def _run_ray(spec: tuple, tasks: list[GenTask], workers: int, address: str | Non
         spec_ref = ray.put(spec)
         todo = iter(tasks)
         pending = {}
-        for slot, task in enumerate(_take(todo, workers)):
+        for slot, task in enumerate(take(todo, workers)):
             pending[remote.remote(spec_ref, task)] = slot
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
             for ref in done:
                 slot = pending.pop(ref)
                 yield writers[slot].write(ray.get(ref))
-                for task in _take(todo, 1):
+                for task in take(todo, 1):
                     pending[remote.remote(spec_ref, task)] = slot
     finally:
         for w in writers.values():
@@ -422,7 +399,7 @@ def dataset_config(
     """What defines the dataset's content (compared on resume), as plain JSON."""
     uses_oracle = policy in ("oracle", "mixed")
     agent = dataclasses.asdict(agent_config) if uses_oracle else None
-    return _jsonable(
+    return jsonable(
         {
             "format": shards.FORMAT,
             "format_version": shards.FORMAT_VERSION,
@@ -656,9 +633,9 @@ def generate(
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; allowed: {', '.join(SPLITS)}")
     check_policy(policy)
-    episodes = _check_int("episodes", episodes, 1)
-    workers = _check_int("workers", workers, 1)
-    seed = _check_int("seed", seed, 0)
+    episodes = check_int("episodes", episodes, 1)
+    workers = check_int("workers", workers, 1)
+    seed = check_int("seed", seed, 0)
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
@@ -666,7 +643,7 @@ def generate(
     if not (isinstance(min_free_mb, int | float) and min_free_mb >= 0):
         raise ValueError(f"min_free_mb must be a number >= 0, got {min_free_mb!r}")
     if backend == "ray":
-        _import_ray()
+        import_ray()
     mix = mix or MixConfig()
     env_config = EnvConfig(split=split, image_size=image_size, movement_noise=movement_noise)
     agent_config = AgentConfig(n_samples=n_samples, horizon=horizon, seed=seed)
@@ -697,7 +674,7 @@ def generate(
     new = 0
     with _dir_lock(out):
         if saved is None:
-            _write_json(out / CONFIG_FILE, {**config, "code_version": version})
+            write_json(out / CONFIG_FILE, {**config, "code_version": version})
         expected = {k: int(ids[k]) for k in range(episodes)}
         records, problems, notes = scan_dataset(
             out, config, writable=True, deep=verify, repair=repair, expected_throws=expected
@@ -712,7 +689,7 @@ def generate(
         if (
             todo
             and saved is not None
-            and _version_key(saved.get("code_version")) != _version_key(version)
+            and version_key(saved.get("code_version")) != version_key(version)
         ):
             warnings.warn(
                 f"{out} was started with code version {saved.get('code_version')}, resumed "
@@ -731,7 +708,7 @@ def generate(
                 if hasattr(stream, "close"):
                     stack.callback(stream.close)
                 journal = stack.enter_context(open(out / JOURNAL_FILE, "ab"))
-                bar = stack.enter_context(_progress(len(tasks), f"generate {split}", progress))
+                bar = stack.enter_context(progress_bar(len(tasks), f"generate {split}", progress))
                 for rec in stream:
                     journal.write((json.dumps(rec) + "\n").encode())
                     journal.flush()

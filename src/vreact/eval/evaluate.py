@@ -28,16 +28,12 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
-import math
 import multiprocessing
 import multiprocessing.util
 import os
 import subprocess
-import threading
-import time
 import warnings
 from collections.abc import Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -48,11 +44,22 @@ import vreact
 from vreact.agents import AGENT_NAMES, AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.eval.stats import summarize
+from vreact.jobs import (
+    BACKENDS,
+    check_int,
+    import_ray,
+    jsonable,
+    run_pool,
+    take,
+    version_key,
+    watch_parent,
+    write_json,
+)
+from vreact.jobs import progress as progress_bar
 from vreact.task.rules import MAX_STEPS
 from vreact.task.throws import sample_throw
 
 PROTOCOL = 1  # version of the throw/seed derivation above (part of the config)
-BACKENDS = ("process", "ray")
 CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE = "config.json", "episodes.jsonl", "summary.json"
 
 EVAL_KEYS = ("agent", "split", "episodes", "repeats", "seed", "workers", "out", "backend")
@@ -62,10 +69,6 @@ AGENT_KEYS += ("device", "forecaster")
 ENV_KEYS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
 ENV_KEYS += ("proprioception", "launch_tau")
 IGNORED_KEYS = ("command", "fn")  # argparse bookkeeping from the CLI
-
-
-class MissingDependencyError(ImportError, ValueError):
-    """An optional dependency is missing (also a ValueError, so the CLI reports it cleanly)."""
 
 
 # ---------------------------------------------------------------------------- episodes
@@ -110,21 +113,6 @@ def make_tasks(
                 throws[i] = episode_throw(seed, i, env_config.split, env_config.categories)
             tasks.append(EpisodeTask(r, i, throws[i], *episode_seeds(seed, r, i)))
     return tasks
-
-
-def _jsonable(x: Any) -> Any:
-    """Plain JSON types: numpy scalars and arrays unpacked, tuples as lists, NaN/inf -> None."""
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, np.generic):
-        return _jsonable(x.item())
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def _distance(info: dict) -> float:
@@ -180,7 +168,7 @@ class EpisodeRunner:
         for key, value in (agent.episode_stats() or {}).items():
             record[key if key not in record else f"agent_{key}"] = value
         # exactly what episodes.jsonl will hold, so in-memory and reloaded summaries agree
-        return json.loads(json.dumps(_jsonable(record)))
+        return json.loads(json.dumps(jsonable(record)))
 
     def close(self) -> None:
         if not self._closed:
@@ -219,16 +207,9 @@ def _init_worker(spec: tuple, parent_pid: int) -> None:
     import torch
 
     torch.set_num_threads(1)
-    threading.Thread(target=_exit_with_parent, args=(parent_pid,), daemon=True).start()
+    watch_parent(parent_pid, period=1.0)
     with contextlib.suppress(Exception):
         _worker_runner(spec)
-
-
-def _exit_with_parent(parent_pid: int, period: float = 1.0) -> None:
-    while True:
-        time.sleep(period)
-        if os.getppid() != parent_pid:
-            os._exit(1)
 
 
 def _pool_task(task: EpisodeTask) -> dict:
@@ -237,17 +218,6 @@ def _pool_task(task: EpisodeTask) -> dict:
 
 def _ray_task(spec: tuple, task: EpisodeTask) -> dict:
     return _worker_runner(spec).run(task)
-
-
-def _import_ray():
-    try:
-        import ray
-    except ImportError as e:
-        raise MissingDependencyError(
-            "the ray backend needs Ray, which is not installed: pip install ray "
-            "(or use --backend process)"
-        ) from e
-    return ray
 
 
 def _run_in_process(spec: tuple, tasks: list[EpisodeTask], agent) -> Iterator[dict]:
@@ -260,25 +230,11 @@ def _run_in_process(spec: tuple, tasks: list[EpisodeTask], agent) -> Iterator[di
 
 
 def _run_pool(spec: tuple, tasks: list[EpisodeTask], workers: int) -> Iterator[dict]:
-    # ProcessPoolExecutor (not multiprocessing.Pool): a worker that dies (killed, crashed
-    # renderer) breaks the pool with an error instead of hanging it
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(tasks)),
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_init_worker,
-        initargs=(spec, os.getpid()),
-    )
-    try:
-        futures = [pool.submit(_pool_task, task) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        # on an error or interrupt: drop the queued episodes, let the running ones end
-        pool.shutdown(wait=True, cancel_futures=True)
+    return run_pool(tasks, workers, _pool_task, _init_worker, (spec, os.getpid()))
 
 
 def _run_ray(spec: tuple, tasks: list[EpisodeTask], workers: int, address: str | None):
-    ray = _import_ray()
+    ray = import_ray()
     started = not ray.is_initialized()
     if started and address:
         ray.init(address=address)
@@ -288,25 +244,15 @@ def _run_ray(spec: tuple, tasks: list[EpisodeTask], workers: int, address: str |
         remote = ray.remote(num_cpus=1)(_ray_task)
         spec_ref = ray.put(spec)
         todo = iter(tasks)
-        pending = [remote.remote(spec_ref, t) for t in _take(todo, workers)]
+        pending = [remote.remote(spec_ref, t) for t in take(todo, workers)]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:
                 yield ray.get(ref)
-            pending += [remote.remote(spec_ref, t) for t in _take(todo, len(done))]
+            pending += [remote.remote(spec_ref, t) for t in take(todo, len(done))]
     finally:
         if started:
             ray.shutdown()
-
-
-def _take(it: Iterator, n: int) -> list:
-    out = []
-    for _ in range(n):
-        try:
-            out.append(next(it))
-        except StopIteration:
-            break
-    return out
 
 
 def run_tasks(
@@ -369,7 +315,7 @@ def run_config(
     seed: int,
 ) -> dict:
     """What defines a run's results (compared on resume), as plain JSON."""
-    return _jsonable(
+    return jsonable(
         {
             "agent": agent,
             "agent_config": dataclasses.asdict(agent_config),
@@ -405,12 +351,6 @@ def config_diff(a: dict, b: dict, ignore: tuple[str, ...] = ("code_version",)) -
         for k in sorted(set(fa) | set(fb))
         if fa.get(k, _MISSING) != fb.get(k, _MISSING)
     }
-
-
-def _write_json(path: Path, obj: Any) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(obj, indent=2) + "\n")
-    os.replace(tmp, path)
 
 
 def _check_existing(out: Path, config: dict) -> dict | None:
@@ -529,12 +469,6 @@ def _locked(path: Path):
 
 
 # ---------------------------------------------------------------------------- entry points
-def _check_int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
 def evaluate(
     agent: str,
     agent_config: AgentConfig | None = None,
@@ -551,10 +485,10 @@ def evaluate(
 ) -> dict:
     """Evaluate ``agent`` and return the summary; with ``out``, write (or resume) the run
     there. All input is checked before any episode runs or any file is written."""
-    episodes = _check_int("episodes", episodes, 1)
-    repeats = _check_int("repeats", repeats, 1)
-    workers = _check_int("workers", workers, 1)
-    seed = _check_int("seed", seed, 0)
+    episodes = check_int("episodes", episodes, 1)
+    repeats = check_int("repeats", repeats, 1)
+    workers = check_int("workers", workers, 1)
+    seed = check_int("seed", seed, 0)
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
@@ -568,7 +502,7 @@ def evaluate(
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
     try:
         if backend == "ray":
-            _import_ray()
+            import_ray()
         config = run_config(agent, agent_config, env_config, episodes, repeats, seed)
         version = code_version()
         saved = _check_existing(Path(out), config) if out is not None else None
@@ -587,7 +521,7 @@ def evaluate(
                 out = Path(out)
                 out.mkdir(parents=True, exist_ok=True)
                 if saved is None:
-                    _write_json(out / CONFIG_FILE, {**config, "code_version": version})
+                    write_json(out / CONFIG_FILE, {**config, "code_version": version})
                 f = stack.enter_context(_locked(out / EPISODES_FILE))
                 records = load_records(f, out / EPISODES_FILE, episodes, repeats)
             done = {(r["repeat"], r["episode"]) for r in records}
@@ -595,7 +529,7 @@ def evaluate(
             if (
                 tasks
                 and saved is not None
-                and _version_key(saved.get("code_version")) != (_version_key(version))
+                and version_key(saved.get("code_version")) != (version_key(version))
             ):
                 meta["code_version_resumed"] = version
                 warnings.warn(
@@ -609,7 +543,7 @@ def evaluate(
             prebuilt = None  # run_tasks owns (and closes) it now
             if hasattr(stream, "close"):  # stop the workers if anything below fails
                 stack.callback(stream.close)
-            bar = stack.enter_context(_progress(len(tasks), f"evaluate {agent}", progress))
+            bar = stack.enter_context(progress_bar(len(tasks), f"evaluate {agent}", progress))
             for rec in stream:
                 if f is not None:
                     f.write((json.dumps(rec) + "\n").encode())
@@ -624,24 +558,8 @@ def evaluate(
     summary["episodes_expected"] = episodes * repeats
     summary["complete"] = summary["episodes_done"] == episodes * repeats
     if out is not None:
-        _write_json(Path(out) / SUMMARY_FILE, summary)
+        write_json(Path(out) / SUMMARY_FILE, summary)
     return summary
-
-
-def _version_key(v: Any) -> tuple:
-    v = v if isinstance(v, dict) else {}
-    return v.get("vreact"), v.get("git_commit")
-
-
-@contextlib.contextmanager
-def _progress(total: int, desc: str, enabled: bool):
-    from tqdm import tqdm
-
-    bar = tqdm(total=total, desc=desc, unit="ep", disable=not enabled or total == 0)
-    try:
-        yield bar
-    finally:
-        bar.close()
 
 
 def format_summary(s: dict) -> str:
@@ -681,7 +599,7 @@ def main(cfg: dict) -> dict:
     for key in ("agent", "out"):
         if key not in cfg:
             raise ValueError(f"evaluate needs {key!r}")
-    seed = _check_int("seed", cfg.get("seed", 0), 0)
+    seed = check_int("seed", cfg.get("seed", 0), 0)
     agent_config = AgentConfig(**{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed)
     env_config = EnvConfig(
         split=cfg.get("split", "test"), **{k: cfg[k] for k in ENV_KEYS if k in cfg}

@@ -1,0 +1,130 @@
+"""Plumbing shared by the parallel jobs (evaluation, episode recording): worker pools,
+the optional Ray backend, a parent-death watchdog, progress bars and small JSON helpers."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import multiprocessing
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+BACKENDS = ("process", "ray")
+
+
+class MissingDependencyError(ImportError, ValueError):
+    """An optional dependency is missing (also a ValueError, so the CLI reports it cleanly)."""
+
+
+def import_ray():
+    try:
+        import ray
+    except ImportError as e:
+        raise MissingDependencyError(
+            "the ray backend needs Ray, which is not installed: pip install ray "
+            "(or use --backend process)"
+        ) from e
+    return ray
+
+
+def run_pool(
+    tasks: list, workers: int, task_fn: Callable, initializer: Callable, initargs: tuple
+) -> Iterator:
+    """Run ``task_fn`` over ``tasks`` in ``min(workers, len(tasks))`` spawned processes,
+    yielding results as they complete.
+
+    ProcessPoolExecutor (not multiprocessing.Pool): a worker that dies (killed, crashed
+    renderer) breaks the pool with an error instead of hanging it. On an error or an
+    interrupt the queued tasks are dropped and the running ones finish.
+    """
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(tasks)),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=initializer,
+        initargs=initargs,
+    )
+    try:
+        futures = [pool.submit(task_fn, task) for task in tasks]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def watch_parent(parent_pid: int, period: float, lock: threading.Lock | None = None) -> None:
+    """Start a daemon thread that exits this (worker) process when its parent dies (e.g.
+    ``kill -9``), which a pool cannot notice; with ``lock``, only once no write holding it
+    is in progress."""
+
+    def watch() -> None:
+        while True:
+            time.sleep(period)
+            if os.getppid() != parent_pid:
+                if lock is not None:
+                    lock.acquire()  # wait for a write in progress to finish (never released)
+                os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
+def take(it: Iterator, n: int) -> list:
+    """Up to ``n`` next items of ``it``."""
+    out = []
+    for _ in range(n):
+        try:
+            out.append(next(it))
+        except StopIteration:
+            break
+    return out
+
+
+def jsonable(x: Any) -> Any:
+    """Plain JSON types: numpy scalars and arrays unpacked, tuples as lists, NaN/inf -> None."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return jsonable(x.item())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Write atomically (temporary file, then rename)."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(obj, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def check_int(name: str, value: Any, lo: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+    return int(value)
+
+
+def version_key(v: Any) -> tuple:
+    v = v if isinstance(v, dict) else {}
+    return v.get("vreact"), v.get("git_commit")
+
+
+@contextlib.contextmanager
+def progress(total: int, desc: str, enabled: bool):
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, desc=desc, unit="ep", disable=not enabled or total == 0)
+    try:
+        yield bar
+    finally:
+        bar.close()
