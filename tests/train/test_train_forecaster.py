@@ -81,3 +81,8 @@ def test_init_starts_from_the_given_weights(data, tmp_path):
     for (name, pa), (_, pb) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
         if pa.dtype.is_floating_point and "running" not in name:
             torch.testing.assert_close(pa, pb, atol=1e-6, rtol=0)
+
+
+def test_too_little_data_for_one_batch_is_a_clear_error(data, tmp_path):
+    with pytest.raises(ValueError, match="fewer than one batch"):
+        train(_cfg(data, tmp_path / "r", iterations=10, batch_size=100000))

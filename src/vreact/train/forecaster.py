@@ -153,6 +153,11 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     cfg_file.write_text(json.dumps(asdict(cfg), indent=2))
     torch.manual_seed(cfg.seed)
     train_set, val_set = _datasets(cfg)
+    if len(train_set) < cfg.batch_size:  # drop_last would leave no batch: the loop would spin
+        raise ValueError(
+            f"{cfg.data} has {len(train_set)} training windows, fewer than one batch "
+            f"({cfg.batch_size}); record more episodes or lower --batch-size"
+        )
     g = torch.Generator().manual_seed(cfg.seed)
     loader = DataLoader(
         train_set,
