@@ -98,6 +98,7 @@ def _add_data_commands(sub) -> None:
     s.add_argument("--image-size", dest="image_size", type=int, default=64)
     s.add_argument("--n-samples", dest="n_samples", type=int, default=1000, help="oracle MPC N")
     s.add_argument("--horizon", type=int, default=3, help="oracle MPC H")
+    s.add_argument("--forecaster", default=None, help="forecaster run the learner policy flies")
     s.add_argument("--movement-noise", dest="movement_noise", type=float, default=0.0)
     s.add_argument("--categories", default=None, help="only these (comma list, seen, unseen)")
     s.add_argument("--table", default=None, help="throw table parquet (default: canonical)")
@@ -122,12 +123,29 @@ def _add_data_commands(sub) -> None:
 
 def _train(args) -> None:
     cfg = {
-        k: v for k, v in vars(args).items() if k not in ("command", "fn", "what") and v is not None
+        k: v
+        for k, v in vars(args).items()
+        if k not in ("command", "fn", "what", "train_fn") and v is not None
     }
-    if args.what == "forecaster":
-        from vreact.train import forecaster
+    args.train_fn(cfg)
 
-        forecaster.main(cfg)
+
+def _train_forecaster(cfg: dict) -> None:
+    from vreact.train import forecaster
+
+    forecaster.main(cfg)
+
+
+def _train_sampler(cfg: dict) -> None:
+    from vreact.train import sampler
+
+    sampler.main(cfg)
+
+
+def _train_modelfree(cfg: dict) -> None:
+    from vreact.train import modelfree
+
+    modelfree.main(cfg)
 
 
 def _evaluate_forecaster(args) -> None:
@@ -136,10 +154,8 @@ def _evaluate_forecaster(args) -> None:
     evaluate.main(vars(args))
 
 
-def _add_model_commands(sub) -> None:
-    """``train`` and ``evaluate-forecaster``: the learned models."""
-    s = sub.add_parser("train", help="train a model: forecaster (or the CPP baseline)")
-    s.add_argument("what", choices=["forecaster"])
+def _add_train_forecaster(tsub) -> None:
+    s = tsub.add_parser("forecaster", help="the forecaster (or the CPP baseline)")
     s.add_argument("--data", required=True, help="training recordings (vreact generate)")
     s.add_argument("--val-data", dest="val_data", default=None, help="validation recordings")
     s.add_argument("--preset", default="cpu", choices=["cpu", "paper"])
@@ -152,7 +168,88 @@ def _add_model_commands(sub) -> None:
     s.add_argument("--workers", type=int, default=None, help="DataLoader workers")
     s.add_argument("--seed", type=int, default=None)
     s.add_argument("--init", default=None, help="start from this forecaster run (fine-tune)")
-    s.set_defaults(fn=_train)
+    s.add_argument(
+        "--frame",
+        default=None,
+        choices=["camera", "world"],
+        help="output frame of the heads: camera (ray + depth on the known camera pose) or "
+        "world (the paper's direct regression)",
+    )
+    s.add_argument(
+        "--state-inputs",
+        dest="state_inputs",
+        default=None,
+        choices=["pose", "full"],
+        help="drone-state entries the forecaster sees: pose (position, camera angles) or "
+        "full (+ velocity, acceleration: the paper's)",
+    )
+    s.add_argument("--image-size", dest="image_size", type=int, default=None)
+    s.set_defaults(fn=_train, train_fn=_train_forecaster)
+
+
+def _add_train_sampler(tsub) -> None:
+    s = tsub.add_parser("sampler", help="the learned action sampler (actor-critic)")
+    s.add_argument("--forecaster", required=True, help="frozen forecaster run directory")
+    s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
+    s.add_argument("--preset", default="cpu", choices=["cpu", "paper"])
+    s.add_argument("--updates", type=int, default=None)
+    s.add_argument("--episodes-per-update", dest="episodes_per_update", type=int, default=None)
+    s.add_argument("--workers", type=int, default=None, help="rollout worker processes")
+    s.add_argument("--n-samples", dest="n_samples", type=int, default=None, help="N in training")
+    s.add_argument("--horizon", type=int, default=None)
+    s.add_argument("--lr", type=float, default=None)
+    s.add_argument("--entropy-weight", dest="entropy_weight", type=float, default=None)
+    s.add_argument("--imitation-weight", dest="imitation_weight", type=float, default=None)
+    s.add_argument(
+        "--teacher-samples",
+        dest="teacher_samples",
+        type=int,
+        default=None,
+        help="N of the uniform teacher planner (imitation term)",
+    )
+    s.add_argument("--val-every", dest="val_every", type=int, default=None)
+    s.add_argument("--val-episodes", dest="val_episodes", type=int, default=None)
+    s.add_argument("--mobility", type=float, default=None)
+    s.add_argument("--seed", type=int, default=None)
+    s.set_defaults(fn=_train, train_fn=_train_sampler)
+
+
+def _add_train_modelfree(tsub) -> None:
+    s = tsub.add_parser("modelfree", help="the model-free baseline (A2C / PPO, SB3)")
+    s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
+    s.add_argument("--algo", default=None, choices=["a2c", "ppo"])
+    s.add_argument("--preset", default="cpu", choices=["cpu", "paper"])
+    s.add_argument("--total-timesteps", dest="total_timesteps", type=int, default=None)
+    s.add_argument("--n-envs", dest="n_envs", type=int, default=None, help="env processes")
+    s.add_argument("--n-steps", dest="n_steps", type=int, default=None, help="rollout length")
+    s.add_argument("--lr", dest="learning_rate", type=float, default=None)
+    s.add_argument("--ent-coef", dest="ent_coef", type=float, default=None)
+    s.add_argument("--backbone", default=None, choices=["small_cnn", "mobilenet_v2"])
+    s.add_argument("--image-size", dest="image_size", type=int, default=None)
+    s.add_argument(
+        "--checkpoint-every",
+        dest="checkpoint_every",
+        type=int,
+        default=None,
+        help="env steps between checkpoints and learning-curve rows",
+    )
+    s.add_argument("--norm", default=None, choices=["group", "batch"])
+    s.add_argument(
+        "--start-method", dest="start_method", default=None, choices=["spawn", "forkserver"]
+    )
+    s.add_argument("--device", default=None, help="policy device (auto, cpu, cuda)")
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--no-progress", dest="progress", action="store_false", default=None)
+    s.set_defaults(fn=_train, train_fn=_train_modelfree)
+
+
+def _add_model_commands(sub) -> None:
+    """``train`` and ``evaluate-forecaster``: the learned models."""
+    s = sub.add_parser("train", help="train a model: forecaster (or CPP), sampler, modelfree")
+    tsub = s.add_subparsers(dest="what", required=True)
+    _add_train_forecaster(tsub)
+    _add_train_sampler(tsub)
+    _add_train_modelfree(tsub)
     s = sub.add_parser("evaluate-forecaster", help="forecast errors (L2) and a forecast plot")
     s.add_argument("--run", required=True, help="forecaster run or checkpoint directory")
     s.add_argument("--data", required=True, help="val/test recordings (vreact generate)")
@@ -210,6 +307,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--forecaster",
         default=None,
         help="forecaster run directory (learned agents; default: checkpoints/)",
+    )
+    s.add_argument(
+        "--sampler-run",
+        dest="sampler_run",
+        default=None,
+        help="learned action sampler run directory (ours-full; default: checkpoints/)",
+    )
+    s.add_argument(
+        "--model",
+        default=None,
+        help="model-free policy run directory (modelfree; default: checkpoints/)",
     )
     s.add_argument("--no-progress", dest="progress", action="store_false")
     s.set_defaults(fn=_evaluate)

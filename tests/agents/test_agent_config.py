@@ -65,8 +65,25 @@ def test_make_agent_builds_each_named_agent(name, tmp_path):
         heads = (
             ("position",) if LEARNED[name] == "cpp" else ("position", "velocity", "acceleration")
         )
-        save_forecaster(Forecaster(ForecasterConfig(image_size=64, heads=heads)), tmp_path)
+        net = Forecaster(ForecasterConfig(image_size=64, heads=heads))
+        save_forecaster(net, tmp_path)
         cfg = AgentConfig(forecaster=str(tmp_path))
+        if name == "ours-full":  # and a fresh sampler trained "against" it
+            from vreact.plan.learned_sampler import (
+                SamplerConfig,
+                SamplerPolicy,
+                forecaster_fingerprint,
+                save_sampler,
+            )
+
+            scfg = SamplerConfig(forecaster_id=forecaster_fingerprint(net))
+            save_sampler(SamplerPolicy(scfg), tmp_path / "sampler")
+            cfg = cfg.replace(sampler_run=str(tmp_path / "sampler"))
+    if name == "modelfree":  # a freshly initialised policy run
+        from vreact.train.modelfree import ModelFreeConfig, init_run
+
+        init_run(ModelFreeConfig(out=str(tmp_path / "modelfree"), image_size=64))
+        cfg = AgentConfig(model=str(tmp_path / "modelfree"))
     agent = make_agent(name, cfg)
     try:
         assert isinstance(agent, Agent)

@@ -67,3 +67,54 @@ def test_checkpoint_round_trip_and_corruption(tmp_path):
     with pytest.raises(FileNotFoundError, match="vreact train forecaster"):
         load_forecaster(tmp_path / "missing")
     np.testing.assert_equal((tmp_path / "forecaster.json").exists(), True)
+
+
+def _constant_heads(net: Forecaster, values: dict) -> None:
+    """Make each head output a constant (last layer: zero weights, bias = value)."""
+    with torch.no_grad():
+        for name, v in values.items():
+            last = net.heads[name][-1]
+            last.weight.zero_()
+            last.bias.copy_(torch.tensor(v, dtype=torch.float32))
+
+
+def test_camera_frame_maps_ray_and_depth_through_the_camera_pose():
+    from vreact.world.base import camera_axes
+    from vreact.world.drone import CAMERA_OFFSET
+
+    net = Forecaster(ForecasterConfig(image_size=32, frame="camera")).eval()
+    a, b, c = 0.2, -0.1, np.log(3.0 / 2.5)  # ray (0.2, -0.1, 1), depth 3 m
+    _constant_heads(net, {"position": [a, b, c], "velocity": [0.0, 0.0, 0.5]})
+    drone = np.array([0.4, -0.3, 0.1])
+    pitch, yaw = 0.3, -2.0
+    state = torch.zeros(1, 11)
+    state[0, :3] = torch.tensor(drone)
+    state[0, 9], state[0, 10] = pitch, yaw
+    out = net(torch.zeros(1, 9, 32, 32, dtype=torch.uint8), state)
+    axes = camera_axes(pitch, yaw)  # right, up, backward
+    right, up, forward = axes[:, 0], axes[:, 1], -axes[:, 2]
+    want = drone + np.array(CAMERA_OFFSET) + 3.0 * (a * right + b * up + forward)
+    np.testing.assert_allclose(out["position"][0].detach().numpy(), want, atol=1e-5)
+    # velocity is predicted on the camera axes: 0.5 * 4 m/s along the viewing direction
+    np.testing.assert_allclose(out["velocity"][0].detach().numpy(), 2.0 * forward, atol=1e-5)
+
+
+def test_world_frame_regresses_directly_and_old_configs_load_as_world():
+    net = Forecaster(ForecasterConfig(image_size=32, frame="world")).eval()
+    _constant_heads(net, {"position": [1.0, 2.0, 3.0]})
+    state = torch.zeros(1, 11)
+    state[0, 9], state[0, 10] = 0.5, 1.0  # the camera pose does not enter
+    out = net(torch.zeros(1, 9, 32, 32, dtype=torch.uint8), state)
+    np.testing.assert_allclose(out["position"][0].detach().numpy(), [1.0, 2.0, 3.0], atol=1e-6)
+    old = {"backbone": "small_cnn", "image_size": 64, "heads": ["position"]}
+    assert ForecasterConfig.from_dict(old).frame == "world"
+    with pytest.raises(ValueError, match="frame"):
+        ForecasterConfig(frame="pixels")
+
+
+def test_camera_frame_gradients_reach_the_backbone():
+    net = Forecaster(ForecasterConfig(image_size=32, frame="camera"))
+    out = net(torch.randint(0, 255, (4, 9, 32, 32), dtype=torch.uint8), torch.rand(4, 11))
+    out["position"].sum().backward()
+    g = net.backbone.convs[0].weight.grad
+    assert g is not None and float(g.abs().sum()) > 0

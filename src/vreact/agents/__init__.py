@@ -15,11 +15,24 @@ AGENT_NAMES: tuple[str, ...] = (
     "cpp",
     "cpp-kf",
     "me-uniform",
+    "ours-full",
+    "modelfree",
 )
-LEARNED = {"ours-uniform": "forecaster", "me-uniform": "forecaster", "cpp": "cpp", "cpp-kf": "cpp"}
+LEARNED = {
+    "ours-uniform": "forecaster",
+    "ours-full": "forecaster",
+    "me-uniform": "forecaster",
+    "cpp": "cpp",
+    "cpp-kf": "cpp",
+}
 # shipped cpu-preset checkpoints (checkpoints/README.md says how they were made)
 CHECKPOINTS = Path(__file__).resolve().parents[3] / "checkpoints"
-DEFAULT_RUNS = {"forecaster": CHECKPOINTS / "forecaster_cpu", "cpp": CHECKPOINTS / "cpp_cpu"}
+DEFAULT_RUNS = {
+    "forecaster": CHECKPOINTS / "forecaster_cpu",
+    "cpp": CHECKPOINTS / "cpp_cpu",
+    "sampler": CHECKPOINTS / "sampler_cpu",
+    "modelfree": CHECKPOINTS / "modelfree_cpu",
+}
 
 
 def make_agent(
@@ -40,6 +53,11 @@ def make_agent(
         from vreact.agents.oracle import OracleAgent
 
         return OracleAgent(agent_cfg, env_cfg)
+    if name == "modelfree":
+        from vreact.agents.modelfree import ModelFreeAgent
+
+        run = Path(agent_cfg.model) if agent_cfg.model else DEFAULT_RUNS["modelfree"]
+        return ModelFreeAgent(agent_cfg, env_cfg, run)
     if name in LEARNED:
         from vreact.agents import learned
         from vreact.forecast.checkpoint import load_forecaster
@@ -54,6 +72,12 @@ def make_agent(
                 else "a full forecaster"
             )
             raise ValueError(f"agent {name} needs {kind}, but {run} has heads {net.cfg.heads}")
+        if name == "ours-full":
+            from vreact.plan.learned_sampler import load_sampler
+
+            srun = Path(agent_cfg.sampler_run) if agent_cfg.sampler_run else DEFAULT_RUNS["sampler"]
+            policy = load_sampler(srun, device=agent_cfg.device)
+            return learned.OursFullAgent(agent_cfg, env_cfg, net, policy)
         cls = {
             "ours-uniform": learned.OursUniformAgent,
             "me-uniform": learned.MEUniformAgent,

@@ -34,6 +34,8 @@ class AgentConfig:
     seed: int = 0
     device: str = "cpu"
     forecaster: str | None = None  # run directory of a trained forecaster (learned agents)
+    sampler_run: str | None = None  # run directory of a trained action sampler (ours-full)
+    model: str | None = None  # run directory of a trained model-free policy (modelfree)
 
     def __post_init__(self) -> None:
         if (

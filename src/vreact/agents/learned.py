@@ -59,9 +59,12 @@ def kf_statistics(data_dir: str, max_episodes: int = 2000) -> dict:
 class LearnedForecastAgent(ForecastingAgent):
     """A ForecastingAgent whose forecast comes from a trained forecaster."""
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig, forecaster: Forecaster):
-        super().__init__(agent_cfg, env_cfg)
+    def __init__(
+        self, agent_cfg: AgentConfig, env_cfg: EnvConfig, forecaster: Forecaster, sampler=None
+    ):
+        super().__init__(agent_cfg, env_cfg, sampler)
         self.net = forecaster
+        self.features = torch.zeros(256)
         if forecaster.cfg.image_size != env_cfg.image_size:
             raise ValueError(
                 f"the forecaster was trained on {forecaster.cfg.image_size} px frames but the "
@@ -87,6 +90,7 @@ class LearnedForecastAgent(ForecastingAgent):
         state = torch.as_tensor(self.state_vector(obs))[None]
         with torch.no_grad():
             out = self.net(frames, state)
+        self.features = out["features"][0]
         return {k: v[0].numpy().astype(np.float64) for k, v in out.items() if k != "features"}
 
     def act(self, obs: dict) -> np.ndarray:
@@ -121,6 +125,46 @@ class OursUniformAgent(LearnedForecastAgent):
         est = self.estimate(obs)
         self._log(est["position"])
         return _rollout(est, self.cfg.horizon)
+
+
+class OursFullAgent(OursUniformAgent):
+    """The full model: forecaster + NME + the learned action sampler (actor-critic)."""
+
+    name = "ours-full"
+
+    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig, forecaster: Forecaster, policy):
+        from vreact.plan.learned_sampler import LearnedSampler, forecaster_fingerprint
+
+        check_sampler(policy.cfg, forecaster_fingerprint(forecaster), agent_cfg, env_cfg)
+        sampler = LearnedSampler(policy, agent_cfg.seed, agent_cfg.device)
+        super().__init__(agent_cfg, env_cfg, forecaster, sampler=sampler)
+
+    def plan_extras(self) -> dict:
+        return {"features": self.features, "drone_acceleration": self.dr.acc}
+
+
+def check_sampler(scfg, forecaster_id: str, agent_cfg: AgentConfig, env_cfg: EnvConfig) -> None:
+    """Refuse a sampler trained against another forecaster, horizon or action limits."""
+    from vreact.plan.dynamics import DroneModel
+
+    max_acc = DroneModel.for_mobility(env_cfg.mobility).max_acceleration
+    if scfg.forecaster_id and scfg.forecaster_id != forecaster_id:
+        raise ValueError(
+            f"the sampler was trained against forecaster {scfg.forecaster_id}, but the agent "
+            f"uses forecaster {forecaster_id}; pass the forecaster it was trained with "
+            "(--forecaster) or retrain it (vreact train sampler --forecaster RUN)"
+        )
+    if abs(scfg.max_acceleration - max_acc) > 1e-6:
+        raise ValueError(
+            f"the sampler was trained with action limits of {scfg.max_acceleration} m/s^2, "
+            f"but the env allows {max_acc} m/s^2 (mobility {env_cfg.mobility}); retrain it "
+            "for this mobility (vreact train sampler --mobility M)"
+        )
+    if scfg.horizon != agent_cfg.horizon:
+        raise ValueError(
+            f"the sampler reads forecasts of H = {scfg.horizon} steps, but the planner uses "
+            f"H = {agent_cfg.horizon}; pass --horizon {scfg.horizon} or retrain it"
+        )
 
 
 class CPPAgent(LearnedForecastAgent):

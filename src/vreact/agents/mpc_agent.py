@@ -60,10 +60,15 @@ class ForecastingAgent(Agent):
     def forecast(self, obs: dict) -> np.ndarray:
         """The object's positions at the next ``horizon`` steps, ``(H, 3)`` (drone-start frame)."""
 
+    def plan_extras(self) -> dict:
+        """What the sampler may condition on besides the forecast and the drone state
+        (a learned sampler reads the forecaster's features); {} by default."""
+        return {}
+
     def act(self, obs: dict) -> np.ndarray:
         pos, vel = self.drone_state(obs)
         fc = np.asarray(self.forecast(obs), dtype=np.float64).reshape(-1, 3)
-        plan = self.mpc.plan(pos, vel, fc)
+        plan = self.mpc.plan(pos, vel, fc, self.plan_extras())
         self.last_plan, self.last_forecast = plan, fc
         acc = self.model.clip(plan.acceleration)
         next_pos, _ = self.model.step(pos, vel, acc)

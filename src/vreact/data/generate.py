@@ -91,7 +91,7 @@ DEFAULT_MIN_FREE_MB = 1024
 
 GENERATE_KEYS = ("split", "episodes", "policy", "workers", "out", "seed", "image_size")
 GENERATE_KEYS += ("n_samples", "horizon", "movement_noise", "categories", "table", "backend")
-GENERATE_KEYS += ("ray_address", "progress", "min_free_mb", "repair", "verify")
+GENERATE_KEYS += ("ray_address", "progress", "min_free_mb", "repair", "verify", "forecaster")
 IGNORED_KEYS = ("command", "fn")
 
 INDEX_SCHEMA = pa.schema(
@@ -397,8 +397,8 @@ def dataset_config(
     categories,
 ) -> dict:
     """What defines the dataset's content (compared on resume), as plain JSON."""
-    uses_oracle = policy in ("oracle", "mixed")
-    agent = dataclasses.asdict(agent_config) if uses_oracle else None
+    uses_agent = policy in ("oracle", "mixed", "learner")
+    agent = dataclasses.asdict(agent_config) if uses_agent else None
     return jsonable(
         {
             "format": shards.FORMAT,
@@ -627,9 +627,11 @@ def generate(
     min_free_mb: float = DEFAULT_MIN_FREE_MB,
     repair: bool = False,
     verify: bool = False,
+    forecaster: str | None = None,
 ) -> dict:
     """Record (or resume) a dataset in ``out`` and return its summary. All input is checked
-    before any episode runs or any file is written."""
+    before any episode runs or any file is written. ``forecaster``: the run the ``learner``
+    policy flies (default: the shipped checkpoint)."""
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; allowed: {', '.join(SPLITS)}")
     check_policy(policy)
@@ -646,7 +648,11 @@ def generate(
         import_ray()
     mix = mix or MixConfig()
     env_config = EnvConfig(split=split, image_size=image_size, movement_noise=movement_noise)
-    agent_config = AgentConfig(n_samples=n_samples, horizon=horizon, seed=seed)
+    if forecaster is not None and policy != "learner":
+        raise ValueError("--forecaster is only used by the learner policy (--policy learner)")
+    agent_config = AgentConfig(
+        n_samples=n_samples, horizon=horizon, seed=seed, forecaster=forecaster
+    )
     t = load_throw_table(table)
     if categories is not None:
         from vreact.task.splits import resolve_categories

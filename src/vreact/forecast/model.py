@@ -4,6 +4,31 @@ frames (9 channels: 3 RGB frames) -> visual backbone -> 256
 drone state (11: position, velocity, acceleration, camera pitch, yaw) -> MLP 128-256-256, tanh
 joint MLP -> r_t (256); three heads 256-128-64-3 -> o_t, v_t, a_t (drone-start frame).
 
+Output frame (``ForecasterConfig.frame``):
+
+- ``world`` (default): the heads regress drone-start-frame coordinates directly (the
+  paper's form).
+  The network must then learn the whole camera geometry (bearing of a pixel, rotated by the
+  camera's pitch and yaw, plus the drone's position) from the state input.
+- ``camera``: the heads predict camera-relative quantities and the known camera
+  pose (dead-reckoned drone position + mount offset, pitch and yaw: all in the state input)
+  maps them to the drone-start frame in closed form, differentiably. Position is a viewing
+  ray and a depth: ``p = cam + d * (a * right + b * up + forward)`` with ``(a, b)`` the
+  image-plane coordinates (what a convolution with coordinate channels reads off a pixel)
+  and ``d = 2.5 m * exp(c)``; velocity is predicted on the camera axes and rotated;
+  acceleration stays in the drone-start frame (gravity is fixed there, not in the camera).
+
+State inputs (``ForecasterConfig.state_inputs``):
+
+- ``full``: all 11 entries, as the paper.
+- ``pose`` (default): only the camera pose (drone position, camera pitch and yaw); the
+  drone's velocity and acceleration are masked out. Recordings are flown by behaviour
+  policies that know the throw (the oracle steers towards the object's future), so the
+  drone's velocity predicts the object's position in the data; a network that learns this
+  shortcut follows its own drone in closed loop (shuffling the velocity input between
+  validation windows moved the full model's predictions by 0.35 m). The pose is what the
+  geometry needs; the frames carry the rest.
+
 Backbones: ``small_cnn`` (cpu preset: 4 strided convs with coordinate channels, fast at
 64 px) and ``mobilenet_v2`` (torchvision, first conv taking 9 channels: the paper preset).
 Outputs are predicted in scaled units (``TARGET_SCALE``) and returned in m, m/s, m/s^2.
@@ -17,8 +42,15 @@ import torch
 from torch import nn
 
 from vreact.forecast.nme import nme_rollout
+from vreact.world.drone import CAMERA_OFFSET
 
 BACKBONES = ("small_cnn", "mobilenet_v2")
+FRAMES = ("camera", "world")
+STATE_INPUTS = ("pose", "full")
+# which of the 11 state entries the network sees (position, velocity, acceleration, pitch, yaw)
+STATE_MASKS = {"full": [1.0] * 11, "pose": [1.0] * 3 + [0.0] * 6 + [1.0] * 2}
+DEPTH_SCALE = 2.5  # m, depth of a zero depth-head output (camera frame)
+DEPTH_LOG_RANGE = (-3.0, 1.5)  # depth between 0.12 and 11 m
 STATE_SIZE = 11
 FEATURE_SIZE = 256
 # typical magnitudes of position (m), velocity (m/s), acceleration (m/s^2): the heads
@@ -32,8 +64,16 @@ class ForecasterConfig:
     backbone: str = "small_cnn"
     image_size: int = 64
     heads: tuple[str, ...] = ("position", "velocity", "acceleration")  # cpp: ("position",)
+    frame: str = "world"  # world | camera: see the module docstring
+    state_inputs: str = "pose"  # pose | full: see the module docstring
 
     def __post_init__(self) -> None:
+        if self.state_inputs not in STATE_INPUTS:
+            raise ValueError(
+                f"unknown state_inputs {self.state_inputs!r}; allowed: {', '.join(STATE_INPUTS)}"
+            )
+        if self.frame not in FRAMES:
+            raise ValueError(f"unknown output frame {self.frame!r}; allowed: {', '.join(FRAMES)}")
         if self.backbone not in BACKBONES:
             raise ValueError(f"unknown backbone {self.backbone!r}; allowed: {', '.join(BACKBONES)}")
         bad = set(self.heads) - set(TARGET_SCALE)
@@ -47,7 +87,13 @@ class ForecasterConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> ForecasterConfig:
-        return cls(backbone=d["backbone"], image_size=int(d["image_size"]), heads=tuple(d["heads"]))
+        return cls(
+            backbone=d["backbone"],
+            image_size=int(d["image_size"]),
+            heads=tuple(d["heads"]),
+            frame=d.get("frame", "world"),  # checkpoints before the camera frame: world
+            state_inputs=d.get("state_inputs", "full"),  # and before the pose-only state
+        )
 
 
 class SmallCNN(nn.Module):
@@ -111,6 +157,16 @@ def _mlp(sizes: list[int], last_act: nn.Module | None = None) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def camera_axes_torch(pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
+    """(B, 3, 3) matrices whose columns are the camera's right, up and forward axes in the
+    drone-start frame (``world.base.camera_axes`` with forward instead of backward)."""
+    cp, sp, cy, sy = torch.cos(pitch), torch.sin(pitch), torch.cos(yaw), torch.sin(yaw)
+    forward = torch.stack([cp * cy, cp * sy, sp], dim=1)
+    right = torch.stack([sy, -cy, torch.zeros_like(sy)], dim=1)
+    up = torch.linalg.cross(right, forward, dim=1)
+    return torch.stack([right, up, forward], dim=2)
+
+
 class Forecaster(nn.Module):
     def __init__(self, cfg: ForecasterConfig):
         super().__init__()
@@ -122,6 +178,12 @@ class Forecaster(nn.Module):
         self.joint = _mlp([2 * FEATURE_SIZE, FEATURE_SIZE], nn.ReLU())
         self.heads = nn.ModuleDict({h: _mlp([FEATURE_SIZE, 128, 64, 3]) for h in cfg.heads})
         self.register_buffer("state_scale", STATE_SCALE.clone(), persistent=False)
+        self.register_buffer(
+            "state_mask", torch.tensor(STATE_MASKS[cfg.state_inputs]), persistent=False
+        )
+        self.register_buffer(
+            "camera_offset", torch.tensor(CAMERA_OFFSET, dtype=torch.float32), persistent=False
+        )
 
     def forward(self, frames: torch.Tensor, state: torch.Tensor) -> dict[str, torch.Tensor]:
         """``frames``: (B, 9, S, S) uint8 or float in [0, 1]; ``state``: (B, 11).
@@ -130,11 +192,28 @@ class Forecaster(nn.Module):
         x = frames.float() / 255.0 if frames.dtype == torch.uint8 else frames
         x = x - 0.5
         r = self.joint(
-            torch.cat([self.backbone(x), self.state_mlp(state / self.state_scale)], dim=1)
+            torch.cat(
+                [self.backbone(x), self.state_mlp(state * self.state_mask / self.state_scale)],
+                dim=1,
+            )
         )
         out = {"features": r}
+        if self.cfg.frame == "world":
+            for name, head in self.heads.items():
+                out[name] = head(r) * TARGET_SCALE[name]
+            return out
+        axes = camera_axes_torch(state[:, 9], state[:, 10])  # (B, 3, 3): right, up, forward
         for name, head in self.heads.items():
-            out[name] = head(r) * TARGET_SCALE[name]
+            h = head(r)
+            if name == "position":
+                depth = DEPTH_SCALE * torch.exp(h[:, 2:3].clamp(*DEPTH_LOG_RANGE))
+                ray = torch.cat([h[:, :2], torch.ones_like(h[:, 2:3])], dim=1)
+                cam = state[:, :3] + self.camera_offset
+                out[name] = cam + depth * torch.einsum("bij,bj->bi", axes, ray)
+            elif name == "velocity":
+                out[name] = torch.einsum("bij,bj->bi", axes, h * TARGET_SCALE[name])
+            else:
+                out[name] = h * TARGET_SCALE[name]
         return out
 
     def forecast(

@@ -50,6 +50,8 @@ class TrainConfig:
     backbone: str = "small_cnn"
     image_size: int = 64
     init: str | None = None  # start from this forecaster run's weights (fine-tuning)
+    frame: str = "world"  # output frame of the heads (forecast.model): world | camera
+    state_inputs: str = "pose"  # drone-state entries the network sees: pose | full
 
     def __post_init__(self) -> None:
         if self.optimizer not in ("adam", "sgd"):
@@ -169,7 +171,11 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         persistent_workers=cfg.workers > 0,
     )
     val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
-    model = Forecaster(ForecasterConfig(cfg.backbone, cfg.image_size, tuple(cfg.heads)))
+    model = Forecaster(
+        ForecasterConfig(
+            cfg.backbone, cfg.image_size, tuple(cfg.heads), cfg.frame, cfg.state_inputs
+        )
+    )
     if cfg.init:
         from vreact.forecast.checkpoint import load_forecaster
 

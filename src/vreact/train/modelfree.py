@@ -1,0 +1,698 @@
+"""``vreact train modelfree``: the model-free baseline, A2C (synchronous A3C) or PPO from
+pixels with stable-baselines3.
+
+Reads top to bottom: config -> features extractor (the forecaster's backbone over the 3
+stacked ego frames) -> vectorized envs -> SB3 algorithm -> learn in chunks of
+``checkpoint_every`` env steps, each followed by a checkpoint (resume from it after an
+interruption) and one learning-curve row -> summary and ``curve.png``.
+
+The policy sees ``obs["frames"]`` only (no privileged state), as the paper's A3C baseline:
+backbone -> 256 features (ReLU) -> a linear Gaussian policy over the 5 actions and a linear
+value (the classic A3C head, ``net_arch=[]``), one backbone shared by both.
+
+Presets: ``cpu``: the small CNN at 64 px, 2 envs (``SubprocVecEnv``, spawn), 300K env steps
+(about 40-45 minutes at the 110-130 env steps/s measured for A2C with 2 spawned envs on 2
+busy CPU cores, OMP_NUM_THREADS=1; one step is one ego frame). ``paper``: MobileNetV2 at
+300 px, 16 envs, 12M env steps (the paper's ~12M frames).
+
+Algorithms (SB3 defaults unless noted): ``a2c``: RMSprop (alpha 0.99, eps 1e-5), lr 7e-4,
+n_steps 5, gamma 0.99, gae_lambda 1 (plain n-step returns, as A3C), entropy 0.01 (A3C;
+SB3's default is 0; also used for ppo), value 0.5, gradient-norm clip 0.5 (SB3's and the
+RL Zoo's A2C value; A3C implementations that clip at 40, e.g. universe-starter-agent, do
+so on gradients summed, not averaged, over the rollout, which is not comparable). ``ppo``:
+Adam, lr 2.5e-4, n_steps 128, 4 epochs over 4 minibatches, gae_lambda 0.95 (the Atari PPO
+settings), clip 0.2 (SB3's default).
+
+Normalization: the backbones use BatchNorm, which in RL makes the rollout policy (running
+statistics) differ from the one being updated (batch statistics of one small rollout).
+``norm="group"`` (default) swaps every BatchNorm2d for a GroupNorm (8 groups), the same
+function in rollouts and updates; ``norm="batch"`` keeps the backbone as it is.
+
+Run directory: ``config.json`` (this config), ``policy.safetensors`` (policy weights),
+``optimizer.pt`` (optimizer state, loaded with ``weights_only=True``), ``progress.json``
+(env steps, episodes, seconds, the recent episodes), ``curve.jsonl`` (one row per chunk:
+frames, success rate and mean episode reward over the last 100 episodes), ``tb/``
+(TensorBoard: SB3's own scalars plus ``catch/success_rate`` and ``catch/ep_reward``),
+``summary.json`` and ``curve.png`` at the end. Nothing is pickled: SB3's zip format is not
+used; :func:`load_policy` rebuilds the network from ``config.json``.
+
+Resume: re-running with the same ``out`` rebuilds the model, loads the weights and the
+optimizer state, sets ``num_timesteps`` and continues to ``total_timesteps`` (which, with
+``checkpoint_every``, ``device`` and ``start_method``, may change between runs; any other
+change is refused). The envs restart with fresh episodes (seeded from ``seed`` plus the
+steps done), so at most one chunk of work is lost. Training stops at the first rollout
+boundary (``n_steps * n_envs`` env steps) at or past ``total_timesteps``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections import deque
+from dataclasses import asdict, dataclass
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+from tqdm import tqdm
+
+from vreact.config import EnvConfig
+
+ALGOS = ("a2c", "ppo")
+PRESETS = ("cpu", "paper")
+BACKBONES = ("small_cnn", "mobilenet_v2")
+NORMS = ("group", "batch")
+START_METHODS = ("spawn", "forkserver")  # fork: unsafe after torch/GL initialisation
+FEATURES = 256
+ACTION_SIZE = 5
+WINDOW = 100  # episodes over which the curve's success rate and reward are averaged
+# per-algorithm defaults of the fields left None
+ALGO_DEFAULTS = {
+    "a2c": {"n_steps": 5, "learning_rate": 7e-4, "gae_lambda": 1.0},
+    "ppo": {"n_steps": 128, "learning_rate": 2.5e-4, "gae_lambda": 0.95},
+}
+# fields that may change when a run is resumed (they do not change what is learned)
+RESUMABLE_KEYS = ("out", "total_timesteps", "checkpoint_every", "device", "start_method")
+CONFIG, WEIGHTS, OPTIMIZER = "config.json", "policy.safetensors", "optimizer.pt"
+PROGRESS, CURVE, SUMMARY, CURVE_PNG = "progress.json", "curve.jsonl", "summary.json", "curve.png"
+FIX = "train one with `vreact train modelfree --out DIR`"
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int | np.integer) and not isinstance(v, bool)
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+@dataclass(frozen=True)
+class ModelFreeConfig:
+    """A model-free training run (validated at construction; see the module docstring).
+    ``n_steps``, ``learning_rate`` and ``gae_lambda`` left None take the algorithm's
+    default (``ALGO_DEFAULTS``); ``batch_size`` and ``n_epochs`` are PPO's only."""
+
+    out: str
+    algo: str = "a2c"
+    preset: str = "cpu"
+    total_timesteps: int = 300_000  # env steps (= ego frames seen), all envs together
+    n_envs: int = 2
+    n_steps: int | None = None  # rollout length per env and update
+    learning_rate: float | None = None
+    gamma: float = 0.99
+    gae_lambda: float | None = None
+    ent_coef: float = 0.01
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    batch_size: int | None = None  # ppo minibatch; None: a quarter of the rollout
+    n_epochs: int = 4  # ppo epochs per rollout
+    backbone: str = "small_cnn"
+    norm: str = "group"
+    image_size: int = 64
+    split: str = "train"
+    seed: int = 0
+    checkpoint_every: int = 10_000  # env steps between checkpoints (and curve rows)
+    start_method: str = "spawn"
+    device: str = "auto"  # torch device of the policy (auto: cuda if available)
+
+    def __post_init__(self) -> None:
+        def fail(msg: str) -> None:
+            raise ValueError(msg)
+
+        if not isinstance(self.out, str | Path) or not str(self.out):
+            fail(f"out must be a run directory path, got {self.out!r}")
+        object.__setattr__(self, "out", str(self.out))
+        if self.algo not in ALGOS:
+            fail(f"unknown algo {self.algo!r}; allowed: {', '.join(ALGOS)}")
+        if self.preset not in PRESETS:
+            fail(f"unknown preset {self.preset!r}; allowed: {', '.join(PRESETS)}")
+        if self.backbone not in BACKBONES:
+            fail(f"unknown backbone {self.backbone!r}; allowed: {', '.join(BACKBONES)}")
+        if self.norm not in NORMS:
+            fail(f"unknown norm {self.norm!r}; allowed: {', '.join(NORMS)}")
+        if self.start_method not in START_METHODS:
+            fail(
+                f"unknown start_method {self.start_method!r}; allowed: "
+                f"{', '.join(START_METHODS)} (each env process needs its own EGL context)"
+            )
+        for name, value in ALGO_DEFAULTS[self.algo].items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        for name in ("total_timesteps", "n_envs", "n_steps", "checkpoint_every", "n_epochs"):
+            v = getattr(self, name)
+            if not _is_int(v) or v < 1:
+                fail(f"{name} must be an integer >= 1, got {v!r}")
+            object.__setattr__(self, name, int(v))
+        if not _is_int(self.seed) or self.seed < 0:
+            fail(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not _is_num(self.learning_rate) or self.learning_rate <= 0:
+            fail(f"learning_rate must be a finite number > 0, got {self.learning_rate!r}")
+        if not _is_num(self.gamma) or not 0 < self.gamma <= 1:
+            fail(f"gamma must be in (0, 1], got {self.gamma!r}")
+        if not _is_num(self.gae_lambda) or not 0 <= self.gae_lambda <= 1:
+            fail(f"gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
+        for name in ("ent_coef", "vf_coef"):
+            v = getattr(self, name)
+            if not _is_num(v) or v < 0:
+                fail(f"{name} must be a finite number >= 0, got {v!r}")
+        if not _is_num(self.max_grad_norm) or self.max_grad_norm <= 0:
+            fail(f"max_grad_norm must be a finite number > 0, got {self.max_grad_norm!r}")
+        if not isinstance(self.device, str) or not self.device:
+            fail(f"device must be a torch device name (cpu, cuda, auto), got {self.device!r}")
+        rollout = self.n_steps * self.n_envs
+        if self.algo == "ppo":
+            if self.batch_size is None:
+                object.__setattr__(self, "batch_size", max(2, rollout // 4))
+            if not _is_int(self.batch_size) or not 2 <= self.batch_size <= max(2, rollout):
+                fail(
+                    f"batch_size (ppo) must be an integer in [2, n_steps * n_envs = {rollout}], "
+                    f"got {self.batch_size!r}"
+                )
+            if rollout < 2:
+                fail("ppo needs n_steps * n_envs >= 2 (its advantage normalization)")
+        elif self.batch_size is not None:
+            fail("batch_size is a ppo setting; a2c updates on the whole rollout: leave it unset")
+        env_config(self)  # validates split and image_size
+
+    @classmethod
+    def for_preset(cls, preset: str, **overrides) -> ModelFreeConfig:
+        """``cpu``: small CNN, 64 px, 2 envs, 300K env steps; ``paper``: MobileNetV2, 300 px,
+        16 envs, 12M env steps, lr 7e-4. ``overrides`` (None values ignored) win."""
+        if preset == "cpu":
+            base: dict[str, Any] = dict(
+                backbone="small_cnn", image_size=64, n_envs=2, total_timesteps=300_000
+            )
+        elif preset == "paper":
+            base = dict(
+                backbone="mobilenet_v2",
+                image_size=300,
+                n_envs=16,
+                total_timesteps=12_000_000,
+                checkpoint_every=200_000,
+            )
+            if overrides.get("algo", "a2c") == "a2c":
+                base["learning_rate"] = 7e-4  # the paper's (A3C); ppo keeps its own default
+        else:
+            raise ValueError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
+        base.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(preset=preset, **base)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def env_config(cfg: ModelFreeConfig) -> EnvConfig:
+    """The env the policy trains in (agent camera, no proprioception: frames only)."""
+    return EnvConfig(split=cfg.split, image_size=cfg.image_size)
+
+
+def policy_spaces(image_size: int) -> tuple[spaces.Dict, spaces.Box]:
+    """The observation and action spaces of ``DroneCatchEnv`` in its default (agent camera,
+    no proprioception) configuration, without building an env."""
+    s = int(image_size)
+    obs = spaces.Dict({"frames": spaces.Box(0, 255, (9, s, s), dtype=np.uint8)})
+    return obs, spaces.Box(-1.0, 1.0, (ACTION_SIZE,), dtype=np.float32)
+
+
+# ---------------------------------------------------------------------------- network
+def _group_norm(bn: nn.BatchNorm2d) -> nn.GroupNorm:
+    c = bn.num_features
+    return nn.GroupNorm(8 if c % 8 == 0 else 1, c)
+
+
+def replace_batch_norm(module: nn.Module) -> nn.Module:
+    """Swap every BatchNorm2d of ``module`` for a GroupNorm (in place; returns it)."""
+    for name, child in module.named_children():
+        if isinstance(child, nn.BatchNorm2d):
+            setattr(module, name, _group_norm(child))
+        else:
+            replace_batch_norm(child)
+    return module
+
+
+class FramesExtractor(BaseFeaturesExtractor):
+    """SB3 features extractor over ``obs["frames"]`` (other keys are ignored).
+
+    SB3 has already divided the uint8 frames by 255 (a 3-dimensional uint8 Box in [0, 255]
+    is an image space for ``preprocess_obs`` whatever its channel count), so the backbone
+    gets ``frames / 255 - 0.5``, the forecaster's input convention."""
+
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        backbone: str = "small_cnn",
+        features_dim: int = FEATURES,
+        norm: str = "group",
+    ):
+        super().__init__(observation_space, features_dim)
+        frames = (
+            observation_space.spaces.get("frames") if hasattr(observation_space, "spaces") else None
+        )
+        if frames is None or len(frames.shape) != 3 or frames.shape[0] != 9:
+            raise ValueError(
+                f"FramesExtractor needs a Dict observation with 'frames' of shape (9, S, S), "
+                f"got {observation_space}"
+            )
+        if backbone not in BACKBONES:
+            raise ValueError(f"unknown backbone {backbone!r}; allowed: {', '.join(BACKBONES)}")
+        if norm not in NORMS:
+            raise ValueError(f"unknown norm {norm!r}; allowed: {', '.join(NORMS)}")
+        from vreact.forecast.model import MobileNetBackbone, SmallCNN
+
+        size = int(frames.shape[-1])
+        net = (
+            SmallCNN(size, out=features_dim)
+            if backbone == "small_cnn"
+            else MobileNetBackbone(out=features_dim)
+        )
+        self.backbone = replace_batch_norm(net) if norm == "group" else net
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.backbone(observations["frames"] - 0.5)
+
+
+def policy_kwargs(cfg: ModelFreeConfig) -> dict:
+    kw: dict[str, Any] = dict(
+        features_extractor_class=FramesExtractor,
+        features_extractor_kwargs=dict(backbone=cfg.backbone, features_dim=FEATURES, norm=cfg.norm),
+        net_arch=[],  # linear policy and value heads on the shared 256 features (A3C)
+        share_features_extractor=True,
+    )
+    if cfg.algo == "a2c":  # what SB3's A2C sets itself (use_rms_prop=True)
+        kw["optimizer_class"] = torch.optim.RMSprop
+        kw["optimizer_kwargs"] = dict(alpha=0.99, eps=1e-5, weight_decay=0)
+    return kw
+
+
+def build_policy(cfg: ModelFreeConfig, device: str = "cpu"):
+    """The SB3 actor-critic policy network of ``cfg``, freshly initialised, without an
+    algorithm or env (what :func:`load_policy` fills with the saved weights)."""
+    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+
+    obs_space, act_space = policy_spaces(cfg.image_size)
+    lr = float(cfg.learning_rate)
+    policy = MultiInputActorCriticPolicy(obs_space, act_space, lambda _: lr, **policy_kwargs(cfg))
+    return policy.to(device)
+
+
+def _make_env(env_cfg: EnvConfig):
+    from vreact.env import DroneCatchEnv
+
+    return DroneCatchEnv(config=env_cfg)
+
+
+def make_vec_env(cfg: ModelFreeConfig):
+    """``n_envs`` envs (in-process for 1, else one ``SubprocVecEnv`` process each) in a
+    ``VecMonitor``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    fns = [partial(_make_env, env_config(cfg)) for _ in range(cfg.n_envs)]
+    if cfg.n_envs == 1:
+        venv = DummyVecEnv(fns)
+    else:
+        venv = SubprocVecEnv(fns, start_method=cfg.start_method)
+    return VecMonitor(venv)
+
+
+def build_model(cfg: ModelFreeConfig, venv, seed: int | None = None):
+    """The SB3 algorithm of ``cfg`` on ``venv`` (seeded with ``seed``, default cfg.seed)."""
+    from stable_baselines3 import A2C, PPO
+
+    common = dict(
+        learning_rate=float(cfg.learning_rate),
+        n_steps=cfg.n_steps,
+        gamma=cfg.gamma,
+        gae_lambda=cfg.gae_lambda,
+        ent_coef=cfg.ent_coef,
+        vf_coef=cfg.vf_coef,
+        max_grad_norm=cfg.max_grad_norm,
+        policy_kwargs=policy_kwargs(cfg),
+        seed=cfg.seed if seed is None else seed,
+        device=cfg.device,
+        verbose=0,
+    )
+    if cfg.algo == "a2c":
+        return A2C("MultiInputPolicy", venv, **common)
+    return PPO("MultiInputPolicy", venv, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs, **common)
+
+
+# ---------------------------------------------------------------------------- checkpoints
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2))
+    tmp.replace(path)
+
+
+def save_checkpoint(model, run: Path, progress: dict) -> None:
+    """Weights, then optimizer state, then ``progress.json`` (the commit record), each
+    written to a temporary file and renamed."""
+    from safetensors.torch import save_model
+
+    meta = {"num_timesteps": str(int(model.num_timesteps))}
+    tmp = run / f".{WEIGHTS}.tmp"
+    save_model(model.policy, str(tmp), metadata=meta)
+    tmp.replace(run / WEIGHTS)
+    tmp = run / f".{OPTIMIZER}.tmp"
+    torch.save(model.policy.optimizer.state_dict(), tmp)
+    tmp.replace(run / OPTIMIZER)
+    _write_json(run / PROGRESS, progress)
+
+
+def _load_weights(policy: nn.Module, path: Path, device: str = "cpu") -> None:
+    from safetensors import SafetensorError
+    from safetensors.torch import load_model
+
+    if not path.is_file():
+        raise FileNotFoundError(f"model-free policy weights missing: {path}; {FIX}")
+    try:
+        load_model(policy, str(path), strict=True, device=str(device))
+    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
+        raise ValueError(
+            f"corrupt or mismatched model-free policy weights {path}: {e}; retrain "
+            f"(`vreact train modelfree --out {path.parent}`) or restore the file"
+        ) from e
+
+
+def _read_progress(run: Path) -> dict | None:
+    """The last checkpoint's progress record, or None when the run has none yet."""
+    path = run / PROGRESS
+    if not path.exists():
+        return None
+    try:
+        progress = json.loads(path.read_text())
+        int(progress["num_timesteps"])
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+        raise ValueError(
+            f"corrupt {path}: {e}; delete {run} (or use another --out) to start fresh"
+        ) from e
+    return progress
+
+
+def restore_checkpoint(model, run: Path) -> dict:
+    """Load the run's last checkpoint into ``model`` (weights, optimizer, num_timesteps);
+    returns the saved progress record."""
+    progress = _read_progress(run)
+    if progress is None:
+        raise FileNotFoundError(f"no checkpoint in {run}: {run / PROGRESS} is missing")
+    steps = int(progress["num_timesteps"])
+    _load_weights(model.policy, run / WEIGHTS, device=str(model.device))
+    opt_path = run / OPTIMIZER
+    if not opt_path.is_file():
+        raise FileNotFoundError(
+            f"optimizer state missing: {opt_path}; delete {run} (or use another --out) to "
+            "start fresh"
+        )
+    try:
+        state = torch.load(opt_path, map_location=model.device, weights_only=True)
+        model.policy.optimizer.load_state_dict(state)
+    except Exception as e:  # noqa: BLE001 - any unreadable state is reported the same way
+        raise ValueError(
+            f"corrupt optimizer state {opt_path}: {e}; delete {run} to start fresh"
+        ) from e
+    model.num_timesteps = steps
+    return progress
+
+
+def _check_config(run: Path, cfg: ModelFreeConfig) -> None:
+    path = run / CONFIG
+    if not path.exists():
+        return
+    try:
+        old = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"corrupt {path}: {e}; delete {run} or use another --out") from e
+    mine = json.loads(json.dumps(cfg.to_dict()))
+    diff = sorted(
+        k
+        for k in set(old) | set(mine)
+        if k not in RESUMABLE_KEYS and old.get(k, "<missing>") != mine.get(k, "<missing>")
+    )
+    if diff:
+        details = ", ".join(f"{k}: {old.get(k)!r} -> {mine.get(k)!r}" for k in diff)
+        raise ValueError(
+            f"{run} holds a model-free run with another config (differs in {diff}: {details}); "
+            f"use a new --out or delete {run} to start fresh"
+        )
+
+
+def _read_curve(run: Path) -> list[dict]:
+    path = run / CURVE
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue  # a line torn by an interruption
+    return rows
+
+
+def _sync_curve(run: Path, progress: dict | None) -> list[dict]:
+    """Keep the curve rows up to the checkpoint (one per step count) and restore the
+    checkpoint's own row if an interruption lost it."""
+    steps = int(progress["num_timesteps"]) if progress else 0
+    by_step: dict[int, dict] = {}
+    for row in _read_curve(run):
+        n = int(row.get("num_timesteps", -1))
+        if 0 < n <= steps:
+            by_step[n] = row
+    if progress and progress.get("curve_row") and steps not in by_step:
+        by_step[steps] = progress["curve_row"]
+    rows = [by_step[k] for k in sorted(by_step)]
+    tmp = run / f".{CURVE}.tmp"
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    tmp.replace(run / CURVE)
+    return rows
+
+
+# ---------------------------------------------------------------------------- training
+class CatchCallback(BaseCallback):
+    """Collects finished episodes (``caught``, episode reward from VecMonitor) and drives
+    the progress bar; logs the success rate and reward to TensorBoard."""
+
+    def __init__(self, recent: list | None = None, episodes: int = 0, bar=None):
+        super().__init__()
+        self.recent: deque = deque(recent or [], maxlen=WINDOW)  # (caught, reward)
+        self.episodes = episodes
+        self.chunk: list[tuple[bool, float]] = []
+        self.bar = bar
+
+    def _on_step(self) -> bool:
+        infos, dones = self.locals["infos"], self.locals["dones"]
+        for info, done in zip(infos, dones, strict=True):
+            if done and "episode" in info:
+                ep = (bool(info.get("caught", False)), float(info["episode"]["r"]))
+                self.recent.append(ep)
+                self.chunk.append(ep)
+                self.episodes += 1
+        if self.chunk and any(dones):
+            rate, reward = self.stats()
+            self.logger.record("catch/success_rate", rate)
+            self.logger.record("catch/ep_reward", reward)
+        if self.bar is not None:
+            self.bar.update(len(dones))
+        return True
+
+    def stats(self) -> tuple[float | None, float | None]:
+        if not self.recent:
+            return None, None
+        caught, reward = zip(*self.recent, strict=True)
+        return float(np.mean(caught)), float(np.mean(reward))
+
+
+def _plot_curve(rows: list[dict], path: Path, algo: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts = [(r["frames"], r["success_rate"]) for r in rows if r.get("success_rate") is not None]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if pts:
+        x, y = zip(*pts, strict=True)
+        ax.plot(x, np.asarray(y) * 100, marker="o" if len(pts) < 30 else None)
+    ax.set_xlabel("frames (env steps)")
+    ax.set_ylabel(f"success rate, last {WINDOW} episodes (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"model-free baseline ({algo.upper()})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def train(cfg: ModelFreeConfig, progress: bool = True) -> dict:
+    """Train (or resume) the run in ``cfg.out``; returns the summary."""
+    from stable_baselines3.common.logger import configure
+
+    run = Path(cfg.out)
+    run.mkdir(parents=True, exist_ok=True)
+    _check_config(run, cfg)
+    _write_json(run / CONFIG, cfg.to_dict())
+    saved = _read_progress(run)
+    start = int(saved["num_timesteps"]) if saved else 0
+    rows = _sync_curve(run, saved)
+    prior_seconds = float(saved.get("seconds", 0.0)) if saved else 0.0
+
+    t0 = time.time()
+    venv = make_vec_env(cfg)
+    bar = None
+    try:
+        # a resumed run reseeds from the steps done, so it does not replay the same throws
+        model = build_model(cfg, venv, seed=cfg.seed + start)
+        if saved:
+            restore_checkpoint(model, run)
+        model.set_logger(configure(str(run / "tb"), ["tensorboard"]))
+        bar = tqdm(
+            total=cfg.total_timesteps,
+            initial=min(start, cfg.total_timesteps),
+            disable=not progress,
+            desc=f"train modelfree ({cfg.algo})",
+            unit="step",
+        )
+        cb = CatchCallback(
+            recent=[tuple(e) for e in saved.get("recent", [])] if saved else None,
+            episodes=int(saved.get("episodes", 0)) if saved else 0,
+            bar=bar,
+        )
+        # SB3 dumps its rollout/time scalars every log_interval updates of one learn() call
+        updates = max(1, cfg.checkpoint_every // (cfg.n_steps * cfg.n_envs))
+        log_interval = min(100, updates) if cfg.algo == "a2c" else 1
+        while model.num_timesteps < cfg.total_timesteps:
+            chunk = min(cfg.checkpoint_every, cfg.total_timesteps - model.num_timesteps)
+            cb.chunk = []
+            model.learn(
+                chunk,
+                callback=cb,
+                reset_num_timesteps=False,
+                log_interval=log_interval,
+                progress_bar=False,
+            )
+            rate, reward = cb.stats()
+            chunk_rate = float(np.mean([c for c, _ in cb.chunk])) if cb.chunk else None
+            seconds = prior_seconds + time.time() - t0
+            row = {
+                "num_timesteps": int(model.num_timesteps),
+                "frames": int(model.num_timesteps),
+                "episodes": cb.episodes,
+                "chunk_episodes": len(cb.chunk),
+                "success_rate": rate,
+                "chunk_success_rate": chunk_rate,
+                "mean_reward": reward,
+                "seconds": seconds,
+            }
+            record = {
+                "num_timesteps": int(model.num_timesteps),
+                "episodes": cb.episodes,
+                "seconds": seconds,
+                "recent": [list(e) for e in cb.recent],
+                "curve_row": row,
+            }
+            save_checkpoint(model, run, record)
+            with (run / CURVE).open("a") as f:
+                f.write(json.dumps(row) + "\n")
+            rows.append(row)
+            model.logger.dump(model.num_timesteps)
+            bar.set_postfix(success=f"{rate:.1%}" if rate is not None else "-")
+        final_steps = int(model.num_timesteps)
+        recent = cb.stats()
+        episodes = cb.episodes
+    finally:
+        if bar is not None:
+            bar.close()
+        venv.close()
+    this_steps = final_steps - start
+    wall = time.time() - t0
+    summary = {
+        "algo": cfg.algo,
+        "preset": cfg.preset,
+        "num_timesteps": final_steps,
+        "frames": final_steps,
+        "episodes": episodes,
+        "success_rate": recent[0],
+        "mean_reward": recent[1],
+        "window": WINDOW,
+        "resumed_from": start,
+        "seconds": prior_seconds + wall,
+        "steps_per_second": this_steps / wall if this_steps > 0 else None,
+        "curve_rows": len(rows),
+    }
+    _write_json(run / SUMMARY, summary)
+    _plot_curve(rows, run / CURVE_PNG, cfg.algo)
+    return summary
+
+
+# ---------------------------------------------------------------------------- loading
+def load_config(run_dir: str | Path) -> ModelFreeConfig:
+    run = Path(run_dir)
+    path = run / CONFIG
+    if not path.is_file():
+        raise FileNotFoundError(f"no model-free run at {run}: {path} is missing; {FIX}")
+    try:
+        d = json.loads(path.read_text())
+        return ModelFreeConfig(**d)
+    except (json.JSONDecodeError, TypeError, ValueError) as e:
+        raise ValueError(f"corrupt model-free config {path}: {e}; retrain or restore it") from e
+
+
+def init_run(cfg: ModelFreeConfig) -> Path:
+    """Write an untrained run (``config.json`` and freshly initialised
+    ``policy.safetensors``, no env needed) to ``cfg.out``: a loadable placeholder for
+    tests and smoke checks. ``train`` on it starts from scratch."""
+    from safetensors.torch import save_model
+
+    run = Path(cfg.out)
+    run.mkdir(parents=True, exist_ok=True)
+    _check_config(run, cfg)
+    _write_json(run / CONFIG, cfg.to_dict())
+    torch.manual_seed(cfg.seed)
+    save_model(build_policy(cfg), str(run / WEIGHTS), metadata={"num_timesteps": "0"})
+    return run
+
+
+def load_policy(
+    run_dir: str | Path, env_cfg: EnvConfig | None = None, device: str = "cpu"
+) -> tuple[Any, ModelFreeConfig]:
+    """(policy, config) of a model-free run: the SB3 policy network rebuilt from
+    ``config.json`` and filled from ``policy.safetensors`` (no pickles), in eval mode.
+    With ``env_cfg``, refuses a policy trained at another image size."""
+    run = Path(run_dir)
+    cfg = load_config(run)
+    if env_cfg is not None and env_cfg.image_size != cfg.image_size:
+        raise ValueError(
+            f"the model-free policy in {run} was trained on {cfg.image_size} px frames but "
+            f"the env renders {env_cfg.image_size} px; pass --image-size {cfg.image_size} or "
+            "use a matching run"
+        )
+    policy = build_policy(cfg, device=device)
+    _load_weights(policy, run / WEIGHTS, device=device)
+    policy.set_training_mode(False)
+    return policy, cfg
+
+
+def main(cfg: dict) -> dict:
+    """``vreact train modelfree``; cfg keys as :class:`ModelFreeConfig` fields plus
+    ``preset`` and ``progress``; None values take the preset's defaults."""
+    cfg = {k: v for k, v in dict(cfg).items() if v is not None}
+    preset = cfg.pop("preset", "cpu") or "cpu"
+    show = bool(cfg.pop("progress", True))
+    known = {f.name for f in dataclasses.fields(ModelFreeConfig)} - {"preset"}
+    unknown = set(cfg) - known
+    if unknown:
+        raise ValueError(
+            f"unknown model-free training options {sorted(unknown)}; allowed: {sorted(known)}"
+        )
+    if not cfg.get("out"):
+        raise ValueError("train modelfree needs --out (the run directory)")
+    summary = train(ModelFreeConfig.for_preset(preset, **cfg), progress=show)
+    print(json.dumps(summary))
+    return summary

@@ -1,0 +1,385 @@
+"""``vreact train sampler``: the learned action sampler, trained with actor-critic.
+
+Reads top to bottom: frozen forecaster -> policy (plan.learned_sampler) -> a persistent pool
+of rollout workers (each: env + ``ours-full`` agent + a teacher planner) -> per update,
+``episodes_per_update`` train-split episodes with the current weights -> returns
+(gamma-discounted reward R = 1{success} - 0.01 * distance per step, the env's reward) ->
+loss = policy gradient with advantage (R - V) + value loss + entropy bonus (+ imitation)
+-> Adam, gradient clipping -> checkpoint every update (resume continues at the next
+update, with the same episodes an uninterrupted run would have drawn) -> validation success
+on the val split every ``val_every`` updates, best checkpoint kept as
+``sampler.safetensors`` (``last.safetensors`` is the latest).
+
+The executed action is the MPC's pick among the N sampled sequences; its log-density under
+the sampler's mixture is what the policy gradient raises or lowers. ``imitation_weight``
+adds a squared error between the policy mean and a teacher's first action (the uniform
+MPC with ``teacher_samples`` sequences on the same forecast): the teacher knows nothing
+the agent does not (same forecast, same drone state), it only searches harder, so the
+sampler learns where a large search would look. The paper preset uses the release's
+constants without it; the cpu preset uses it (see docs/results.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import multiprocessing
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from vreact.jobs import watch_parent, write_json
+
+PRESETS = {
+    # the paper / release: Adam 1e-4, gamma 0.99, entropy 0.5, value 0.5, clip 0.5
+    "paper": dict(
+        lr=1e-4,
+        entropy_weight=0.5,
+        imitation_weight=0.0,
+        updates=5000,
+        episodes_per_update=16,
+        workers=16,
+        val_episodes=500,
+        val_every=100,
+    ),
+    "cpu": dict(
+        lr=3e-4,
+        entropy_weight=0.001,
+        imitation_weight=1.0,
+        updates=150,
+        episodes_per_update=16,
+        workers=2,
+        val_episodes=100,
+        val_every=25,
+    ),
+}
+
+
+@dataclass(frozen=True)
+class SamplerTrainConfig:
+    forecaster: str  # run directory of the frozen forecaster
+    out: str
+    preset: str = "cpu"
+    updates: int = 150
+    episodes_per_update: int = 16
+    workers: int = 2
+    n_samples: int = 10  # N while training (the learned sampler matters most at small N)
+    horizon: int = 3
+    lr: float = 3e-4
+    gamma: float = 0.99
+    entropy_weight: float = 0.001
+    value_weight: float = 0.5
+    grad_clip: float = 0.5
+    imitation_weight: float = 1.0
+    teacher_samples: int = 10000
+    std_floor: float = 0.05
+    uniform_share: float = 0.1
+    val_every: int = 25
+    val_episodes: int = 100
+    mobility: float = 1.0
+    image_size: int = 64
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise ValueError(f"unknown preset {self.preset!r}; allowed: {', '.join(PRESETS)}")
+        for name in (
+            "updates",
+            "episodes_per_update",
+            "workers",
+            "n_samples",
+            "horizon",
+            "teacher_samples",
+            "val_every",
+            "val_episodes",
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        for name in ("lr", "grad_clip"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("entropy_weight", "value_weight", "imitation_weight"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
+        if not 0 < self.gamma <= 1:
+            raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
+        if not 0 < self.mobility <= 1:
+            raise ValueError(f"mobility must be in (0, 1], got {self.mobility!r}")
+
+    @classmethod
+    def for_preset(cls, preset: str, **kw) -> SamplerTrainConfig:
+        if preset not in PRESETS:
+            raise ValueError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
+        base = dict(PRESETS[preset])
+        base.update({k: v for k, v in kw.items() if v is not None})
+        return cls(preset=preset, **base)
+
+
+# ---------------------------------------------------------------------------- rollouts
+_WORKER: dict = {}
+
+
+def _init_worker(cfg_dict: dict, parent_pid: int) -> None:
+    torch.set_num_threads(1)
+    watch_parent(parent_pid, period=1.0)
+    _WORKER["cfg"] = SamplerTrainConfig(**cfg_dict)
+
+
+def _worker_state(split: str):
+    """This process's env, agent and teacher for ``split`` (built once, cached)."""
+    key = ("runner", split)
+    if key not in _WORKER:
+        from vreact.agents.base import AgentConfig
+        from vreact.agents.learned import OursFullAgent
+        from vreact.config import EnvConfig
+        from vreact.env import DroneCatchEnv
+        from vreact.forecast.checkpoint import load_forecaster
+        from vreact.plan.learned_sampler import SamplerPolicy
+        from vreact.plan.mpc import MPC
+        from vreact.plan.samplers import UniformSampler
+
+        cfg: SamplerTrainConfig = _WORKER["cfg"]
+        env_cfg = EnvConfig(split=split, image_size=cfg.image_size, mobility=cfg.mobility)
+        net = load_forecaster(cfg.forecaster)
+        policy = SamplerPolicy(_sampler_config(cfg, net))
+        agent_cfg = AgentConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
+        agent = OursFullAgent(agent_cfg, env_cfg, net, policy)
+        teacher = MPC(
+            agent.model,
+            UniformSampler(agent.model.max_acceleration, cfg.seed),
+            cfg.teacher_samples,
+            cfg.horizon,
+            agent_cfg.cost,
+            agent_cfg.height_offset,
+        )
+        _WORKER[key] = (DroneCatchEnv(config=env_cfg), agent, teacher)
+    return _WORKER[key]
+
+
+def _sampler_config(cfg: SamplerTrainConfig, net):
+    from vreact.plan.dynamics import DroneModel
+    from vreact.plan.learned_sampler import SamplerConfig, forecaster_fingerprint
+
+    return SamplerConfig(
+        horizon=cfg.horizon,
+        max_acceleration=DroneModel.for_mobility(cfg.mobility).max_acceleration,
+        std_floor=cfg.std_floor,
+        uniform_share=cfg.uniform_share,
+        forecaster_id=forecaster_fingerprint(net),
+    )
+
+
+def _rollout(task: tuple) -> dict:
+    """One episode with the given weights: the per-step inputs, actions, rewards."""
+    weights, split, throw, env_seed, agent_seed, teach = task
+    env, agent, teacher = _worker_state(split)
+    agent.sampler.policy.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
+    obs, info = env.reset(seed=env_seed, options={"throw": throw})
+    agent.reset(obs, info, seed=agent_seed)
+    teacher.sampler.seed(agent_seed + 1)
+    rec: dict[str, list] = {"inputs": [], "features": [], "actions": [], "rewards": []}
+    rec["teacher"] = []
+    max_acc = agent.model.max_acceleration
+    while True:
+        pos, vel = (np.array(x, dtype=np.float64) for x in agent.drone_state(obs))
+        action = agent.act(obs)
+        d = agent.sampler.last
+        rec["inputs"].append(d["inputs"].numpy())
+        rec["features"].append(d["features"].numpy())
+        rec["actions"].append(action[:3].astype(np.float32))
+        if teach:
+            plan = teacher.plan(pos, vel, agent.last_forecast)
+            rec["teacher"].append((plan.acceleration / max_acc).astype(np.float32))
+        obs, reward, terminated, truncated, info = env.step(action)
+        rec["rewards"].append(float(reward))
+        if terminated or truncated:
+            break
+    out = {k: np.asarray(v, dtype=np.float32) for k, v in rec.items() if v}
+    out["caught"] = bool(info["caught"])
+    return out
+
+
+def _episode_tasks(cfg, weights, split: str, ids: list[int], stream: int, teach: bool):
+    from vreact.task.throws import sample_throw
+
+    tasks = []
+    for i in ids:
+        ss = np.random.SeedSequence([cfg.seed, stream, i]).generate_state(2)
+        rng = np.random.default_rng([cfg.seed, stream, i])
+        throw = sample_throw(rng, split).to_dict()
+        tasks.append((weights, split, throw, int(ss[0]), int(ss[1]), teach))
+    return tasks
+
+
+def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    out = np.zeros_like(rewards)
+    g = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        g = rewards[t] + gamma * g
+        out[t] = g
+    return out
+
+
+# ---------------------------------------------------------------------------- training
+def _weights(policy) -> dict:
+    return {k: v.detach().cpu().numpy().copy() for k, v in policy.state_dict().items()}
+
+
+def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
+    """One actor-critic step over a batch of episodes; returns the loss terms."""
+    cat = {
+        k: torch.from_numpy(np.concatenate([e[k] for e in episodes]))
+        for k in episodes[0]
+        if isinstance(episodes[0][k], np.ndarray)
+    }
+    returns = torch.from_numpy(
+        np.concatenate([_discounted(e["rewards"], cfg.gamma) for e in episodes])
+    )
+    policy.train()
+    mean, std, value = policy(cat["inputs"], cat["features"])
+    advantage = (returns - value).detach()
+    logp = policy.log_prob(mean, std, cat["actions"])
+    policy_loss = -(logp * advantage).mean()
+    value_loss = (returns - value).pow(2).mean()
+    entropy = policy.entropy(std).mean()
+    loss = policy_loss + cfg.value_weight * value_loss - cfg.entropy_weight * entropy
+    imitation = torch.zeros(())
+    if cfg.imitation_weight > 0 and "teacher" in cat:
+        imitation = (mean - cat["teacher"]).pow(2).sum(-1).mean()
+        loss = loss + cfg.imitation_weight * imitation
+    optimizer.zero_grad()
+    loss.backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.grad_clip)
+    optimizer.step()
+    policy.eval()
+    return {
+        "loss": float(loss.detach()),
+        "policy_loss": float(policy_loss),
+        "value_loss": float(value_loss),
+        "entropy": float(entropy),
+        "imitation": float(imitation),
+        "grad_norm": float(grad_norm),
+        "std": float(std.mean()),
+    }
+
+
+def _check_existing(out: Path, cfg: SamplerTrainConfig) -> None:
+    path = out / "train_config.json"
+    if not path.is_file():
+        return
+    old = json.loads(path.read_text())
+    new = json.loads(json.dumps(asdict(cfg)))
+    diff = sorted(
+        k for k in set(old) | set(new) if k not in ("updates",) and old.get(k) != new.get(k)
+    )
+    if diff:
+        raise ValueError(
+            f"{out} holds a sampler run with another config (differs in {', '.join(diff)}); "
+            "pass a new --out, or delete the directory to start fresh"
+        )
+
+
+def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
+    from torch.utils.tensorboard import SummaryWriter
+    from tqdm import tqdm
+
+    from vreact.forecast.checkpoint import load_forecaster
+    from vreact.plan.learned_sampler import (
+        SamplerPolicy,
+        load_sampler,
+        save_sampler,
+    )
+
+    out = Path(cfg.out)
+    _check_existing(out, cfg)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "train_config.json", asdict(cfg))
+    torch.manual_seed(cfg.seed)
+    net = load_forecaster(cfg.forecaster)  # also checks that it exists
+    policy = SamplerPolicy(_sampler_config(cfg, net))
+    optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.lr)
+    state_path, progress_path = out / "optimizer.pt", out / "progress.json"
+    start, best, history = 0, -1.0, []
+    if progress_path.is_file() and (out / "last.safetensors").is_file():
+        prog = json.loads(progress_path.read_text())
+        policy.load_state_dict(load_sampler(out, "last.safetensors").state_dict())
+        optimizer.load_state_dict(torch.load(state_path, map_location="cpu", weights_only=True))
+        start, best = int(prog["update"]), float(prog["best_val_success"])
+    extra = {"forecaster": str(cfg.forecaster), "train_config": asdict(cfg)}
+    tb = SummaryWriter(str(out / "tb"))
+    log = (out / "log.jsonl").open("a")
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(
+        cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(asdict(cfg), os.getpid())
+    )
+    t0 = time.time()
+    bar = tqdm(total=cfg.updates, initial=start, desc="train sampler", disable=not progress)
+    metrics: dict = {}
+    try:
+        for u in range(start, cfg.updates):
+            ids = list(range(u * cfg.episodes_per_update, (u + 1) * cfg.episodes_per_update))
+            tasks = _episode_tasks(cfg, _weights(policy), "train", ids, 0, cfg.imitation_weight > 0)
+            episodes = list(pool.map(_rollout, tasks))
+            terms = update(policy, optimizer, episodes, cfg)
+            success = float(np.mean([e["caught"] for e in episodes]))
+            reward = float(np.mean([e["rewards"].sum() for e in episodes]))
+            metrics = {"update": u + 1, "train_success": success, "train_reward": reward, **terms}
+            if (u + 1) % cfg.val_every == 0 or u + 1 == cfg.updates:
+                val_tasks = _episode_tasks(
+                    cfg, _weights(policy), "val", list(range(cfg.val_episodes)), 1, False
+                )
+                val = float(np.mean([e["caught"] for e in pool.map(_rollout, val_tasks)]))
+                metrics["val_success"] = val
+                tb.add_scalar("val/success", val, u + 1)
+                if val > best:
+                    best = val
+                    save_sampler(policy, out, extra={**extra, "val_success": val, "update": u + 1})
+            for k, v in metrics.items():
+                if k != "update":
+                    tb.add_scalar(f"train/{k}", v, u + 1)
+            log.write(json.dumps(metrics) + "\n")
+            log.flush()
+            # checkpoint (weights first, progress last: an interrupted write redoes an update)
+            save_sampler(policy, out, "last.safetensors", extra=extra)
+            if not (out / "sampler.safetensors").is_file():
+                save_sampler(policy, out, extra=extra)
+            torch.save(optimizer.state_dict(), state_path)
+            write_json(progress_path, {"update": u + 1, "best_val_success": best})
+            history.append(metrics)
+            bar.update(1)
+            bar.set_postfix(success=f"{success:.2f}", std=f"{terms['std']:.2f}")
+    finally:
+        bar.close()
+        with contextlib.suppress(Exception):
+            pool.shutdown(wait=True, cancel_futures=True)
+        tb.close()
+        log.close()
+    summary = {
+        "updates": cfg.updates,
+        "best_val_success": best,
+        "seconds": time.time() - t0,
+        **{k: v for k, v in metrics.items() if k != "update"},
+    }
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def main(cfg: dict) -> dict:
+    """``vreact train sampler``; cfg keys as :class:`SamplerTrainConfig` fields."""
+    cfg = dict(cfg)
+    preset = cfg.pop("preset", "cpu") or "cpu"
+    known = set(SamplerTrainConfig.__dataclass_fields__)
+    unknown = set(cfg) - known
+    if unknown:
+        raise ValueError(f"unknown sampler options {sorted(unknown)}; allowed: {sorted(known)}")
+    if not cfg.get("forecaster"):
+        raise ValueError("--forecaster RUN is required (a trained forecaster run directory)")
+    summary = train(SamplerTrainConfig.for_preset(preset, **cfg))
+    print(json.dumps(summary))
+    return summary

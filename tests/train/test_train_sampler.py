@@ -1,0 +1,175 @@
+"""``vreact train sampler``: the actor-critic update, runs, resume, refusals; ours-full."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from vreact.forecast.checkpoint import save_forecaster
+from vreact.forecast.model import Forecaster, ForecasterConfig
+from vreact.plan.learned_sampler import SamplerConfig, SamplerPolicy, save_sampler
+from vreact.train.sampler import SamplerTrainConfig, _discounted, train, update
+
+SIZE = 32
+
+
+@pytest.fixture(scope="module")
+def forecaster_run(tmp_path_factory):
+    torch.manual_seed(0)
+    run = tmp_path_factory.mktemp("fc")
+    save_forecaster(Forecaster(ForecasterConfig(image_size=SIZE)), run)
+    return run
+
+
+def _cfg(fc, out, **kw):
+    base = dict(
+        forecaster=str(fc),
+        out=str(out),
+        updates=2,
+        episodes_per_update=2,
+        workers=1,
+        val_every=2,
+        val_episodes=2,
+        teacher_samples=200,
+        image_size=SIZE,
+    )
+    base.update(kw)
+    return SamplerTrainConfig.for_preset("cpu", **base)
+
+
+def test_discounted_returns():
+    np.testing.assert_allclose(_discounted(np.array([0.0, 0.0, 1.0]), 0.5), [0.25, 0.5, 1.0])
+
+
+def _batch(n=64, action=0.6, teacher=-0.4):
+    rng = np.random.default_rng(0)
+    return [
+        {
+            "inputs": rng.normal(size=(n, 15)).astype(np.float32),
+            "features": rng.normal(size=(n, 256)).astype(np.float32),
+            "actions": np.full((n, 3), action, np.float32),
+            "rewards": np.r_[np.zeros(n - 1), 1.0].astype(np.float32),
+            "teacher": np.full((n, 3), teacher, np.float32),
+        }
+    ]
+
+
+def test_update_raises_the_probability_of_rewarded_actions():
+    torch.manual_seed(0)
+    # the policy-gradient term alone (no value, entropy or imitation terms): with positive
+    # returns and an untrained critic every advantage is positive
+    cfg = SamplerTrainConfig(
+        forecaster="x",
+        out="y",
+        imitation_weight=0.0,
+        value_weight=0.0,
+        entropy_weight=0.0,
+        lr=1e-2,
+    )
+    pol = SamplerPolicy(SamplerConfig())
+    with torch.no_grad():
+        pol.value.weight.zero_()
+        pol.value.bias.fill_(-1.0)
+    opt = torch.optim.Adam(pol.parameters(), lr=cfg.lr)
+    eps = _batch()
+    x, f = torch.from_numpy(eps[0]["inputs"]), torch.from_numpy(eps[0]["features"])
+    a = torch.from_numpy(eps[0]["actions"])
+    with torch.no_grad():
+        before = float(pol.log_prob(*pol(x, f)[:2], a).mean())
+    for _ in range(30):
+        terms = update(pol, opt, eps, cfg)
+    with torch.no_grad():
+        after = float(pol.log_prob(*pol(x, f)[:2], a).mean())
+    assert after > before + 0.5
+    assert terms["grad_norm"] >= 0 and np.isfinite(terms["value_loss"])
+
+
+def test_imitation_pulls_the_mean_to_the_teacher():
+    torch.manual_seed(0)
+    cfg = SamplerTrainConfig(forecaster="x", out="y", imitation_weight=1.0, lr=1e-2)
+    pol = SamplerPolicy(SamplerConfig())
+    opt = torch.optim.Adam(pol.parameters(), lr=cfg.lr)
+    eps = _batch(teacher=-0.4)
+    for _ in range(60):
+        terms = update(pol, opt, eps, cfg)
+    mean, _, _ = pol(torch.from_numpy(eps[0]["inputs"]), torch.from_numpy(eps[0]["features"]))
+    assert abs(float(mean.mean()) + 0.4) < 0.15
+    assert terms["imitation"] < 0.1
+
+
+def test_train_writes_checkpoints_and_resumes(forecaster_run, tmp_path):
+    run = tmp_path / "s"
+    s = train(_cfg(forecaster_run, run), progress=False)
+    log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines()]
+    assert [r["update"] for r in log] == [1, 2]
+    assert "val_success" in log[-1] and 0 <= s["best_val_success"] <= 1
+    for name in ("sampler.safetensors", "last.safetensors", "optimizer.pt", "sampler.json"):
+        assert (run / name).is_file()
+    # resume: one more update, not three
+    train(_cfg(forecaster_run, run, updates=3), progress=False)
+    log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines()]
+    assert [r["update"] for r in log] == [1, 2, 3]
+    with pytest.raises(ValueError, match="another config"):
+        train(_cfg(forecaster_run, run, lr=0.5), progress=False)
+
+
+def test_bad_input_is_refused(tmp_path):
+    from vreact.train.sampler import main
+
+    with pytest.raises(ValueError, match="forecaster"):
+        main({"out": str(tmp_path)})
+    with pytest.raises(ValueError, match="unknown sampler options"):
+        main({"out": str(tmp_path), "forecaster": "x", "bogus": 1})
+    with pytest.raises(ValueError, match="preset"):
+        SamplerTrainConfig.for_preset("gpu", forecaster="x", out="y")
+    with pytest.raises(FileNotFoundError):
+        train(SamplerTrainConfig(forecaster=str(tmp_path / "none"), out=str(tmp_path / "o")))
+
+
+def test_ours_full_refuses_a_sampler_of_another_forecaster_or_limits(forecaster_run, tmp_path):
+    from vreact.agents import make_agent
+    from vreact.agents.base import AgentConfig
+    from vreact.config import EnvConfig
+    from vreact.forecast.checkpoint import load_forecaster
+    from vreact.plan.learned_sampler import forecaster_fingerprint
+
+    fid = forecaster_fingerprint(load_forecaster(forecaster_run))
+    env_cfg = EnvConfig(image_size=SIZE)
+    cases = [
+        (SamplerConfig(forecaster_id="0123456789abcdef"), "trained against forecaster"),
+        (SamplerConfig(forecaster_id=fid, max_acceleration=12.5), "action limits"),
+        (SamplerConfig(forecaster_id=fid, horizon=5), "H = 5"),
+    ]
+    for i, (scfg, msg) in enumerate(cases):
+        save_sampler(SamplerPolicy(scfg), tmp_path / str(i))
+        acfg = AgentConfig(forecaster=str(forecaster_run), sampler_run=str(tmp_path / str(i)))
+        with pytest.raises(ValueError, match=msg):
+            make_agent("ours-full", acfg, env_cfg)
+    save_sampler(SamplerPolicy(SamplerConfig(forecaster_id=fid)), tmp_path / "ok")
+    acfg = AgentConfig(
+        forecaster=str(forecaster_run), sampler_run=str(tmp_path / "ok"), n_samples=10
+    )
+    agent = make_agent("ours-full", acfg, env_cfg)
+    assert agent.name == "ours-full"
+
+
+def test_ours_full_plays_an_episode(forecaster_run, tmp_path, make_env):
+    from vreact.agents import make_agent
+    from vreact.agents.base import AgentConfig
+    from vreact.config import EnvConfig
+    from vreact.forecast.checkpoint import load_forecaster
+    from vreact.plan.learned_sampler import forecaster_fingerprint
+
+    fid = forecaster_fingerprint(load_forecaster(forecaster_run))
+    save_sampler(SamplerPolicy(SamplerConfig(forecaster_id=fid)), tmp_path)
+    acfg = AgentConfig(forecaster=str(forecaster_run), sampler_run=str(tmp_path), n_samples=10)
+    agent = make_agent("ours-full", acfg, EnvConfig(image_size=SIZE))
+    env = make_env(image_size=SIZE, split="test")
+    obs, info = env.reset(seed=0)
+    agent.reset(obs, info, seed=0)
+    for _ in range(5):
+        a = agent.act(obs)
+        assert a.shape == (5,) and np.all(np.abs(a) <= 1)
+        assert agent.sampler.last is not None  # the learned sampler was used
+        obs, *_ = env.step(a)
