@@ -33,8 +33,16 @@ def test_demo_writes_videos_lines_and_a_table(tmp_path, capsys):
     assert [r["agent"] for r in recs] == ["oracle", "oracle", "still", "still"]
     for rec in recs:
         assert rec["reason"] in {"floor", "rest", "timeout", "caught"}
-        video = tmp_path / rec["video"].split("/")[-1]
-        assert video.exists() and video.stat().st_size > 1000
+    # a video of one catch and one miss per agent (when there is one), named by outcome
+    for name in ("oracle", "still"):
+        mine = [r for r in recs if r["agent"] == name]
+        with_video = [r for r in mine if "video" in r]
+        outcomes = {bool(r["caught"]) for r in mine}
+        assert len(with_video) == len(outcomes)
+        for rec in with_video:
+            video = tmp_path / rec["video"].split("/")[-1]
+            assert video.exists() and video.stat().st_size > 1000
+            assert ("_catch_" in video.name) == bool(rec["caught"])
     out = capsys.readouterr().out
     assert "| oracle |" in out and "| still | 0/2 | 0% |" in out
 

@@ -99,6 +99,13 @@ def _add_data_commands(sub) -> None:
     s.add_argument("--n-samples", dest="n_samples", type=int, default=1000, help="oracle MPC N")
     s.add_argument("--horizon", type=int, default=3, help="oracle MPC H")
     s.add_argument("--forecaster", default=None, help="forecaster run the learner policy flies")
+    s.add_argument(
+        "--camera-offset-deg",
+        dest="camera_offset_deg",
+        type=float,
+        default=None,
+        help="mixed policy: std (deg) of the camera's angular offset from the object",
+    )
     s.add_argument("--movement-noise", dest="movement_noise", type=float, default=0.0)
     s.add_argument("--categories", default=None, help="only these (comma list, seen, unseen)")
     s.add_argument("--table", default=None, help="throw table parquet (default: canonical)")
@@ -184,6 +191,9 @@ def _add_train_forecaster(tsub) -> None:
         "full (+ velocity, acceleration: the paper's)",
     )
     s.add_argument("--image-size", dest="image_size", type=int, default=None)
+    s.add_argument(
+        "--backbone", default=None, choices=["small_cnn", "keypoint_cnn", "mobilenet_v2"]
+    )
     s.set_defaults(fn=_train, train_fn=_train_forecaster)
 
 
@@ -273,10 +283,18 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--launch-tau", dest="launch_tau", type=float, default=None)
     s.add_argument("--out", default=None, help="directory for calibration.json")
     s.set_defaults(fn=_calibrate)
-    s = sub.add_parser("demo", help="the oracle catching a few test throws: videos + table")
+    s = sub.add_parser(
+        "demo",
+        help="ours-full, ours-uniform, cpp-kf and the oracle on a few dozen test throws: "
+        "success table + videos of a catch and a miss",
+    )
     s.add_argument("--out", default="runs/demo")
-    s.add_argument("--throws", type=int, default=6)
-    s.add_argument("--agents", default="oracle", help="comma-separated agent names")
+    s.add_argument("--throws", type=int, default=24)
+    s.add_argument(
+        "--agents",
+        default="ours-full,ours-uniform,cpp-kf,oracle",
+        help="comma-separated agent names",
+    )
     s.add_argument("--n-samples", dest="n_samples", type=int, default=1000)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--image-size", dest="image_size", type=int, default=64)

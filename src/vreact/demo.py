@@ -1,7 +1,8 @@
-"""``vreact demo``: the oracle (perfect forecast + MPC) on a handful of test throws.
+"""``vreact demo``: the full model, two baselines and the oracle on a few dozen test throws.
 
-Writes a video per throw (third-person and ego view side by side; object path in yellow,
-drone path in blue, the agent's forecast in red) and prints a success table.
+Prints a success table and writes, per agent, a video of a catch and of a miss
+(third-person and ego view side by side; object path in yellow, drone path in blue, the
+agent's forecast in red).
 """
 
 from __future__ import annotations
@@ -56,33 +57,53 @@ def run_episode(env: DroneCatchEnv, agent, throw, seed: int, video: Path | None)
     return rec
 
 
+DEFAULT_AGENTS = "ours-full,ours-uniform,cpp-kf,oracle"
+
+
 def main(cfg: dict) -> list[dict]:
-    out = Path(cfg.get("out", "runs/demo"))
-    throws = int(cfg.get("throws", 6))
-    seed = int(cfg.get("seed", 0))
-    agents = [a for a in str(cfg.get("agents", "oracle")).split(",") if a]
-    env_cfg = EnvConfig(split="test", image_size=int(cfg.get("image_size", 64)))
-    agent_cfg = AgentConfig(n_samples=int(cfg.get("n_samples", 1000)), seed=seed)
+    """Run each agent on the same ``throws`` test throws (no video: fast), print the
+    success table, then replay one catch and one miss per agent with video (the same
+    seeds reproduce the same episode exactly)."""
+    out = Path(cfg.get("out") or "runs/demo")
+    throws = int(cfg.get("throws") or 24)
+    seed = int(cfg.get("seed") or 0)
+    agents = [a for a in str(cfg.get("agents") or DEFAULT_AGENTS).split(",") if a]
+    env_cfg = EnvConfig(split="test", image_size=int(cfg.get("image_size") or 64))
+    agent_cfg = AgentConfig(n_samples=int(cfg.get("n_samples") or 1000), seed=seed)
     out.mkdir(parents=True, exist_ok=True)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=(384, 288))
+    tasks = [(i, sample_throw(np.random.default_rng([seed, i]), "test")) for i in range(throws)]
     records = []
     for name in agents:
         agent = make_agent(name, agent_cfg, env_cfg)
-        for i in range(throws):
-            throw = sample_throw(np.random.default_rng([seed, i]), "test")
-            path = out / f"{name}_{i:02d}_{throw.category}.mp4"
-            rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, path)}
+        mine = []
+        for i, throw in tasks:
+            rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, None)}
+            mine.append(rec)
+        # videos: the first catch and the first miss, replayed
+        for want in (True, False):
+            hit = next((r for r in mine if bool(r["caught"]) == want), None)
+            if hit is None:
+                continue
+            i, throw = tasks[hit["throw"]]
+            tag = "catch" if want else "miss"
+            path = out / f"{name}_{tag}_{i:02d}_{throw.category}.mp4"
+            again = run_episode(env, agent, throw, seed + i, path)
+            if bool(again["caught"]) != want:
+                raise RuntimeError(f"replay of {name} throw {i} did not reproduce the episode")
+            hit["video"] = again["video"]
+        for rec in mine:
             print(json.dumps(rec))
-            records.append(rec)
+        records += mine
         agent.close()
     env.close()
     (out / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     print()
-    print("| agent | caught | success |")
+    print(f"| agent | caught | success ({throws} test throws, N = {agent_cfg.n_samples}) |")
     print("|---|---|---|")
     for name in agents:
         mine = [r for r in records if r["agent"] == name]
         k = sum(r["caught"] for r in mine)
         print(f"| {name} | {k}/{len(mine)} | {100 * k / len(mine):.0f}% |")
-    print(f"\nvideos and episodes.jsonl in {out}")
+    print(f"\nvideos (a catch and a miss per agent) and episodes.jsonl in {out}")
     return records

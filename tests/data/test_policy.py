@@ -70,3 +70,37 @@ def test_unknown_policy_and_bad_mix():
         MixConfig(p_oracle=0.5)
     with pytest.raises(ValueError, match="noise_correlation"):
         MixConfig(noise_correlation=1.0)
+
+
+def test_camera_offset_turns_the_camera_away_from_the_object(make_env):
+    """With camera_offset_deg, the camera's aim differs from the planner's by an angular
+    offset of about the stated std; the accelerations are untouched."""
+    from vreact.env import PITCH_SCALE, YAW_SCALE
+
+    env = make_env(split="val")
+    obs, info = env.reset(seed=0)
+    plain = BehaviorPolicy("mixed", AgentConfig(n_samples=32), ENV)
+    turned = BehaviorPolicy(
+        "mixed", AgentConfig(n_samples=32), ENV, MixConfig(camera_offset_deg=12.0)
+    )
+    d_pitch, d_angle = [], []
+    try:
+        for seed in range(30):
+            m1, m2 = plain.reset(obs, info, seed=seed), turned.reset(obs, info, seed=seed)
+            assert m1 == m2
+            dr1, dr2 = DeadReckoning(DroneModel()), DeadReckoning(DroneModel())
+            a1, a2 = plain.act(obs, dr1), turned.act(obs, dr2)
+            if m1 == "still_tracking":
+                continue  # its own camera noise draws come first: compare the oracle modes
+            np.testing.assert_allclose(a1[:3], a2[:3], atol=1e-6)
+            pitch = a1[3] * PITCH_SCALE
+            d_pitch.append((a2[3] - a1[3]) * PITCH_SCALE)
+            dy = (a2[4] - a1[4] + 1.0) % 2.0 - 1.0
+            d_angle.append(dy * YAW_SCALE * max(np.cos(pitch), 0.2))
+    finally:
+        plain.close()
+        turned.close()
+    spread = np.degrees(np.std(np.r_[d_pitch, d_angle]))
+    assert 6.0 < spread < 20.0, spread
+    with pytest.raises(ValueError, match="camera_offset_deg"):
+        MixConfig(camera_offset_deg=-1.0)

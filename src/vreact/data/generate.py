@@ -92,6 +92,7 @@ DEFAULT_MIN_FREE_MB = 1024
 GENERATE_KEYS = ("split", "episodes", "policy", "workers", "out", "seed", "image_size")
 GENERATE_KEYS += ("n_samples", "horizon", "movement_noise", "categories", "table", "backend")
 GENERATE_KEYS += ("ray_address", "progress", "min_free_mb", "repair", "verify", "forecaster")
+GENERATE_KEYS += ("camera_offset_deg",)
 IGNORED_KEYS = ("command", "fn")
 
 INDEX_SCHEMA = pa.schema(
@@ -628,6 +629,7 @@ def generate(
     repair: bool = False,
     verify: bool = False,
     forecaster: str | None = None,
+    camera_offset_deg: float | None = None,
 ) -> dict:
     """Record (or resume) a dataset in ``out`` and return its summary. All input is checked
     before any episode runs or any file is written. ``forecaster``: the run the ``learner``
@@ -647,6 +649,10 @@ def generate(
     if backend == "ray":
         import_ray()
     mix = mix or MixConfig()
+    if camera_offset_deg is not None:
+        if policy != "mixed":
+            raise ValueError("--camera-offset-deg is a setting of the mixed policy")
+        mix = dataclasses.replace(mix, camera_offset_deg=float(camera_offset_deg))
     env_config = EnvConfig(split=split, image_size=image_size, movement_noise=movement_noise)
     if forecaster is not None and policy != "learner":
         raise ValueError("--forecaster is only used by the learner policy (--policy learner)")

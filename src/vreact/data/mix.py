@@ -12,6 +12,12 @@ sees when *it* acts (its camera aimed at its own, imperfect, forecast). So the d
   of yaw), like a biased forecast rather than per-frame jitter. The planner is told the
   perturbed command (its dead-reckoned state is the recorded one), so it keeps chasing.
 - ``oracle`` (20%): the oracle planner as is: the viewpoints of a drone that catches.
+- optionally (``camera_offset_deg``, ``vreact generate --camera-offset-deg``), in these
+  three modes the camera is turned away from the planner's aim by an AR(1) angular offset
+  (pitch and yaw, same std in degrees), so the object appears anywhere in the image, not
+  only near its centre: a forecaster trained on centred objects learns that the object
+  is where the camera looks, which in closed loop (the camera aimed at the forecast)
+  never corrects the forecast's own bearing error.
 - ``still_tracking`` (20%): the drone holds still and the camera follows the object's
   true next position with AR(1) noise of scale 0.2: the passive viewpoints (the first
   three frames of every episode, a drone that reacts late or not at all). A camera at
@@ -45,12 +51,17 @@ class MixConfig:
     camera_noise: float = 0.1  # stationary std of the camera noise (oracle_noisy)
     still_camera_noise: float = 0.2  # stationary std of the camera noise (still_tracking)
     noise_correlation: float = 0.8  # AR(1) coefficient per control step
+    # stationary std (degrees) of an AR(1) angular offset of the camera from where the
+    # planner points it, in pitch and in yaw (as an angle, not a heading), for the
+    # oracle, oracle_noisy and still_tracking modes: puts the object anywhere in the
+    # image, so a forecaster cannot assume it sits where the camera looks
+    camera_offset_deg: float = 0.0
 
     def __post_init__(self) -> None:
         probs = (self.p_oracle_noisy, self.p_oracle, self.p_still_tracking)
         if any(not np.isfinite(p) or p < 0 for p in probs) or not np.isclose(sum(probs), 1.0):
             raise ValueError(f"mode probabilities must be >= 0 and sum to 1, got {probs}")
-        for name in ("action_noise", "camera_noise", "still_camera_noise"):
+        for name in ("action_noise", "camera_noise", "still_camera_noise", "camera_offset_deg"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be a finite std >= 0, got {v!r}")

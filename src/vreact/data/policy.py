@@ -8,6 +8,7 @@ import numpy as np
 from vreact.agents import AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.data.mix import MODES, POLICIES, MixConfig, check_policy
+from vreact.env import PITCH_SCALE, YAW_SCALE
 from vreact.plan.camera import active_camera_action
 from vreact.plan.dynamics import DeadReckoning
 
@@ -67,7 +68,24 @@ class BehaviorPolicy:
             self.learner.reset(obs, info, seed=agent_seed)
         self._rng = rng
         self._noise = None
+        self._offset = None
         return self.mode
+
+    def _camera_offset(self, a: np.ndarray) -> np.ndarray:
+        """Turn the camera of normalized action ``a`` by the AR(1) angular offset."""
+        std = np.radians(self.mix.camera_offset_deg)
+        if std == 0:
+            return a
+        rho = self.mix.noise_correlation
+        e = self._rng.standard_normal(2)
+        self._offset = e if self._offset is None else rho * self._offset + np.sqrt(1 - rho**2) * e
+        pitch = float(a[3]) * PITCH_SCALE
+        d_pitch, d_angle = self._offset * std
+        a = a.copy()
+        a[3] = np.clip((pitch + d_pitch) / PITCH_SCALE, -1.0, 1.0)
+        a[4] = a[4] + d_angle / max(np.cos(pitch), 0.2) / YAW_SCALE
+        a[4] = (a[4] + 1.0) % 2.0 - 1.0  # yaw wraps around
+        return a
 
     def _ar_noise(self, scale: np.ndarray) -> np.ndarray:
         rho = self.mix.noise_correlation
@@ -97,6 +115,7 @@ class BehaviorPolicy:
             s = self.mix.still_camera_noise
             a = np.concatenate([np.zeros(3), cam]) + self._ar_noise(np.array([0, 0, 0, s, s]))
             a[:3] = 0.0
+            a = self._camera_offset(a)
         else:  # oracle, oracle_noisy: plan from the recorded dead-reckoned state
             o = self.oracle
             o.dr.pos, o.dr.vel, o.dr.acc = dr.pos.copy(), dr.vel.copy(), dr.acc.copy()
@@ -105,6 +124,7 @@ class BehaviorPolicy:
                 m = self.mix
                 scale = np.array([m.action_noise] * 3 + [m.camera_noise] * 2)
                 a = a + self._ar_noise(scale)
+            a = self._camera_offset(a)
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
     def close(self) -> None:

@@ -44,7 +44,7 @@ from torch import nn
 from vreact.forecast.nme import nme_rollout
 from vreact.world.drone import CAMERA_OFFSET
 
-BACKBONES = ("small_cnn", "mobilenet_v2")
+BACKBONES = ("small_cnn", "keypoint_cnn", "mobilenet_v2")
 FRAMES = ("camera", "world")
 STATE_INPUTS = ("pose", "full")
 # which of the 11 state entries the network sees (position, velocity, acceleration, pitch, yaw)
@@ -127,6 +127,48 @@ class SmallCNN(nn.Module):
         return self.fc(self.convs(torch.cat([x, coords], dim=1)))
 
 
+class KeypointCNN(nn.Module):
+    """The small CNN plus a spatial soft-argmax branch (Levine et al. 2016): at 1/4 of the
+    image size, K learned feature maps are turned into probability maps whose expected
+    image coordinates (x, y in [-1, 1]) join the global features. A fully connected layer
+    over a coarse map locates the object only to several pixels (median bearing error
+    3-9 degrees on validation frames); soft-argmax coordinates are sub-pixel by design."""
+
+    def __init__(self, image_size: int, out: int = FEATURE_SIZE, keypoints: int = 32):
+        super().__init__()
+
+        def block(cin: int, cout: int, stride: int) -> list[nn.Module]:
+            return [
+                nn.Conv2d(cin, cout, 3, stride=stride, padding=1),
+                nn.BatchNorm2d(cout),
+                nn.ReLU(inplace=True),
+            ]
+
+        self.early = nn.Sequential(*block(9 + 2, 32, 2), *block(32, 64, 2), *block(64, 64, 1))
+        self.keypoints = nn.Conv2d(64, keypoints, 1)
+        self.late = nn.Sequential(*block(64, 96, 2), *block(96, 128, 2))
+        side = image_size
+        for _ in range(4):
+            side = (side + 1) // 2
+        self.fc = nn.Sequential(nn.Flatten(), nn.Linear(128 * side * side, out), nn.ReLU())
+        self.merge = nn.Sequential(nn.Linear(out + 2 * keypoints, out), nn.ReLU(inplace=True))
+        ys, xs = torch.meshgrid(
+            torch.linspace(-1, 1, image_size), torch.linspace(-1, 1, image_size), indexing="ij"
+        )
+        self.register_buffer("coords", torch.stack([xs, ys])[None], persistent=False)
+        q = (image_size + 1) // 2
+        q = (q + 1) // 2
+        qy, qx = torch.meshgrid(torch.linspace(-1, 1, q), torch.linspace(-1, 1, q), indexing="ij")
+        self.register_buffer("grid", torch.stack([qx.flatten(), qy.flatten()], 1), persistent=False)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        coords = self.coords.expand(x.shape[0], -1, -1, -1)
+        h = self.early(torch.cat([x, coords], dim=1))
+        attn = torch.softmax(self.keypoints(h).flatten(2), dim=-1)  # (B, K, q*q)
+        points = (attn @ self.grid).flatten(1)  # (B, 2K): expected (x, y) of each map
+        return self.merge(torch.cat([self.fc(self.late(h)), points], dim=1))
+
+
 class MobileNetBackbone(nn.Module):
     def __init__(self, out: int = FEATURE_SIZE):
         super().__init__()
@@ -171,9 +213,12 @@ class Forecaster(nn.Module):
     def __init__(self, cfg: ForecasterConfig):
         super().__init__()
         self.cfg = cfg
-        self.backbone = (
-            SmallCNN(cfg.image_size) if cfg.backbone == "small_cnn" else MobileNetBackbone()
-        )
+        if cfg.backbone == "small_cnn":
+            self.backbone = SmallCNN(cfg.image_size)
+        elif cfg.backbone == "keypoint_cnn":
+            self.backbone = KeypointCNN(cfg.image_size)
+        else:
+            self.backbone = MobileNetBackbone()
         self.state_mlp = _mlp([STATE_SIZE, 128, 256, 256], nn.Tanh())
         self.joint = _mlp([2 * FEATURE_SIZE, FEATURE_SIZE], nn.ReLU())
         self.heads = nn.ModuleDict({h: _mlp([FEATURE_SIZE, 128, 64, 3]) for h in cfg.heads})

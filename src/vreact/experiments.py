@@ -1,0 +1,1020 @@
+"""``vreact experiment NAME``: every experiment of the paper, one command each.
+
+An experiment is data (:data:`EXPERIMENTS`): the methods it compares, the setting it varies
+(``axis`` and ``values``) and what the report reads from each cell (its success rate, its
+``per_category`` or ``per_difficulty`` breakdown, or forecast errors). :func:`build_cells`
+turns it, for a preset, into *cells*: one ``vreact evaluate`` config (or one forecast-error
+measurement) and a label each.
+
+**Layout.** ``OUT/experiment.json`` records the preset, the code version
+(:func:`vreact.eval.evaluate.code_version`), the settings, the model runs used and, per
+experiment run into ``OUT``, its cells and their status. Every cell writes into
+``OUT/<cell>/`` through ``vreact.eval.evaluate.main`` (so a cell resumes per episode) plus a
+``cell.json`` saying which models it used (shipped or retrained); ``summary.json`` gets the
+same record under ``experiment_cell``. Cell names are derived from the settings that define
+a cell (``ours-full_N1000_mob0.6``), so experiments run into the same ``OUT`` share equal
+cells (``category`` and ``difficulty`` read the same two cells) and never collide.
+
+**Resume.** Re-running skips finished cells and resumes unfinished ones. An ``OUT`` made
+with another preset, code version (``vreact`` version + git commit; uncommitted edits are
+not compared), settings or model runs is refused, with how to start fresh.
+
+**Order.** Cells run one after another, each with ``workers`` episode workers (the
+simplest correct use of the machine: a cell's episodes are independent, and one pool at a
+time never oversubscribes the cores). ``--only CELL ...`` (names or shell patterns) runs a
+subset.
+
+**--retrain** (``mobility``, ``noise``, ``unseen``): the paper retrained its models under
+each changed condition. The plan per condition: record training data under it
+(``vreact generate``: movement noise, categories) -> train the forecaster -> (ours-full)
+train the action sampler against it (with the condition's mobility) into
+``OUT/models/<condition>/``; the cells of that condition evaluate those models. Steps are
+shared where their inputs are equal (the recorder has no mobility setting, so every
+mobility level shares the default data and forecaster and retrains only the sampler), and
+each finished step is skipped on re-run. Limits of the trainers, recorded in each cell:
+the sampler trainer has no movement-noise or category option, so noise samplers are
+trained without noise and the unseen-category sampler on all 20 categories. The
+``default`` condition (mobility 100%, no noise) is retrained too, so all levels share a
+recipe. Without ``--retrain`` the shipped models are evaluated under the changed condition
+(cheaper; a shipped sampler trained at 100% mobility cannot fly another mobility, so those
+ours-full cells are skipped with that reason).
+
+**Presets.** ``cpu``: 500 test episodes per cell (3 repeats for ``main``, 1 elsewhere),
+N = 1000 where N is not varied, 64 px, the shipped ``checkpoints/*_cpu`` models. ``paper``:
+5000 episodes, 300 px, N = 100000 where N is not varied (the paper's camera experiment
+states N = 1e5; its mobility, difficulty and camera numbers match its N = 1e5 column),
+3 repeats for ``main`` and ``unseen``, models ``checkpoints/*_paper`` (train them first).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import copy
+import fnmatch
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from vreact.jobs import BACKENDS, jsonable, version_key, write_json
+
+EXPERIMENT_FILE, CELL_FILE, LOCK_FILE = "experiment.json", "cell.json", ".experiment.lock"
+STEP_FILE = "experiment_step.json"  # written into a retrain step's output when it finished
+FORMAT = 1
+PRESET_NAMES = ("cpu", "paper")
+N_VALUES = (10, 100, 1000, 10000, 100000)
+NO_N_METHODS = ("modelfree",)  # no action sampler: one cell, whatever the N axis
+RETRAINABLE_METHODS = ("ours-uniform", "ours-full")
+
+METHOD_LABELS = {
+    "cpp": "CPP",
+    "cpp-kf": "CPP + Kalman filter",
+    "modelfree": "Model-free",
+    "me-uniform": "Ours, ME, uniform AS",
+    "ours-uniform": "Ours, uniform AS",
+    "ours-full": "Ours, full",
+    "oracle": "MPC upper bound (oracle)",
+    "ours": "Ours (forecaster)",
+}
+
+# What each preset fixes. Overridable from cfg (recorded in experiment.json).
+PRESET_SETTINGS: dict[str, dict[str, Any]] = {
+    "cpu": {
+        "episodes": 500,
+        "image_size": 64,
+        "n_samples": 1000,
+        "seed": 0,
+        "record_episodes": 200,  # forecast-error test recording, when none is given
+        "forecast_max_samples": 4000,
+        "train_episodes": 2000,  # --retrain: recorded training episodes per condition
+        "val_episodes": 300,
+        "retrain_options": {"forecaster": {}, "sampler": {}},  # extra trainer options
+    },
+    "paper": {
+        "episodes": 5000,
+        "image_size": 300,
+        "n_samples": 100000,
+        "seed": 0,
+        "record_episodes": 1000,
+        "forecast_max_samples": None,
+        "train_episodes": 20000,
+        "val_episodes": 5000,
+        "retrain_options": {"forecaster": {}, "sampler": {}},
+    },
+}
+SETTING_KEYS = tuple(PRESET_SETTINGS["cpu"])
+DEFAULT_FORECAST_DATA = {"cpu": "runs/data/val2", "paper": None}
+
+# Evaluate defaults of a cell (what an axis changes).
+BASE = {"horizon": 3, "camera_mode": "agent", "mobility": 1.0, "movement_noise": 0.0}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of the paper. ``axis``: the evaluate key it varies (None: none);
+    ``readout``: what the report reads per cell; ``repeats``: per preset."""
+
+    name: str
+    title: str
+    methods: tuple[str, ...]
+    axis: str | None = None
+    values: tuple = ()
+    readout: str = "success"  # success | per_category | per_difficulty | forecast
+    repeats: dict = field(default_factory=lambda: {"cpu": 1, "paper": 1})
+    retrain: bool = False  # --retrain allowed
+    paper: str = ""  # where the paper's numbers are (REFERENCE.md)
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment(
+            "main",
+            "Success vs number of sampled action sequences N (H = 3)",
+            ("cpp", "cpp-kf", "modelfree", "me-uniform", "ours-uniform", "ours-full", "oracle"),
+            axis="n_samples",
+            values=N_VALUES,
+            repeats={"cpu": 3, "paper": 3},
+            paper="REFERENCE.md, Headline results",
+        ),
+        Experiment(
+            "category",
+            "Per-category success",
+            ("ours-uniform", "ours-full"),
+            readout="per_category",
+            paper="REFERENCE.md, Other results (per-category range)",
+        ),
+        Experiment(
+            "difficulty",
+            "Success by difficulty (collisions before the catch)",
+            ("ours-uniform", "ours-full"),
+            readout="per_difficulty",
+            paper="REFERENCE.md, Other results (difficulty)",
+        ),
+        Experiment(
+            "mobility",
+            "Success vs mobility (share of the maximum acceleration)",
+            ("ours-uniform", "ours-full"),
+            axis="mobility",
+            values=(1.0, 0.8, 0.6, 0.4, 0.2),
+            retrain=True,
+            paper="REFERENCE.md, Other results (mobility)",
+        ),
+        Experiment(
+            "noise",
+            "Success vs movement noise (std of the Gaussian drone displacement, m)",
+            ("ours-uniform", "ours-full"),
+            axis="movement_noise",
+            values=(0.0, 0.01, 0.05, 0.1, 0.15),
+            retrain=True,
+            paper="the paper's noise figure (no numbers in REFERENCE.md)",
+        ),
+        Experiment(
+            "unseen",
+            "Unseen categories (train on 15, test on the 5 others)",
+            ("ours-uniform", "ours-full"),
+            axis="categories",
+            values=("seen", "unseen"),
+            repeats={"cpu": 1, "paper": 3},
+            retrain=True,
+            paper="REFERENCE.md, Other results (unseen categories)",
+        ),
+        Experiment(
+            "camera",
+            "Camera: ground-truth angles (GT), estimated (active), fixed",
+            ("ours-uniform", "ours-full"),
+            axis="camera_mode",
+            values=("oracle", "agent", "fixed"),
+            paper="REFERENCE.md, Other results (camera)",
+        ),
+        Experiment(
+            "horizon",
+            "Success vs planning horizon H",
+            ("ours-uniform",),
+            axis="horizon",
+            values=(1, 2, 3, 4, 5, 6),
+            paper="the paper's horizon figure (longer than H = 3 did worse)",
+        ),
+        Experiment(
+            "forecast-error",
+            "Forecast errors (L2) of position, velocity, acceleration: ours vs CPP",
+            ("ours", "cpp"),
+            readout="forecast",
+            paper="REFERENCE.md, Other results (forecast error)",
+        ),
+    )
+}
+EXPERIMENT_NAMES = tuple(EXPERIMENTS)
+CAMERA_LABELS = {"oracle": "GT", "agent": "estimated", "fixed": "fixed"}
+
+
+@dataclass
+class Cell:
+    """One evaluation (``kind`` evaluate: ``cfg`` is an evaluate cfg without out/workers)
+    or one forecast-error measurement (``kind`` forecast: cfg run, data, max_samples)."""
+
+    name: str
+    label: str
+    kind: str
+    cfg: dict
+    axes: dict
+    models_source: str = "shipped"  # shipped | retrained
+    condition: str | None = None  # retrain condition (OUT/models/<condition>)
+    notes: list = field(default_factory=list)
+    skip: str | None = None  # why this cell cannot run (it is reported, not run)
+    steps: list = field(default_factory=list)  # retrain steps it needs (outs)
+
+    def record(self) -> dict:
+        return jsonable(
+            {
+                "label": self.label,
+                "kind": self.kind,
+                "cfg": self.cfg,
+                "axes": self.axes,
+                "models_source": self.models_source,
+                "condition": self.condition,
+                "notes": self.notes,
+            }
+        )
+
+
+@dataclass
+class Step:
+    """One retrain step: ``kind`` generate | forecaster | sampler, its trainer cfg."""
+
+    kind: str
+    out: str
+    cfg: dict
+
+
+# ---------------------------------------------------------------------------- models
+def default_models(preset: str) -> dict[str, str]:
+    """The model runs a preset evaluates by default (role -> run directory)."""
+    from vreact.agents import CHECKPOINTS, DEFAULT_RUNS
+
+    if preset == "cpu":
+        return {role: str(path) for role, path in DEFAULT_RUNS.items()}
+    return {role: str(CHECKPOINTS / f"{role}_paper") for role in DEFAULT_RUNS}
+
+
+MODEL_FILES = {
+    "forecaster": ("forecaster.json", "forecaster.safetensors"),
+    "cpp": ("forecaster.json", "forecaster.safetensors"),
+    "sampler": ("sampler.json", "sampler.safetensors"),
+    "modelfree": ("config.json", "policy.safetensors"),
+}
+METHOD_ROLES = {
+    "cpp": ("cpp",),
+    "cpp-kf": ("cpp",),
+    "me-uniform": ("forecaster",),
+    "ours-uniform": ("forecaster",),
+    "ours-full": ("forecaster", "sampler"),
+    "modelfree": ("modelfree",),
+    "oracle": (),
+    "ours": ("forecaster",),
+}
+
+
+def make_command(role: str, run: str, preset: str, models: dict) -> str:
+    """The command(s) that produce model run ``run`` for ``role``."""
+    size = PRESET_SETTINGS[preset]["image_size"]
+    train, val = (
+        ("runs/data/train", "runs/data/val")
+        if preset == "cpu"
+        else (
+            "runs/data/train_paper",
+            "runs/data/val_paper",
+        )
+    )
+    episodes = (2000, 300) if preset == "cpu" else (20000, 5000)
+    data = (
+        f"vreact generate --split train --episodes {episodes[0]} --image-size {size} "
+        f"--workers 2 --out {train} && vreact generate --split val --episodes {episodes[1]} "
+        f"--image-size {size} --workers 2 --out {val} && "
+    )
+    fc = f"vreact train forecaster --data {train} --val-data {val} --preset {preset}"
+    if role == "forecaster":
+        return data + f"{fc} --out {run}"
+    if role == "cpp":
+        return data + f"{fc} --heads position --out {run}"
+    if role == "sampler":
+        fc_run = models["forecaster"]
+        return f"vreact train sampler --forecaster {fc_run} --preset {preset} --out {run}"
+    return f"vreact train modelfree --preset {preset} --image-size {size} --out {run}"
+
+
+def missing_model_files(run: str, role: str) -> list[str]:
+    return [str(Path(run) / f) for f in MODEL_FILES[role] if not (Path(run) / f).is_file()]
+
+
+def _json(path: Path) -> dict | None:
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return d if isinstance(d, dict) else None
+
+
+def model_image_size(run: str, role: str) -> int | None:
+    """The frame size a model run was trained on, where its config says."""
+    if role in ("forecaster", "cpp"):
+        d = _json(Path(run) / "forecaster.json") or {}
+        return (d.get("model") or {}).get("image_size")
+    if role == "modelfree":
+        return (_json(Path(run) / "config.json") or {}).get("image_size")
+    return None
+
+
+def sampler_mismatch(run: str, mobility: float, horizon: int) -> str | None:
+    """Why the sampler in ``run`` cannot fly (mobility, horizon), or None."""
+    from vreact.world.drone import MAX_ACCELERATION
+
+    cfg = (_json(Path(run) / "sampler.json") or {}).get("sampler") or {}
+    acc = cfg.get("max_acceleration")
+    if acc is not None and abs(float(acc) - MAX_ACCELERATION * mobility) > 1e-6:
+        return (
+            f"the sampler {run} was trained for {float(acc):g} m/s^2 "
+            f"({float(acc) / MAX_ACCELERATION:.0%} mobility), this cell flies {mobility:.0%}: "
+            "run with --retrain to train a sampler for it"
+        )
+    h = cfg.get("horizon")
+    if h is not None and int(h) != int(horizon):
+        return f"the sampler {run} reads H = {h} forecasts, this cell plans with H = {horizon}"
+    return None
+
+
+# ---------------------------------------------------------------------------- cells
+def _fmt(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def cell_name(method: str, ev: dict, repeats: int, retrained: bool) -> str:
+    """A name made of the settings that define the cell (shared cells share a name)."""
+    parts = [method]
+    if method not in NO_N_METHODS:
+        parts.append(f"N{ev['n_samples']}")
+    if ev["horizon"] != BASE["horizon"]:
+        parts.append(f"H{ev['horizon']}")
+    if ev["mobility"] != BASE["mobility"]:
+        parts.append(f"mob{_fmt(float(ev['mobility']))}")
+    if ev["movement_noise"] != BASE["movement_noise"]:
+        parts.append(f"noise{_fmt(float(ev['movement_noise']))}")
+    if ev["camera_mode"] != BASE["camera_mode"]:
+        parts.append(f"cam-{ev['camera_mode']}")
+    if ev.get("categories"):
+        parts.append(f"cat-{ev['categories']}")
+    if repeats != 1:
+        parts.append(f"x{repeats}")
+    if retrained:
+        parts.append("retrained")
+    return "_".join(parts)
+
+
+def cell_label(method: str, ev: dict, axis: str | None) -> str:
+    label = METHOD_LABELS.get(method, method)
+    bits = []
+    if method not in NO_N_METHODS:
+        bits.append(f"N={ev['n_samples']}")
+    if axis == "horizon" or ev["horizon"] != BASE["horizon"]:
+        bits.append(f"H={ev['horizon']}")
+    if axis == "mobility":
+        bits.append(f"mobility {float(ev['mobility']):.0%}")
+    if axis == "movement_noise":
+        bits.append(f"noise {_fmt(float(ev['movement_noise']))}")
+    if axis == "camera_mode":
+        bits.append(f"camera {CAMERA_LABELS[ev['camera_mode']]}")
+    if axis == "categories":
+        bits.append(f"{ev['categories']} categories")
+    return label + (f" ({', '.join(bits)})" if bits else "")
+
+
+def retrain_condition(exp: Experiment, ev: dict) -> tuple[str, dict]:
+    """(condition directory name, {movement_noise, categories}) of the training data."""
+    noise = float(ev["movement_noise"])
+    cats = "seen" if exp.name == "unseen" else None
+    parts = []
+    if noise:
+        parts.append(f"noise-{_fmt(noise)}")
+    if cats:
+        parts.append("seen-categories")
+    return ("_".join(parts) or "default"), {"movement_noise": noise, "categories": cats}
+
+
+def retrain_steps(
+    exp: Experiment, method: str, ev: dict, settings: dict, out: Path, preset: str, workers: int
+) -> tuple[str, list[Step], dict, list[str]]:
+    """(condition, steps, model runs, notes) that retrain ``method`` for the cell ``ev``."""
+    cond, data = retrain_condition(exp, ev)
+    root = (out / "models" / cond).resolve()
+    size = settings["image_size"]
+    steps = []
+    for split, n in (("train", settings["train_episodes"]), ("val", settings["val_episodes"])):
+        gcfg = {
+            "split": split,
+            "episodes": n,
+            "policy": "mixed",
+            "workers": workers,
+            "seed": settings["seed"],
+            "image_size": size,
+            "movement_noise": data["movement_noise"],
+            "categories": data["categories"],
+            "out": str(root / f"data-{split}"),
+        }
+        steps.append(Step("generate", gcfg["out"], gcfg))
+    fcfg = {
+        "data": str(root / "data-train"),
+        "val_data": str(root / "data-val"),
+        "preset": preset,
+        "image_size": size,
+        **settings["retrain_options"]["forecaster"],
+        "out": str(root / "forecaster"),
+    }
+    steps.append(Step("forecaster", fcfg["out"], fcfg))
+    models = {"forecaster": fcfg["out"]}
+    notes = [f"retrained under condition {cond} into {root}"]
+    if method == "ours-full":
+        mob = float(ev["mobility"])
+        scfg = {
+            "forecaster": fcfg["out"],
+            "preset": preset,
+            "mobility": mob,
+            "image_size": size,
+            "workers": workers,
+            "seed": settings["seed"],
+            **settings["retrain_options"]["sampler"],
+            "out": str(root / f"sampler-mob{_fmt(mob)}"),
+        }
+        steps.append(Step("sampler", scfg["out"], scfg))
+        models["sampler"] = scfg["out"]
+        if data["movement_noise"]:
+            notes.append(
+                "the sampler trainer has no movement-noise option: its sampler was trained "
+                "without noise (against the forecaster trained on noisy recordings)"
+            )
+        if data["categories"]:
+            notes.append(
+                "the sampler trainer has no category option: its training episodes include "
+                "all 20 categories (the unseen ones too)"
+            )
+    return cond, steps, models, notes
+
+
+def resolve_settings(preset: str, cfg: dict) -> dict:
+    settings = copy.deepcopy(PRESET_SETTINGS[preset])
+    for key in SETTING_KEYS:
+        if cfg.get(key) is not None:
+            if key == "retrain_options":
+                for k in ("forecaster", "sampler"):
+                    settings[key][k].update(cfg[key].get(k) or {})
+            else:
+                settings[key] = cfg[key]
+    for key in ("episodes", "image_size", "n_samples", "train_episodes", "val_episodes"):
+        v = settings[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{key} must be an integer >= 1, got {v!r}")
+    return settings
+
+
+def build_cells(
+    name: str,
+    preset: str,
+    settings: dict,
+    models: dict,
+    *,
+    retrain: bool = False,
+    out: str | Path = ".",
+    workers: int = 1,
+    forecast_data: str | None = None,
+) -> list[Cell]:
+    """The cells of experiment ``name`` under ``preset`` (``settings``: resolved preset
+    settings, ``models``: role -> run directory)."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENT_NAMES)}")
+    exp = EXPERIMENTS[name]
+    if retrain and not exp.retrain:
+        allowed = ", ".join(e.name for e in EXPERIMENTS.values() if e.retrain)
+        raise ValueError(f"--retrain applies to {allowed}, not to {name}")
+    out = Path(out)
+    repeats = exp.repeats[preset]
+    cells: list[Cell] = []
+    if exp.readout == "forecast":
+        for method in exp.methods:
+            role = "forecaster" if method == "ours" else "cpp"
+            cfg = {
+                "run": models[role],
+                "data": forecast_data,
+                "max_samples": settings["forecast_max_samples"],
+            }
+            cells.append(
+                Cell(
+                    name=f"forecast-error_{method}",
+                    label=f"{METHOD_LABELS[method]} forecast errors",
+                    kind="forecast",
+                    cfg=cfg,
+                    axes={"method": method},
+                )
+            )
+        return cells
+    for method in exp.methods:
+        values = exp.values if exp.axis else (None,)
+        if exp.axis == "n_samples" and method in NO_N_METHODS:
+            values = (settings["n_samples"],)
+        for value in values:
+            ev = {
+                "agent": method,
+                "split": "test",
+                "episodes": settings["episodes"],
+                "repeats": repeats,
+                "seed": settings["seed"],
+                "n_samples": settings["n_samples"],
+                "image_size": settings["image_size"],
+                **BASE,
+            }
+            if exp.axis:
+                ev[exp.axis] = value
+            runs = {role: models[role] for role in METHOD_ROLES[method]}
+            retrained = retrain and method in RETRAINABLE_METHODS
+            cell = Cell(
+                name=cell_name(method, ev, repeats, retrained),
+                label=cell_label(method, ev, exp.axis),
+                kind="evaluate",
+                cfg={},
+                axes={
+                    "method": method,
+                    "n": ev["n_samples"] if method not in NO_N_METHODS else None,
+                    "horizon": ev["horizon"],
+                    "mobility": ev["mobility"],
+                    "noise": ev["movement_noise"],
+                    "camera": ev["camera_mode"],
+                    "categories": ev.get("categories"),
+                    "retrained": retrained,
+                },
+            )
+            if retrained:
+                cond, steps, runs, notes = retrain_steps(
+                    exp, method, ev, settings, out, preset, workers
+                )
+                cell.models_source = "retrained"
+                cell.condition = cond + (
+                    f"/sampler-mob{_fmt(float(ev['mobility']))}" if method == "ours-full" else ""
+                )
+                cell.steps, cell.notes = steps, notes
+                cell.label += " [retrained]"
+            elif method == "ours-full":
+                cell.skip = sampler_mismatch(runs["sampler"], ev["mobility"], ev["horizon"])
+            if "forecaster" in runs or "cpp" in runs:
+                ev["forecaster"] = runs.get("forecaster") or runs.get("cpp")
+            if "sampler" in runs:
+                ev["sampler_run"] = runs["sampler"]
+            if "modelfree" in runs:
+                ev["model"] = runs["modelfree"]
+            if ev.get("categories") is None:
+                ev.pop("categories", None)
+            cell.cfg = ev
+            cells.append(cell)
+    return cells
+
+
+def select_cells(cells: list[Cell], only: list[str] | None) -> list[Cell]:
+    """The cells whose name or label matches one of ``only`` (shell patterns)."""
+    if not only:
+        return cells
+    picked, unmatched = [], []
+    for pattern in only:
+        hits = [c for c in cells if fnmatch.fnmatchcase(c.name, pattern) or c.label == pattern]
+        if not hits:
+            unmatched.append(pattern)
+        picked += [c for c in hits if c not in picked]
+    if unmatched:
+        raise ValueError(
+            f"--only {', '.join(unmatched)} matches no cell; the cells: "
+            + ", ".join(c.name for c in cells)
+        )
+    return [c for c in cells if c in picked]
+
+
+def check_models(cells: list[Cell], models: dict, preset: str, image_size: int) -> None:
+    """Refuse missing (or wrong-size) model runs the selected cells evaluate, naming the
+    command that makes each; runs a retrain step makes are not checked."""
+    produced = {s.out for c in cells for s in c.steps}
+    needed: dict[tuple[str, str], list[str]] = {}
+    for c in cells:
+        methods = (c.axes["method"],)
+        for role in (r for m in methods for r in METHOD_ROLES[m]):
+            run = models[role]
+            if c.models_source == "retrained" and role in ("forecaster", "sampler"):
+                continue
+            if run in produced:
+                continue
+            needed.setdefault((role, run), []).append(c.name)
+    problems = []
+    for (role, run), names in needed.items():
+        missing = missing_model_files(run, role)
+        if missing:
+            problems.append(
+                f"the {role} run {run} is missing ({', '.join(missing)}), needed by "
+                f"{', '.join(names[:3])}{' ...' if len(names) > 3 else ''}; make it with: "
+                f"{make_command(role, run, preset, models)}"
+            )
+            continue
+        size = model_image_size(run, role)
+        if size is not None and int(size) != int(image_size):
+            raise ValueError(
+                f"the {role} run {run} was trained on {size} px frames but the {preset} preset "
+                f"renders {image_size} px; pass models of that preset (--forecaster, --cpp, "
+                f"--sampler-run, --model) or --image-size {size}"
+            )
+    if problems:
+        raise FileNotFoundError("missing model runs: " + "; ".join(problems))
+
+
+# ---------------------------------------------------------------------------- runners
+# Module-level so the tests can replace them (monkeypatch) with fast fakes.
+def run_evaluate(cfg: dict) -> dict:
+    from vreact.eval import evaluate
+
+    return evaluate.main(cfg)
+
+
+def run_forecast_errors(cfg: dict) -> dict:
+    from vreact.forecast import evaluate
+
+    return evaluate.main(cfg)
+
+
+def run_generate(cfg: dict) -> dict:
+    from vreact.data import generate
+
+    return generate.main(cfg)
+
+
+def run_train_forecaster(cfg: dict) -> dict:
+    from vreact.train import forecaster
+
+    return forecaster.main(cfg)
+
+
+def run_train_sampler(cfg: dict) -> dict:
+    from vreact.train import sampler
+
+    return sampler.main(cfg)
+
+
+def current_code_version() -> dict:
+    from vreact.eval.evaluate import code_version
+
+    return code_version()
+
+
+STEP_RUNNERS = {
+    "generate": "run_generate",
+    "forecaster": "run_train_forecaster",
+    "sampler": "run_train_sampler",
+}
+
+
+# ---------------------------------------------------------------------------- files
+def _fresh(out: Path) -> str:
+    return f"use a new --out, or delete {out} to start fresh"
+
+
+def check_experiment_dir(out: Path, identity: dict) -> dict | None:
+    """The saved experiment.json of ``out`` (None when there is none); raises when ``out``
+    belongs to another preset, code version, settings or model runs."""
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a directory")
+    path = out / EXPERIMENT_FILE
+    if not path.is_file():
+        if out.is_dir() and any(p.name != LOCK_FILE for p in out.iterdir()):
+            raise ValueError(
+                f"{out} is not empty and holds no {EXPERIMENT_FILE}, so it is not an "
+                f"experiment directory; {_fresh(out)}"
+            )
+        return None
+    saved = _json(path)
+    if saved is None or saved.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a readable vreact experiment record; {_fresh(out)}")
+    if saved.get("preset") != identity["preset"]:
+        raise ValueError(
+            f"{out} holds experiments of the {saved.get('preset')} preset, not "
+            f"{identity['preset']}; results of two presets must not mix: {_fresh(out)}"
+        )
+    if version_key(saved.get("code_version")) != version_key(identity["code_version"]):
+        raise ValueError(
+            f"{out} was made by code version {saved.get('code_version')}, this is "
+            f"{identity['code_version']}; results of two code versions must not mix: "
+            f"{_fresh(out)}"
+        )
+    for key in ("settings", "models"):
+        if saved.get(key) != jsonable(identity[key]):
+            diff = sorted(
+                k
+                for k in set(saved.get(key) or {}) | set(identity[key])
+                if (saved.get(key) or {}).get(k) != jsonable(identity[key]).get(k)
+            )
+            raise ValueError(
+                f"{out} was made with other {key} (differing in {', '.join(diff)}); {_fresh(out)}"
+            )
+    return saved
+
+
+@contextlib.contextmanager
+def _locked(out: Path):
+    with open(out / LOCK_FILE, "a") as f:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            fcntl = None
+        if fcntl is not None:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError as e:
+                raise ValueError(
+                    f"another `vreact experiment` is running in {out}; wait for it or use "
+                    "another --out"
+                ) from e
+        yield
+
+
+def experiment_key(name: str, retrain: bool) -> str:
+    return f"{name} (retrained)" if retrain else name
+
+
+def cell_done(out: Path, cell: Cell) -> bool:
+    """Whether ``cell`` finished in ``out`` with the same definition."""
+    d = out / cell.name
+    rec = _json(d / CELL_FILE)
+    if rec is None or rec.get("cfg") != jsonable(cell.cfg):
+        return False
+    if cell.kind == "forecast":
+        return (d / "errors.json").is_file()
+    s = _json(d / "summary.json")
+    return bool(s and s.get("complete"))
+
+
+def _check_cell_dir(out: Path, cell: Cell) -> None:
+    rec = _json(out / cell.name / CELL_FILE)
+    if rec is not None and rec.get("cfg") != jsonable(cell.cfg):
+        raise ValueError(
+            f"{out / cell.name} holds a cell with another definition; {_fresh(out / cell.name)}"
+        )
+
+
+def run_step(step: Step) -> str:
+    """Run one retrain step unless it finished before; 'done' or 'ran'."""
+    out = Path(step.out)
+    marker = _json(out / STEP_FILE)
+    cfg = jsonable(step.cfg)
+    if marker is not None:
+        if marker.get("cfg") != cfg:
+            raise ValueError(
+                f"{out} was trained with another recipe ({marker.get('cfg')}); delete it to retrain"
+            )
+        return "done"
+    print(f"[experiment] retrain step {step.kind}: {out}", flush=True)
+    result = globals()[STEP_RUNNERS[step.kind]](dict(step.cfg))
+    if step.kind != "generate":
+        role = "forecaster" if step.kind == "forecaster" else "sampler"
+        missing = missing_model_files(str(out), role)
+        if missing:
+            raise FileNotFoundError(
+                f"the {step.kind} training into {out} ended without {', '.join(missing)}"
+            )
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / STEP_FILE, {"cfg": cfg, "result": jsonable(result)})
+    return "ran"
+
+
+def run_cell(out: Path, cell: Cell, run_opts: dict) -> dict:
+    d = out / cell.name
+    d.mkdir(parents=True, exist_ok=True)
+    rec = cell.record()
+    write_json(d / CELL_FILE, rec)  # before running: a rerun with another definition is refused
+    if cell.kind == "forecast":
+        result = run_forecast_errors({**cell.cfg, "out": str(d)})
+        write_json(d / CELL_FILE, rec)
+        return result
+    summary = run_evaluate({**cell.cfg, **run_opts, "out": str(d)})
+    write_json(d / CELL_FILE, rec)
+    spath = d / "summary.json"
+    if spath.is_file():
+        s = _json(spath) or {}
+        s["experiment_cell"] = {k: rec[k] for k in ("label", "models_source", "condition")}
+        s["experiment_cell"]["notes"] = rec["notes"]
+        write_json(spath, s)
+    return summary
+
+
+def forecast_data_plan(cfg: dict, out: Path, preset: str, settings: dict, saved: dict | None):
+    """(recordings dir, generate step or None) of the forecast-error experiment."""
+    if cfg.get("data"):
+        if not Path(cfg["data"]).exists():
+            raise FileNotFoundError(
+                f"no recordings at {cfg['data']}; record some with `vreact "
+                "generate --split test --episodes 200 --out DIR`"
+            )
+        return str(Path(cfg["data"]).resolve()), None
+    if saved and saved.get("forecast_data"):
+        return saved["forecast_data"], None
+    default = DEFAULT_FORECAST_DATA[preset]
+    if default and Path(default).exists():
+        return str(Path(default).resolve()), None
+    target = (out / "data" / "forecast-test").resolve()
+    gcfg = {
+        "split": "test",
+        "episodes": int(cfg.get("episodes") or settings["record_episodes"]),
+        "policy": "mixed",
+        "workers": int(cfg.get("workers") or 1),
+        "seed": settings["seed"],
+        "image_size": settings["image_size"],
+        "out": str(target),
+    }
+    return str(target), Step("generate", str(target), gcfg)
+
+
+# ---------------------------------------------------------------------------- entry point
+CFG_KEYS = ("name", "preset", "out", "workers", "backend", "ray_address", "retrain", "only")
+CFG_KEYS += ("progress", "forecaster", "cpp", "sampler_run", "model", "data") + SETTING_KEYS
+
+
+def main(cfg: dict) -> dict:
+    """``vreact experiment``: cfg keys name (or experiment), preset (cpu), out (required),
+    workers, backend, ray_address, retrain, only (cell names / patterns), progress; model
+    runs forecaster, cpp, sampler_run, model (default: the preset's); data (forecast-error
+    recordings); settings overrides episodes, image_size, n_samples, seed, ... (see
+    PRESET_SETTINGS). Returns {experiment, out, cells: {name: status}}."""
+    cfg = {k: v for k, v in cfg.items() if k not in ("command", "fn") and v is not None}
+    if "experiment" in cfg:
+        cfg.setdefault("name", cfg.pop("experiment"))
+    unknown = set(cfg) - set(CFG_KEYS)
+    if unknown:
+        raise ValueError(f"unknown experiment options {sorted(unknown)}; allowed: {CFG_KEYS}")
+    name = cfg.get("name")
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENT_NAMES)}")
+    preset = cfg.get("preset", "cpu")
+    if preset not in PRESET_NAMES:
+        raise ValueError(f"unknown preset {preset!r}; allowed: {', '.join(PRESET_NAMES)}")
+    if not cfg.get("out"):
+        raise ValueError("experiment needs --out DIR")
+    backend = cfg.get("backend", "process")
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    workers = int(cfg.get("workers", 1))
+    out = Path(cfg["out"])
+    settings = resolve_settings(preset, cfg)
+    models = default_models(preset)
+    for role, key in (("forecaster", "forecaster"), ("cpp", "cpp"), ("sampler", "sampler_run")):
+        if cfg.get(key):
+            models[role] = str(Path(cfg[key]).resolve())
+    if cfg.get("model"):
+        models["modelfree"] = str(Path(cfg["model"]).resolve())
+    identity = {
+        "preset": preset,
+        "code_version": current_code_version(),
+        "settings": settings,
+        "models": models,
+    }
+    saved = check_experiment_dir(out, identity)
+
+    retrain = bool(cfg.get("retrain"))
+    data_step = None
+    forecast_data = None
+    if EXPERIMENTS[name].readout == "forecast":
+        forecast_data, data_step = forecast_data_plan(cfg, out, preset, settings, saved)
+    cells = build_cells(
+        name,
+        preset,
+        settings,
+        models,
+        retrain=retrain,
+        out=out,
+        workers=workers,
+        forecast_data=forecast_data,
+    )
+    selected = select_cells(cells, cfg.get("only"))
+    check_models(selected, models, preset, settings["image_size"])
+    for c in selected:
+        _check_cell_dir(out, c)
+
+    out.mkdir(parents=True, exist_ok=True)
+    key = experiment_key(name, retrain)
+    run_opts = {"workers": workers, "backend": backend, "progress": cfg.get("progress", True)}
+    if cfg.get("ray_address"):
+        run_opts["ray_address"] = cfg["ray_address"]
+    with _locked(out):
+        record = (_json(out / EXPERIMENT_FILE) if saved else None) or {
+            "format": FORMAT,
+            **jsonable(identity),
+            "experiments": {},
+            "cells": {},
+            "retrain_steps": {},
+        }
+        if forecast_data:
+            record["forecast_data"] = forecast_data
+        entry = record["experiments"].setdefault(
+            key,
+            {"name": name, "retrain": retrain, "title": EXPERIMENTS[name].title, "status": {}},
+        )
+        entry["cells"] = [c.name for c in cells]
+        entry["paper"] = EXPERIMENTS[name].paper
+        for c in cells:
+            record["cells"][c.name] = c.record()
+            status = entry["status"].get(c.name)
+            if c.skip:
+                entry["status"][c.name] = f"skipped: {c.skip}"
+            elif cell_done(out, c):
+                entry["status"][c.name] = "done"
+            elif status is None or status.startswith("skipped"):
+                entry["status"][c.name] = "pending"
+        record["updated"] = time.strftime("%Y-%m-%d %H:%M:%S")
+
+        def save() -> None:
+            write_json(out / EXPERIMENT_FILE, record)
+
+        save()
+        statuses: dict[str, str] = {}
+        if data_step is not None:
+            record["retrain_steps"][data_step.out] = {"kind": "generate", "status": "running"}
+            save()
+            run_step(data_step)
+            record["retrain_steps"][data_step.out]["status"] = "done"
+            save()
+        steps: dict[str, Step] = {}
+        for c in selected:
+            if c.skip:
+                continue
+            for s in c.steps:
+                if s.out in steps and jsonable(steps[s.out].cfg) != jsonable(s.cfg):
+                    raise AssertionError(f"two retrain steps write {s.out} differently")
+                steps.setdefault(s.out, s)
+        for s in steps.values():
+            record["retrain_steps"][s.out] = {"kind": s.kind, "cfg": jsonable(s.cfg)}
+            record["retrain_steps"][s.out]["status"] = "running"
+            save()
+            run_step(s)
+            record["retrain_steps"][s.out]["status"] = "done"
+            save()
+        for c in selected:
+            if c.skip:
+                statuses[c.name] = f"skipped: {c.skip}"
+                print(f"[experiment] {c.name}: skipped ({c.skip})", flush=True)
+                continue
+            if cell_done(out, c):
+                statuses[c.name] = "done (skipped: finished before)"
+                print(f"[experiment] {c.name}: finished before, skipped", flush=True)
+                entry["status"][c.name] = "done"
+                continue
+            print(f"[experiment] {c.name}: {c.label}", flush=True)
+            entry["status"][c.name] = "running"
+            save()
+            run_cell(out, c, run_opts)
+            entry["status"][c.name] = "done" if cell_done(out, c) else "unfinished"
+            statuses[c.name] = entry["status"][c.name]
+            record["updated"] = time.strftime("%Y-%m-%d %H:%M:%S")
+            save()
+    print(f"[experiment] {key}: wrote {out / EXPERIMENT_FILE}; `vreact report {out}` tabulates")
+    return {"experiment": name, "retrain": retrain, "out": str(out), "cells": statuses}
+
+
+# ---------------------------------------------------------------------------- CLI
+def add_parser(sub) -> argparse.ArgumentParser:
+    """Add ``experiment`` to the ``vreact`` subcommands (``sub``: argparse subparsers)."""
+    s = sub.add_parser(
+        "experiment",
+        help="run one experiment of the paper (all its evaluation cells, resumable)",
+        description=__doc__.split("\n\n")[0],
+        epilog="experiments: " + "; ".join(f"{e.name}: {e.title}" for e in EXPERIMENTS.values()),
+    )
+    s.add_argument(
+        "name", metavar="NAME", choices=EXPERIMENT_NAMES, help=", ".join(EXPERIMENT_NAMES)
+    )
+    s.add_argument("--preset", default="cpu", choices=PRESET_NAMES)
+    s.add_argument("--out", required=True, help="experiment directory (resumed if it exists)")
+    s.add_argument("--workers", type=int, default=1, help="episode workers per cell")
+    s.add_argument("--backend", default="process", choices=BACKENDS)
+    s.add_argument("--ray-address", dest="ray_address", default=None)
+    s.add_argument(
+        "--retrain",
+        action="store_true",
+        help="mobility, noise, unseen: retrain the models under each condition first",
+    )
+    s.add_argument("--only", nargs="+", metavar="CELL", default=None, help="cell names/patterns")
+    s.add_argument("--episodes", type=int, default=None, help="override the preset's episodes")
+    s.add_argument("--image-size", dest="image_size", type=int, default=None)
+    s.add_argument("--n-samples", dest="n_samples", type=int, default=None, help="default N")
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--forecaster", default=None, help="forecaster run (default: the preset's)")
+    s.add_argument("--cpp", default=None, help="CPP run (default: the preset's)")
+    s.add_argument("--sampler-run", dest="sampler_run", default=None, help="sampler run")
+    s.add_argument("--model", default=None, help="model-free run (default: the preset's)")
+    s.add_argument("--data", default=None, help="forecast-error: recordings (vreact generate)")
+    s.add_argument("--no-progress", dest="progress", action="store_false", default=None)
+    s.set_defaults(fn=_cli)
+    return s
+
+
+def _cli(args) -> None:
+    main(vars(args))
