@@ -53,3 +53,13 @@ def test_bad_split_is_a_clear_error(capsys):
     with pytest.raises(SystemExit):  # argparse rejects it with the allowed choices
         main(["calibrate", "--split", "nope"])
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_experiment_and_report_commands_are_registered():
+    from vreact.cli import build_parser
+
+    p = build_parser()
+    args = p.parse_args(["experiment", "main", "--out", "D", "--only", "oracle_N10_x3"])
+    assert args.name == "main" and args.only == ["oracle_N10_x3"]
+    args = p.parse_args(["report", "D", "--out", "docs/results.md"])
+    assert args.dir == "D" and args.out == "docs/results.md"

@@ -268,6 +268,15 @@ def _add_model_commands(sub) -> None:
     s.set_defaults(fn=_evaluate_forecaster)
 
 
+def _add_experiment_commands(sub) -> None:
+    """``experiment`` and ``report``: every experiment of the paper and the results report."""
+    from vreact import experiments
+    from vreact.report import results
+
+    experiments.add_parser(sub)
+    results.add_parser(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="vreact", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -344,6 +353,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(fn=_table)
     _add_data_commands(sub)
     _add_model_commands(sub)
+    _add_experiment_commands(sub)
     return p
 
 

@@ -39,6 +39,15 @@ recipe. Without ``--retrain`` the shipped models are evaluated under the changed
 (cheaper; a shipped sampler trained at 100% mobility cannot fly another mobility, so those
 ours-full cells are skipped with that reason).
 
+**Methods.** ``main``: CPP, CPP + KF, model-free (one cell: it samples no actions),
+ME, ours-uniform, ours-full and the oracle (the MPC upper bound) at every N; ``horizon``:
+ours-uniform only (a learned sampler reads forecasts of the H it was trained for, 3);
+``forecast-error``: ``vreact evaluate-forecaster`` of the forecaster and the CPP on
+recordings (``--data``; default ``runs/data/val2`` for the cpu preset, else a small test
+recording made into ``OUT/data/forecast-test``); the others: ours-uniform and ours-full.
+``--workers`` also sets the recorder's workers of a retrain plan; the sampler trainer uses
+its preset's rollout workers.
+
 **Presets.** ``cpu``: 500 test episodes per cell (3 repeats for ``main``, 1 elsewhere),
 N = 1000 where N is not varied, 64 px, the shipped ``checkpoints/*_cpu`` models. ``paper``:
 5000 episodes, 300 px, N = 100000 where N is not varied (the paper's camera experiment
@@ -61,7 +70,7 @@ from typing import Any
 from vreact.jobs import BACKENDS, jsonable, version_key, write_json
 
 EXPERIMENT_FILE, CELL_FILE, LOCK_FILE = "experiment.json", "cell.json", ".experiment.lock"
-STEP_FILE = "experiment_step.json"  # written into a retrain step's output when it finished
+STEP_SUFFIX = ".step.json"  # OUT/models/<condition>/<step>.step.json: the step finished
 FORMAT = 1
 PRESET_NAMES = ("cpu", "paper")
 N_VALUES = (10, 100, 1000, 10000, 100000)
@@ -441,7 +450,6 @@ def retrain_steps(
             "preset": preset,
             "mobility": mob,
             "image_size": size,
-            "workers": workers,
             "seed": settings["seed"],
             **settings["retrain_options"]["sampler"],
             "out": str(root / f"sampler-mob{_fmt(mob)}"),
@@ -765,8 +773,10 @@ def _check_cell_dir(out: Path, cell: Cell) -> None:
 def run_step(step: Step) -> str:
     """Run one retrain step unless it finished before; 'done' or 'ran'."""
     out = Path(step.out)
-    marker = _json(out / STEP_FILE)
-    cfg = jsonable(step.cfg)
+    marker_path = out.parent / (out.name + STEP_SUFFIX)
+    marker = _json(marker_path)
+    # workers only set the speed (the recorder resumes with any number of them)
+    cfg = jsonable({k: v for k, v in step.cfg.items() if k not in ("workers", "progress")})
     if marker is not None:
         if marker.get("cfg") != cfg:
             raise ValueError(
@@ -782,8 +792,8 @@ def run_step(step: Step) -> str:
             raise FileNotFoundError(
                 f"the {step.kind} training into {out} ended without {', '.join(missing)}"
             )
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / STEP_FILE, {"cfg": cfg, "result": jsonable(result)})
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_json(marker_path, {"cfg": cfg, "result": jsonable(result)})
     return "ran"
 
 
