@@ -86,3 +86,18 @@ def test_init_starts_from_the_given_weights(data, tmp_path):
 def test_too_little_data_for_one_batch_is_a_clear_error(data, tmp_path):
     with pytest.raises(ValueError, match="fewer than one batch"):
         train(_cfg(data, tmp_path / "r", iterations=10, batch_size=100000))
+
+
+def test_several_datasets_train_together(data, tmp_path):
+    from vreact.train.forecaster import TrainConfig, _datasets
+
+    both = f"{data},{data}"
+    cfg = TrainConfig(data=both, out=str(tmp_path / "r"), val_data=str(data), image_size=16)
+    train_set, val_set = _datasets(cfg)
+    assert len(train_set) == 2 * len(val_set)  # the two datasets, concatenated
+    with pytest.raises(ValueError, match="--val-data"):
+        _datasets(TrainConfig(data=both, out=str(tmp_path / "r2"), image_size=16))
+    with pytest.raises(FileNotFoundError, match="vreact generate"):
+        train({"data": f"{data},{tmp_path / 'nope'}", "out": str(tmp_path / "r3")})
+    summary = train(_cfg(both, tmp_path / "r4", val_data=str(data), iterations=10))
+    assert summary["iterations"] == 10

@@ -106,6 +106,9 @@ def test_train_writes_checkpoints_and_resumes(forecaster_run, tmp_path):
     assert "val_success" in log[-1] and 0 <= s["best_val_success"] <= 1
     for name in ("sampler.safetensors", "last.safetensors", "optimizer.pt", "sampler.json"):
         assert (run / name).is_file()
+    # the config file describes the best weights, not the latest ones saved after them
+    meta = json.loads((run / "sampler.json").read_text())
+    assert meta["val_success"] == s["best_val_success"] and meta["update"] == 2
     # resume: one more update, not three
     train(_cfg(forecaster_run, run, updates=3), progress=False)
     log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines()]

@@ -204,8 +204,11 @@ def save_sampler(
     tmp = run / f".{name}.tmp"
     save_file({k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}, str(tmp))
     tmp.replace(run / name)
-    meta = {"sampler": policy.cfg.to_dict(), **(extra or {})}
-    (run / SAMPLER_CONFIG).write_text(json.dumps(meta, indent=2))
+    # the config file describes the best weights (sampler.safetensors); other names (the
+    # latest weights of a run, same config) write it only when it is missing
+    if name == SAMPLER_WEIGHTS or not (run / SAMPLER_CONFIG).is_file():
+        meta = {"sampler": policy.cfg.to_dict(), **(extra or {})}
+        (run / SAMPLER_CONFIG).write_text(json.dumps(meta, indent=2))
     return run / name
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Subset
+from torch.utils.data import ConcatDataset, DataLoader, Subset
 from tqdm import tqdm
 
 from vreact.forecast.checkpoint import load_training_state, save_forecaster
@@ -85,6 +85,14 @@ class TrainConfig:
 def _datasets(cfg: TrainConfig):
     from vreact.data.dataset import ThrowWindows
 
+    dirs = [d for d in str(cfg.data).split(",") if d]
+    if len(dirs) > 1:  # e.g. the original recordings plus DAgger rounds
+        if not cfg.val_data:
+            raise ValueError(
+                "training on several datasets needs --val-data (a held-out split of "
+                "several datasets is ambiguous)"
+            )
+        return ConcatDataset([ThrowWindows(d) for d in dirs]), ThrowWindows(cfg.val_data)
     train = ThrowWindows(cfg.data)
     if cfg.val_data:
         return train, ThrowWindows(cfg.val_data)
@@ -280,7 +288,8 @@ def main(cfg: dict) -> dict:
     unknown = set(cfg) - known
     if unknown:
         raise ValueError(f"unknown training options {sorted(unknown)}; allowed: {sorted(known)}")
-    if not cfg.get("data") or not Path(cfg["data"]).exists():
+    missing = [d for d in str(cfg.get("data") or "").split(",") if d and not Path(d).exists()]
+    if not cfg.get("data") or missing:
         raise FileNotFoundError(
             f"no dataset at {cfg.get('data')!r}; record one with "
             "`vreact generate --split train --episodes 2000 --out DIR`"

@@ -12,7 +12,7 @@ on the val split every ``val_every`` updates, best checkpoint kept as
 
 The executed action is the MPC's pick among the N sampled sequences; its log-density under
 the sampler's mixture is what the policy gradient raises or lowers. ``imitation_weight``
-adds a squared error between the policy mean and a teacher's first action (the uniform
+adds the negative log-likelihood of a teacher's first action under the policy (the uniform
 MPC with ``teacher_samples`` sequences on the same forecast): the teacher knows nothing
 the agent does not (same forecast, same drone state), it only searches harder, so the
 sampler learns where a large search would look. The paper preset uses the release's
@@ -48,7 +48,8 @@ PRESETS = {
         val_every=100,
     ),
     "cpu": dict(
-        lr=3e-4,
+        lr=1e-3,
+        epochs=4,
         entropy_weight=0.001,
         imitation_weight=1.0,
         updates=150,
@@ -70,13 +71,14 @@ class SamplerTrainConfig:
     workers: int = 2
     n_samples: int = 10  # N while training (the learned sampler matters most at small N)
     horizon: int = 3
-    lr: float = 3e-4
+    lr: float = 1e-3
     gamma: float = 0.99
     entropy_weight: float = 0.001
     value_weight: float = 0.5
     grad_clip: float = 0.5
     imitation_weight: float = 1.0
     teacher_samples: int = 10000
+    epochs: int = 1  # gradient steps per batch of episodes
     std_floor: float = 0.05
     uniform_share: float = 0.1
     val_every: int = 25
@@ -95,6 +97,7 @@ class SamplerTrainConfig:
             "n_samples",
             "horizon",
             "teacher_samples",
+            "epochs",
             "val_every",
             "val_episodes",
         ):
@@ -232,7 +235,14 @@ def _weights(policy) -> dict:
 
 
 def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
-    """One actor-critic step over a batch of episodes; returns the loss terms."""
+    """``cfg.epochs`` actor-critic steps over a batch of episodes; returns the last loss
+    terms. Advantages are normalized over the batch."""
+    for _ in range(cfg.epochs):
+        terms = _update_step(policy, optimizer, episodes, cfg)
+    return terms
+
+
+def _update_step(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
     cat = {
         k: torch.from_numpy(np.concatenate([e[k] for e in episodes]))
         for k in episodes[0]
@@ -244,6 +254,8 @@ def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> 
     policy.train()
     mean, std, value = policy(cat["inputs"], cat["features"])
     advantage = (returns - value).detach()
+    if len(advantage) > 1:
+        advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
     logp = policy.log_prob(mean, std, cat["actions"])
     policy_loss = -(logp * advantage).mean()
     value_loss = (returns - value).pow(2).mean()
@@ -251,7 +263,10 @@ def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> 
     loss = policy_loss + cfg.value_weight * value_loss - cfg.entropy_weight * entropy
     imitation = torch.zeros(())
     if cfg.imitation_weight > 0 and "teacher" in cat:
-        imitation = (mean - cat["teacher"]).pow(2).sum(-1).mean()
+        # the teacher's action's negative log-likelihood: the mean moves to where a large
+        # search would look, the std to how far from it that search still lands
+        teacher = cat["teacher"].clamp(-0.999, 0.999)
+        imitation = -torch.distributions.Normal(mean, std).log_prob(teacher).sum(-1).mean()
         loss = loss + cfg.imitation_weight * imitation
     optimizer.zero_grad()
     loss.backward()
@@ -260,12 +275,12 @@ def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> 
     policy.eval()
     return {
         "loss": float(loss.detach()),
-        "policy_loss": float(policy_loss),
-        "value_loss": float(value_loss),
-        "entropy": float(entropy),
-        "imitation": float(imitation),
+        "policy_loss": float(policy_loss.detach()),
+        "value_loss": float(value_loss.detach()),
+        "entropy": float(entropy.detach()),
+        "imitation": float(imitation.detach()),
         "grad_norm": float(grad_norm),
-        "std": float(std.mean()),
+        "std": float(std.mean().detach()),
     }
 
 
