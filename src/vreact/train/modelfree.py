@@ -516,13 +516,21 @@ def _plot_curve(rows: list[dict], path: Path, algo: str) -> None:
     import matplotlib.pyplot as plt
 
     pts = [(r["frames"], r["success_rate"]) for r in rows if r.get("success_rate") is not None]
+    chunk = [(r["frames"], r.get("chunk_success_rate")) for r in rows]
+    chunk = [(x, y) for x, y in chunk if y is not None]
     fig, ax = plt.subplots(figsize=(6, 4))
     if pts:
         x, y = zip(*pts, strict=True)
-        ax.plot(x, np.asarray(y) * 100, marker="o" if len(pts) < 30 else None)
+        ax.plot(x, np.asarray(y) * 100, marker="o" if len(pts) < 30 else None, label="last 100")
+    if chunk:
+        x, y = zip(*chunk, strict=True)
+        ax.plot(x, np.asarray(y) * 100, ls="--", label="episodes of each chunk")
+        ax.legend()
+    pts = pts + chunk
     ax.set_xlabel("frames (env steps)")
-    ax.set_ylabel(f"success rate, last {WINDOW} episodes (%)")
-    ax.set_ylim(0, 100)
+    ax.set_ylabel("training success rate (%)")
+    top = max([5.0] + [100 * y for _, y in pts])  # low rates stay readable
+    ax.set_ylim(0, min(100.0, 1.2 * top))
     ax.grid(alpha=0.3)
     ax.set_title(f"model-free baseline ({algo.upper()})")
     fig.tight_layout()
