@@ -93,7 +93,9 @@ def test_imitation_pulls_the_mean_to_the_teacher():
     eps = _batch(teacher=-0.4)
     for _ in range(60):
         terms = update(pol, opt, eps, cfg)
-    mean, _, _ = pol(torch.from_numpy(eps[0]["inputs"]), torch.from_numpy(eps[0]["features"]))
+    with torch.no_grad():
+        x, f = torch.from_numpy(eps[0]["inputs"]), torch.from_numpy(eps[0]["features"])
+        mean, _, _ = pol(x, f)
     assert abs(float(mean.mean()) + 0.4) < 0.15
     assert terms["imitation"] < 0.1
 
