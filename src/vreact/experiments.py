@@ -58,16 +58,21 @@ states N = 1e5; its mobility, difficulty and camera numbers match its N = 1e5 co
 from __future__ import annotations
 
 import argparse
-import contextlib
 import copy
 import fnmatch
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vreact.jobs import BACKENDS, jsonable, version_key, write_json
+from vreact.jobs import (
+    BACKENDS,
+    exclusive_lock,
+    jsonable,
+    read_json_dict,
+    version_key,
+    write_json,
+)
 
 EXPERIMENT_FILE, CELL_FILE, LOCK_FILE = "experiment.json", "cell.json", ".experiment.lock"
 STEP_SUFFIX = ".step.json"  # OUT/models/<condition>/<step>.step.json: the step finished
@@ -318,21 +323,13 @@ def missing_model_files(run: str, role: str) -> list[str]:
     return [str(Path(run) / f) for f in MODEL_FILES[role] if not (Path(run) / f).is_file()]
 
 
-def _json(path: Path) -> dict | None:
-    try:
-        d = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return d if isinstance(d, dict) else None
-
-
 def model_image_size(run: str, role: str) -> int | None:
     """The frame size a model run was trained on, where its config says."""
     if role in ("forecaster", "cpp"):
-        d = _json(Path(run) / "forecaster.json") or {}
+        d = read_json_dict(Path(run) / "forecaster.json") or {}
         return (d.get("model") or {}).get("image_size")
     if role == "modelfree":
-        return (_json(Path(run) / "config.json") or {}).get("image_size")
+        return (read_json_dict(Path(run) / "config.json") or {}).get("image_size")
     return None
 
 
@@ -340,7 +337,7 @@ def sampler_mismatch(run: str, mobility: float, horizon: int) -> str | None:
     """Why the sampler in ``run`` cannot fly (mobility, horizon), or None."""
     from vreact.world.drone import MAX_ACCELERATION
 
-    cfg = (_json(Path(run) / "sampler.json") or {}).get("sampler") or {}
+    cfg = (read_json_dict(Path(run) / "sampler.json") or {}).get("sampler") or {}
     acc = cfg.get("max_acceleration")
     if acc is not None and abs(float(acc) - MAX_ACCELERATION * mobility) > 1e-6:
         return (
@@ -701,7 +698,7 @@ def check_experiment_dir(out: Path, identity: dict) -> dict | None:
                 f"experiment directory; {_fresh(out)}"
             )
         return None
-    saved = _json(path)
+    saved = read_json_dict(path)
     if saved is None or saved.get("format") != FORMAT:
         raise ValueError(f"{path} is not a readable vreact experiment record; {_fresh(out)}")
     if saved.get("preset") != identity["preset"]:
@@ -728,22 +725,12 @@ def check_experiment_dir(out: Path, identity: dict) -> dict | None:
     return saved
 
 
-@contextlib.contextmanager
 def _locked(out: Path):
-    with open(out / LOCK_FILE, "a") as f:
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX
-            fcntl = None
-        if fcntl is not None:
-            try:
-                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError as e:
-                raise ValueError(
-                    f"another `vreact experiment` is running in {out}; wait for it or use "
-                    "another --out"
-                ) from e
-        yield
+    return exclusive_lock(
+        out / LOCK_FILE,
+        f"another `vreact experiment` is running in {out}; wait for it or use another --out",
+        mode="a",
+    )
 
 
 def experiment_key(name: str, retrain: bool) -> str:
@@ -753,17 +740,17 @@ def experiment_key(name: str, retrain: bool) -> str:
 def cell_done(out: Path, cell: Cell) -> bool:
     """Whether ``cell`` finished in ``out`` with the same definition."""
     d = out / cell.name
-    rec = _json(d / CELL_FILE)
+    rec = read_json_dict(d / CELL_FILE)
     if rec is None or rec.get("cfg") != jsonable(cell.cfg):
         return False
     if cell.kind == "forecast":
         return (d / "errors.json").is_file()
-    s = _json(d / "summary.json")
+    s = read_json_dict(d / "summary.json")
     return bool(s and s.get("complete"))
 
 
 def _check_cell_dir(out: Path, cell: Cell) -> None:
-    rec = _json(out / cell.name / CELL_FILE)
+    rec = read_json_dict(out / cell.name / CELL_FILE)
     if rec is not None and rec.get("cfg") != jsonable(cell.cfg):
         raise ValueError(
             f"{out / cell.name} holds a cell with another definition; {_fresh(out / cell.name)}"
@@ -774,7 +761,7 @@ def run_step(step: Step) -> str:
     """Run one retrain step unless it finished before; 'done' or 'ran'."""
     out = Path(step.out)
     marker_path = out.parent / (out.name + STEP_SUFFIX)
-    marker = _json(marker_path)
+    marker = read_json_dict(marker_path)
     # workers only set the speed (the recorder resumes with any number of them)
     cfg = jsonable({k: v for k, v in step.cfg.items() if k not in ("workers", "progress")})
     if marker is not None:
@@ -810,7 +797,7 @@ def run_cell(out: Path, cell: Cell, run_opts: dict) -> dict:
     write_json(d / CELL_FILE, rec)
     spath = d / "summary.json"
     if spath.is_file():
-        s = _json(spath) or {}
+        s = read_json_dict(spath) or {}
         s["experiment_cell"] = {k: rec[k] for k in ("label", "models_source", "condition")}
         s["experiment_cell"]["notes"] = rec["notes"]
         write_json(spath, s)
@@ -915,7 +902,7 @@ def main(cfg: dict) -> dict:
     if cfg.get("ray_address"):
         run_opts["ray_address"] = cfg["ray_address"]
     with _locked(out):
-        record = (_json(out / EXPERIMENT_FILE) if saved else None) or {
+        record = (read_json_dict(out / EXPERIMENT_FILE) if saved else None) or {
             "format": FORMAT,
             **jsonable(identity),
             "experiments": {},

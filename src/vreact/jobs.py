@@ -128,3 +128,29 @@ def progress(total: int, desc: str, enabled: bool):
         yield bar
     finally:
         bar.close()
+
+
+@contextlib.contextmanager
+def exclusive_lock(path: Path, busy: str, mode: str = "a+b"):
+    """``path`` opened with ``mode`` under an exclusive, non-blocking lock where the OS has
+    one (POSIX ``flock``); another holder gives ``ValueError(busy)``. Yields the file."""
+    with open(path, mode) as f:
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            fcntl = None
+        if fcntl is not None:
+            try:
+                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError as e:
+                raise ValueError(busy) from e
+        yield f
+
+
+def read_json_dict(path: Path) -> dict | None:
+    """The JSON object in ``path``, or None when it is missing, unreadable or not an object."""
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return d if isinstance(d, dict) else None

@@ -67,6 +67,7 @@ from vreact.eval.evaluate import code_version, config_diff, episode_seeds
 from vreact.jobs import (
     BACKENDS,
     check_int,
+    exclusive_lock,
     import_ray,
     jsonable,
     run_pool,
@@ -458,22 +459,11 @@ def _check_out(out: Path, config: dict) -> dict | None:
     return saved
 
 
-@contextlib.contextmanager
 def _dir_lock(out: Path):
-    with open(out / LOCK_FILE, "a+b") as f:
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX
-            fcntl = None
-        if fcntl is not None:
-            try:
-                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError as e:
-                raise ValueError(
-                    f"another `vreact generate` is writing to {out}; wait for it or use "
-                    "another --out"
-                ) from e
-        yield
+    return exclusive_lock(
+        out / LOCK_FILE,
+        f"another `vreact generate` is writing to {out}; wait for it or use another --out",
+    )
 
 
 def read_journal(out: Path) -> list[dict]:

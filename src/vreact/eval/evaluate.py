@@ -47,6 +47,7 @@ from vreact.eval.stats import summarize
 from vreact.jobs import (
     BACKENDS,
     check_int,
+    exclusive_lock,
     import_ray,
     jsonable,
     run_pool,
@@ -449,23 +450,12 @@ def load_records(f, path: Path, episodes: int, repeats: int) -> list[dict]:
     return records
 
 
-@contextlib.contextmanager
 def _locked(path: Path):
     """``path`` opened for read + append, under an exclusive lock where the OS has one."""
-    with open(path, "a+b") as f:
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX
-            fcntl = None
-        if fcntl is not None:
-            try:
-                fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError as e:
-                raise ValueError(
-                    f"another `vreact evaluate` is writing to {path.parent}; wait for it or "
-                    "use another --out"
-                ) from e
-        yield f
+    return exclusive_lock(
+        path,
+        f"another `vreact evaluate` is writing to {path.parent}; wait for it or use another --out",
+    )
 
 
 # ---------------------------------------------------------------------------- entry points

@@ -29,6 +29,7 @@ from vreact.experiments import (
     METHOD_LABELS,
     N_VALUES,
 )
+from vreact.jobs import read_json_dict
 
 # The paper's numbers (success rates in %, errors in m, m/s, m/s^2), typed from
 # /work/shared/REFERENCE.md.
@@ -117,14 +118,6 @@ DIFFICULTIES = ("easy", "medium", "difficult")
 
 
 # ---------------------------------------------------------------------------- loading
-def _json(path: Path) -> dict | None:
-    try:
-        d = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return None
-    return d if isinstance(d, dict) else None
-
-
 def find_experiment_dirs(root: str | Path) -> list[Path]:
     """Directories holding an experiment.json: ``root`` itself and two levels below."""
     root = Path(root)
@@ -172,8 +165,8 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     for name in entry.get("cells", []):
         meta = record.get("cells", {}).get(name, {})
         d = directory / name
-        summary = _json(d / "summary.json") if meta.get("kind") != "forecast" else None
-        errors = _json(d / "errors.json") if meta.get("kind") == "forecast" else None
+        summary = read_json_dict(d / "summary.json") if meta.get("kind") != "forecast" else None
+        errors = read_json_dict(d / "errors.json") if meta.get("kind") == "forecast" else None
         status = str(entry.get("status", {}).get(name, "not run"))
         if summary is not None:
             status = "done" if summary.get("complete", True) else "unfinished"
@@ -204,7 +197,7 @@ def load_all(root: str | Path) -> tuple[dict[str, ExperimentResult], list[str]]:
     results: dict[str, ExperimentResult] = {}
     notes = []
     for d in find_experiment_dirs(root):
-        record = _json(d / EXPERIMENT_FILE)
+        record = read_json_dict(d / EXPERIMENT_FILE)
         if not record or not isinstance(record.get("experiments"), dict):
             notes.append(f"{d / EXPERIMENT_FILE}: not a readable experiment record (ignored)")
             continue
