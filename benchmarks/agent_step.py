@@ -1,9 +1,10 @@
 """Median time of one full agent step (forecaster forward on 3 frames + MPC) on this CPU,
-for each backbone, at N = 1000 and N = 100000 (H = 3).
+for each backbone and output frame (``ray``: the cpu preset's heatmap heads; ``world``: the
+paper's regression), at N = 1000 and N = 100000 (H = 3).
 
 Usage: python benchmarks/agent_step.py [--repeats 50] [--image-size 64]
 Prints a table, then one JSON line (last line). Target (issue 5): < 10 ms for the cpu
-preset (small CNN, 64 px) at N = 1000, so the agent runs faster than the 50 Hz control.
+preset (small CNN, ray heads, 64 px) at N = 1000, so the agent runs faster than the 50 Hz control.
 """
 
 from __future__ import annotations
@@ -22,9 +23,9 @@ from vreact.config import EnvConfig
 from vreact.forecast.model import Forecaster, ForecasterConfig
 
 
-def bench(backbone: str, size: int, n: int, repeats: int) -> float:
+def bench(backbone: str, frame: str, size: int, n: int, repeats: int) -> float:
     env_cfg = EnvConfig(image_size=size)
-    net = Forecaster(ForecasterConfig(backbone=backbone, image_size=size)).eval()
+    net = Forecaster(ForecasterConfig(backbone=backbone, image_size=size, frame=frame)).eval()
     agent = OursUniformAgent(AgentConfig(n_samples=n), env_cfg, net)
     rng = np.random.default_rng(0)
     obs = {"frames": rng.integers(0, 255, (9, size, size), dtype=np.uint8)}
@@ -44,14 +45,19 @@ def main() -> None:
     ap.add_argument("--image-size", type=int, default=64)
     a = ap.parse_args()
     rows = [
-        {"backbone": b, "n_samples": n, "ms": bench(b, a.image_size, n, a.repeats)}
+        {"backbone": b, "frame": f, "n_samples": n, "ms": bench(b, f, a.image_size, n, a.repeats)}
         for b in ("small_cnn", "mobilenet_v2")
+        for f in ("ray", "world")  # ray: the cpu preset's heads; world: the paper's
         for n in (1000, 100000)
     ]
     print(f"torch threads: {torch.get_num_threads()}, image {a.image_size} px")
     for r in rows:
-        print(f"{r['backbone']:>14} N={r['n_samples']:>6}: {r['ms']:7.2f} ms")
-    cpu = next(r for r in rows if r["backbone"] == "small_cnn" and r["n_samples"] == 1000)
+        print(f"{r['backbone']:>14} {r['frame']:>5} N={r['n_samples']:>6}: {r['ms']:7.2f} ms")
+    cpu = next(
+        r
+        for r in rows
+        if r["backbone"] == "small_cnn" and r["frame"] == "ray" and r["n_samples"] == 1000
+    )
     print(
         json.dumps(
             {

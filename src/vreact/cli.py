@@ -178,9 +178,11 @@ def _add_train_forecaster(tsub) -> None:
     s.add_argument(
         "--frame",
         default=None,
-        choices=["camera", "world"],
-        help="output frame of the heads: camera (ray + depth on the known camera pose) or "
-        "world (the paper's direct regression)",
+        choices=["camera", "world", "ray"],
+        help="output frame of the heads: world (the paper's direct regression), camera "
+        "(regressed ray + depth on the known camera pose) or ray (a heatmap detects the "
+        "object in the image; its ray + a regressed depth, blended with a world regression "
+        "by a visibility logit)",
     )
     s.add_argument(
         "--state-inputs",

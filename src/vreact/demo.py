@@ -23,9 +23,19 @@ DRONE_RGBA = (0.2, 0.5, 1.0, 1.0)
 FORECAST_RGBA = (1.0, 0.15, 0.1, 1.0)
 
 
-def run_episode(env: DroneCatchEnv, agent, throw, seed: int, video: Path | None) -> dict:
+def run_episode(
+    env: DroneCatchEnv,
+    agent,
+    throw,
+    seed: int,
+    video: Path | None,
+    agent_seed: int | None = None,
+    keep_frames: list | None = None,
+) -> dict:
+    """Play one episode (env seeded with ``seed``, the agent with ``agent_seed``, default
+    the same); with ``video``, write it there; frames also go to ``keep_frames`` if given."""
     obs, info = env.reset(seed=seed, options={"throw": throw})
-    agent.reset(obs, info, seed=seed)
+    agent.reset(obs, info, seed=seed if agent_seed is None else agent_seed)
     obj_path, drone_path, frames = [info["object_position"]], [info["drone_position"]], []
     done = False
     while not done:
@@ -34,7 +44,7 @@ def run_episode(env: DroneCatchEnv, agent, throw, seed: int, video: Path | None)
         done = term or trunc
         obj_path.append(info["object_position"])
         drone_path.append(info["drone_position"])
-        if video is not None:
+        if video is not None or keep_frames is not None:
             markers = [(p, 0.015, OBJECT_RGBA) for p in obj_path[::2]]
             markers += [(p, 0.02, DRONE_RGBA) for p in drone_path[::2]]
             forecast = getattr(agent, "last_forecast", None)
@@ -54,6 +64,8 @@ def run_episode(env: DroneCatchEnv, agent, throw, seed: int, video: Path | None)
     }
     if video is not None:
         rec["video"] = str(write_video(video, frames))
+    if keep_frames is not None:
+        keep_frames.extend(frames)
     return rec
 
 

@@ -105,6 +105,7 @@ PRESET_SETTINGS: dict[str, dict[str, Any]] = {
         "train_episodes": 2000,  # --retrain: recorded training episodes per condition
         "val_episodes": 300,
         "retrain_options": {"forecaster": {}, "sampler": {}},  # extra trainer options
+        "train_camera_offset_deg": 12.0,  # --retrain: as the shipped models' recordings
     },
     "paper": {
         "episodes": 5000,
@@ -116,6 +117,7 @@ PRESET_SETTINGS: dict[str, dict[str, Any]] = {
         "train_episodes": 20000,
         "val_episodes": 5000,
         "retrain_options": {"forecaster": {}, "sampler": {}},
+        "train_camera_offset_deg": 12.0,
     },
 }
 SETTING_KEYS = tuple(PRESET_SETTINGS["cpu"])
@@ -428,6 +430,8 @@ def retrain_steps(
             "categories": data["categories"],
             "out": str(root / f"data-{split}"),
         }
+        if split == "train" and settings["train_camera_offset_deg"]:
+            gcfg["camera_offset_deg"] = settings["train_camera_offset_deg"]
         steps.append(Step("generate", gcfg["out"], gcfg))
     fcfg = {
         "data": str(root / "data-train"),

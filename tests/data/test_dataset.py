@@ -57,6 +57,9 @@ def test_targets_match_the_recorded_steps(reference, recorded):
         np.testing.assert_array_equal(x["object_pos"].numpy(), r["obs/object_pos"][t].astype("f4"))
         np.testing.assert_array_equal(x["object_vel"].numpy(), r["obs/object_vel"][t].astype("f4"))
         np.testing.assert_array_equal(x["object_acc"].numpy(), r["obs/object_acc"][t].astype("f4"))
+        np.testing.assert_array_equal(
+            x["drone_pos_true"].numpy(), r["obs/drone_pos"][t].astype("f4")
+        )
         n_obs = len(r["obs/object_pos"])
         for h in range(3):
             j = t + 1 + h

@@ -118,3 +118,70 @@ def test_camera_frame_gradients_reach_the_backbone():
     out["position"].sum().backward()
     g = net.backbone.convs[0].weight.grad
     assert g is not None and float(g.abs().sum()) > 0
+
+
+def test_projection_round_trip_and_the_view_test():
+    from vreact.forecast.model import project_to_image, unproject
+    from vreact.world.base import camera_axes
+
+    g = torch.Generator().manual_seed(0)
+    cam = torch.randn(64, 3, generator=g)
+    pitch = torch.rand(64, generator=g) - 0.5
+    yaw = (torch.rand(64, generator=g) - 0.5) * 6
+    axes = torch.tensor(
+        np.stack([camera_axes(float(p), float(y)) for p, y in zip(pitch, yaw, strict=True)])
+    )
+    right, up, fwd = axes[:, :, 0], axes[:, :, 1], -axes[:, :, 2]
+    # a point 2 m ahead, 0.3 m right and 0.2 m up: right of centre, in the upper half
+    point = (cam + 2 * fwd + 0.3 * right + 0.2 * up).float()
+    uv, depth, vis = project_to_image(point, cam, pitch, yaw)
+    assert bool(vis.all()) and bool((uv[:, 0] > 0).all()) and bool((uv[:, 1] < 0).all())
+    np.testing.assert_allclose(depth.numpy(), 2.0, atol=1e-5)
+    np.testing.assert_allclose(unproject(uv, depth, cam, pitch, yaw).numpy(), point, atol=1e-5)
+    # 60 degree field of view: tan(30) * 2 m = 1.155 m to the edge
+    assert bool(project_to_image((cam + 2 * fwd + 1.1 * right).float(), cam, pitch, yaw)[2].all())
+    assert not project_to_image((cam + 2 * fwd + 1.2 * up).float(), cam, pitch, yaw)[2].any()
+    assert not project_to_image((cam - 2 * fwd).float(), cam, pitch, yaw)[2].any()
+
+
+def test_local_soft_argmax_is_sub_cell_and_ignores_a_second_mode():
+    from vreact.forecast.model import heatmap_target, local_soft_argmax
+
+    uv = torch.rand(200, 2, generator=torch.Generator().manual_seed(1)) * 1.6 - 0.8
+    est, peak = local_soft_argmax(torch.log(heatmap_target(uv, 16)).view(-1, 16, 16))
+    assert float(((est - uv).abs() * 8).max()) < 0.15  # cells (16 cells span 2 units)
+    assert bool((peak > 0.1).all())
+    logits = torch.full((1, 16, 16), -10.0)
+    logits[0, 2, 3], logits[0, 12, 12] = 5.0, 4.5  # a weaker mode far away
+    est, _ = local_soft_argmax(logits)
+    np.testing.assert_allclose(
+        est[0].numpy(), [(2 * 3 + 1) / 16 - 1, (2 * 2 + 1) / 16 - 1], atol=1e-5
+    )
+
+
+def test_ray_frame_blends_the_detected_ray_and_the_regression():
+    from vreact.forecast.model import unproject
+
+    net = Forecaster(ForecasterConfig(image_size=32, frame="ray")).eval()
+    _constant_heads(net, {"position": [1.0, 2.0, 3.0]})
+    state = torch.zeros(2, 11)
+    state[:, :3] = torch.tensor([0.3, -0.2, 0.1])
+    state[:, 9], state[:, 10] = 0.2, -0.4
+    frames = torch.randint(0, 255, (2, 9, 32, 32), dtype=torch.uint8)
+    with torch.no_grad():
+        net.visible[-1].weight.zero_()
+        net.visible[-1].bias.fill_(30.0)  # certain the object is in view
+        seen = net(frames, state)
+        net.visible[-1].bias.fill_(-30.0)
+        hidden = net(frames, state)
+    assert seen["heatmap"].shape == (2, 8, 8)  # stride 4
+    np.testing.assert_allclose(seen["position"].numpy(), seen["position_ray"].numpy(), atol=1e-5)
+    np.testing.assert_allclose(hidden["position"].numpy(), [[1.0, 2.0, 3.0]] * 2, atol=1e-5)
+    cam = state[:, :3] + net.camera_offset
+    depth = (seen["position_ray"] - cam).norm(dim=1)  # on the ray through the keypoint
+    t = float(np.tan(np.radians(30.0)))
+    fwd_depth = depth / torch.sqrt(1 + (seen["keypoint"] * t).pow(2).sum(1))
+    want = unproject(seen["keypoint"], fwd_depth, cam, state[:, 9], state[:, 10])
+    np.testing.assert_allclose(seen["position_ray"].numpy(), want.numpy(), atol=1e-4)
+    with pytest.raises(ValueError, match="ray"):
+        Forecaster(ForecasterConfig(image_size=32, frame="ray", backbone="keypoint_cnn"))

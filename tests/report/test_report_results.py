@@ -319,3 +319,15 @@ def test_videos_are_linked(fake_runs, tmp_path):
     md = (tmp_path / "docs" / "results.md").read_text()
     assert "[ours-full_catch.mp4](../exp/videos/ours-full_catch.mp4)" in md
     assert "![strip](../exp/videos/strip.gif)" in md
+
+
+def test_preamble_goes_after_the_title_and_a_missing_one_is_named(fake_runs, tmp_path):
+    exp = make_experiments(tmp_path, ["difficulty"])
+    pre = tmp_path / "methods.md"
+    pre.write_text("## How the models were made\n\nsome text\n")
+    md_path = tmp_path / "r.md"
+    R.main({"dir": str(exp), "out": str(md_path), "preamble": str(pre)})
+    md = md_path.read_text()
+    assert md.index("## How the models were made") < md.index("## Claims")
+    with pytest.raises(FileNotFoundError, match="nope.md"):
+        R.main({"dir": str(exp), "out": str(md_path), "preamble": str(tmp_path / "nope.md")})

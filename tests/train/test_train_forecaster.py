@@ -39,7 +39,7 @@ def _cfg(data, out, **kw):
 
 
 def test_training_reduces_the_loss_and_saves_a_loadable_best(data, tmp_path):
-    summary = train(_cfg(data, tmp_path / "run", iterations=60))
+    summary = train(_cfg(data, tmp_path / "run", iterations=60, frame="world"))
     log = [json.loads(x) for x in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
     assert [r["iteration"] for r in log] == [10, 20, 30, 40, 50, 60]
     assert log[-1]["val_l2_position"] < log[0]["val_l2_position"]
@@ -101,3 +101,46 @@ def test_several_datasets_train_together(data, tmp_path):
         train({"data": f"{data},{tmp_path / 'nope'}", "out": str(tmp_path / "r3")})
     summary = train(_cfg(both, tmp_path / "r4", val_data=str(data), iterations=10))
     assert summary["iterations"] == 10
+
+
+def test_ray_forecaster_trains_its_heatmap_on_the_projected_object(data, tmp_path):
+    import torch
+
+    from vreact.data.dataset import ThrowWindows
+    from vreact.forecast.model import (
+        Forecaster,
+        ForecasterConfig,
+        camera_axes_torch,
+        heatmap_target,
+        project_to_image,
+    )
+    from vreact.train.forecaster import ray_losses, ray_targets
+
+    ds = ThrowWindows(data)
+    batch = torch.utils.data.default_collate([ds[i] for i in range(len(ds))])
+    torch.manual_seed(0)
+    net = Forecaster(ForecasterConfig(image_size=16, frame="ray"))
+    uv, vis = ray_targets(net, batch)
+    cam = batch["drone_pos_true"] + net.camera_offset
+    st = batch["drone_state"]
+    want_uv, _, want_vis = project_to_image(batch["object_pos"], cam, st[:, 9], st[:, 10])
+    assert torch.equal(vis, want_vis) and 0 < int(vis.sum()) < len(vis)
+    assert torch.allclose(uv[vis], want_uv[vis])
+    target = heatmap_target(uv[vis], 4)  # 16 px frames: a 4 x 4 map
+    entropy = float(-(target * target.log()).sum(1).mean())  # the lowest cross-entropy
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    first = None
+    for _ in range(40):  # the heatmap can fit one batch: its KL to the target must fall
+        terms = ray_losses(net, net(batch["frames"], st), batch)
+        first = first if first is not None else float(terms["heatmap"].detach()) - entropy
+        opt.zero_grad()
+        sum(terms.values()).backward()
+        opt.step()
+    assert float(terms["heatmap"].detach()) - entropy < 0.5 * first
+    behind = cam - 2.0 * camera_axes_torch(st[:, 9], st[:, 10])[:, :, 2]
+    nothing = {**batch, "object_pos": behind}  # behind every camera: nothing in view
+    none = ray_losses(net, net(batch["frames"], st), nothing)
+    assert float(none["heatmap"].detach()) == float(none["position_ray"].detach()) == 0.0
+    summary = train(_cfg(data, tmp_path / "ray", iterations=20, frame="ray"))
+    assert "val_keypoint_px" in summary and summary["val_keypoint_px"] >= 0
+    assert load_forecaster(tmp_path / "ray").cfg.frame == "ray"

@@ -13,6 +13,9 @@ where an action was taken; frame index ``t + 2`` of the episode) gives
 - with ``horizon = H > 0``: ``future_pos`` ``(H, 3)``, the object's positions at
   observations ``t+1..t+H`` (past the episode's end, the last one repeated) and
   ``future_mask`` ``(H,)`` bool (False where repeated);
+- ``drone_pos_true``: ``(3,)`` float32, the simulator's drone position of the latest
+  frame (where it was rendered from): with the camera angles it projects the object into
+  the image, the target of the ``ray`` forecaster's heatmap; never an input;
 - ``episode``, ``t`` (int64), to trace a sample back to its shard.
 
 Only the index (shard, episode, t) is kept in memory; files are opened on first use in each
@@ -36,6 +39,7 @@ from vreact.data.shards import CorruptShardError
 
 STATE_KEYS = ("obs/drone_pos_dr", "obs/drone_vel_dr", "obs/drone_acc_dr", "obs/camera")
 TARGET_KEYS = ("obs/object_pos", "obs/object_vel", "obs/object_acc")
+TRUE_POSE_KEY = "obs/drone_pos"  # the simulator's drone position: where the frame was rendered
 
 
 class ThrowWindows(Dataset):
@@ -144,6 +148,7 @@ class ThrowWindows(Dataset):
             "object_pos": torch.from_numpy(states["obs/object_pos"][t].astype(np.float32)),
             "object_vel": torch.from_numpy(states["obs/object_vel"][t].astype(np.float32)),
             "object_acc": torch.from_numpy(states["obs/object_acc"][t].astype(np.float32)),
+            "drone_pos_true": torch.from_numpy(states[TRUE_POSE_KEY][t].astype(np.float32)),
             "episode": torch.tensor(k, dtype=torch.int64),
             "t": torch.tensor(t, dtype=torch.int64),
         }
@@ -172,7 +177,7 @@ class ThrowWindows(Dataset):
         if hit is not None:
             self._cache.move_to_end(r)
             return hit
-        states = {key: g[key][()] for key in (*STATE_KEYS, *TARGET_KEYS)}
+        states = {key: g[key][()] for key in (*STATE_KEYS, *TARGET_KEYS, TRUE_POSE_KEY)}
         self._cache[r] = states
         if len(self._cache) > self.cache_episodes:
             self._cache.popitem(last=False)

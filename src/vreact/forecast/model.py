@@ -18,6 +18,21 @@ Output frame (``ForecasterConfig.frame``):
   and ``d = 2.5 m * exp(c)``; velocity is predicted on the camera axes and rotated;
   acceleration stays in the drone-start frame (gravity is fixed there, not in the camera).
 
+- ``ray``: the object is *detected*: a heatmap head on the backbone's stride-4 (small
+  CNN) or stride-8 (MobileNetV2) feature map gives a distribution over image cells of
+  where the object is in the latest frame, trained with cross-entropy against the cell the
+  true object projects to (soft Gaussian targets; the recordings hold the simulator's
+  drone position and camera angles of every frame). The local soft-argmax around its peak
+  is an image point ``(u, v)``; the viewing ray through it, placed on the agent's camera
+  pose, and a regressed forward depth give ``position_ray``. A world-frame head regresses
+  ``position_reg`` from all inputs (for frames where the object is out of view or hidden),
+  and a visibility logit blends the two: ``position = w * ray + (1 - w) * reg``. Why:
+  a fully connected head over a coarse map regresses image positions towards the centre
+  (predicted / true image offset 0.85 on validation), so in closed loop the active camera
+  lags behind the object and loses it; with the true bearing and the regressed depth the
+  agent catches 6x as often (docs/results.md). The keypoint and peak probability join
+  r_t. Velocity and acceleration stay world-frame regressions.
+
 State inputs (``ForecasterConfig.state_inputs``):
 
 - ``full``: all 11 entries, as the paper.
@@ -45,13 +60,15 @@ from vreact.forecast.nme import nme_rollout
 from vreact.world.drone import CAMERA_OFFSET
 
 BACKBONES = ("small_cnn", "keypoint_cnn", "mobilenet_v2")
-FRAMES = ("camera", "world")
+FRAMES = ("camera", "world", "ray")
 STATE_INPUTS = ("pose", "full")
 # which of the 11 state entries the network sees (position, velocity, acceleration, pitch, yaw)
 STATE_MASKS = {"full": [1.0] * 11, "pose": [1.0] * 3 + [0.0] * 6 + [1.0] * 2}
 DEPTH_SCALE = 2.5  # m, depth of a zero depth-head output (camera frame)
 DEPTH_LOG_RANGE = (-3.0, 1.5)  # depth between 0.12 and 11 m
 STATE_SIZE = 11
+HEATMAP_SIGMA = 0.75  # cells, std of the soft heatmap target around the true image point
+VISIBLE_MIN_DEPTH = 0.05  # m: a point closer than this in front of the camera is not in view
 FEATURE_SIZE = 256
 # typical magnitudes of position (m), velocity (m/s), acceleration (m/s^2): the heads
 # predict values divided by these, so the three losses start on a similar scale
@@ -122,9 +139,16 @@ class SmallCNN(nn.Module):
         )
         self.register_buffer("coords", torch.stack([xs, ys])[None], persistent=False)
 
+    map_channels = 64  # channels of the stride-4 map (:meth:`forward_maps`)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.forward_maps(x)[0]
+
+    def forward_maps(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(global features (B, 256), the stride-4 feature map (B, 64, S/4, S/4))."""
         coords = self.coords.expand(x.shape[0], -1, -1, -1)
-        return self.fc(self.convs(torch.cat([x, coords], dim=1)))
+        h = self.convs[:6](torch.cat([x, coords], dim=1))
+        return self.fc(self.convs[6:](h)), h
 
 
 class KeypointCNN(nn.Module):
@@ -184,8 +208,14 @@ class MobileNetBackbone(nn.Module):
             nn.AdaptiveAvgPool2d(1), nn.Flatten(), nn.Linear(1280, out), nn.ReLU(inplace=True)
         )
 
+    map_channels = 32  # channels of the stride-8 map (:meth:`forward_maps`)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.fc(self.features(x))
+
+    def forward_maps(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        h = self.features[:7](x)
+        return self.fc(self.features[7:](h)), h
 
 
 def _mlp(sizes: list[int], last_act: nn.Module | None = None) -> nn.Sequential:
@@ -209,6 +239,76 @@ def camera_axes_torch(pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     return torch.stack([right, up, forward], dim=2)
 
 
+def _tan_half_fov() -> float:
+    import math
+
+    from vreact.world.drone import CAMERA_FOVY
+
+    return math.tan(math.radians(CAMERA_FOVY) / 2)  # square frames: the same both ways
+
+
+def project_to_image(
+    point: torch.Tensor, camera: torch.Tensor, pitch: torch.Tensor, yaw: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Image coordinates of ``point`` (B, 3) seen from a camera at ``camera`` (B, 3) with
+    the given angles: ``uv`` (B, 2) in [-1, 1] inside the frame (u right, v down, as image
+    columns and rows), the forward depth (B,) in m, and whether it is in view (B,) bool."""
+    rel = torch.einsum("bij,bi->bj", camera_axes_torch(pitch, yaw), point - camera)
+    depth = rel[:, 2]
+    safe = torch.where(depth.abs() < 1e-6, torch.full_like(depth, 1e-6), depth)
+    t = _tan_half_fov()
+    uv = torch.stack([rel[:, 0] / (safe * t), -rel[:, 1] / (safe * t)], dim=1)
+    visible = (depth > VISIBLE_MIN_DEPTH) & (uv.abs() <= 1).all(dim=1)
+    return uv, depth, visible
+
+
+def unproject(
+    uv: torch.Tensor,
+    depth: torch.Tensor,
+    camera: torch.Tensor,
+    pitch: torch.Tensor,
+    yaw: torch.Tensor,
+) -> torch.Tensor:
+    """The inverse of :func:`project_to_image`: the point at forward depth ``depth`` (B,)
+    on the viewing ray through image point ``uv`` (B, 2)."""
+    t = _tan_half_fov()
+    ray = torch.stack([uv[:, 0] * t, -uv[:, 1] * t, torch.ones_like(depth)], dim=1)
+    return camera + depth[:, None] * torch.einsum("bij,bj->bi", camera_axes_torch(pitch, yaw), ray)
+
+
+def cell_centres(grid: int) -> torch.Tensor:
+    """(grid * grid, 2) image coordinates (u, v) of the heatmap cells, row-major."""
+    c = (2 * torch.arange(grid, dtype=torch.float32) + 1) / grid - 1
+    v, u = torch.meshgrid(c, c, indexing="ij")
+    return torch.stack([u.flatten(), v.flatten()], dim=1)
+
+
+def heatmap_target(uv: torch.Tensor, grid: int, sigma: float = HEATMAP_SIGMA) -> torch.Tensor:
+    """Soft target (B, grid * grid): a Gaussian of ``sigma`` cells around each image point."""
+    d2 = ((cell_centres(grid).to(uv)[None] - uv[:, None]) * (grid / 2)).pow(2).sum(-1)
+    return torch.softmax(-d2 / (2 * sigma**2), dim=1)
+
+
+def local_soft_argmax(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Image point (B, 2) of a heatmap (B, G, G): the probability-weighted mean of the cell
+    centres in the 3x3 neighbourhood of the peak (sub-cell, and not pulled to the middle by
+    a second mode elsewhere), and the peak's probability (B,)."""
+    b, g, _ = logits.shape
+    prob = torch.softmax(logits.flatten(1), dim=1).view(b, g, g)
+    peak = prob.flatten(1).argmax(dim=1)
+    r, c = peak // g, peak % g
+    offs = torch.tensor([-1, 0, 1], device=logits.device)
+    rr = (r[:, None, None] + offs[None, :, None]).expand(b, 3, 3)
+    cc = (c[:, None, None] + offs[None, None, :]).expand(b, 3, 3)
+    inside = (rr >= 0) & (rr < g) & (cc >= 0) & (cc < g)
+    w = prob[torch.arange(b)[:, None, None], rr.clamp(0, g - 1), cc.clamp(0, g - 1)] * inside
+    w = w / w.sum(dim=(1, 2), keepdim=True).clamp_min(1e-12)
+    u = ((2 * cc.float() + 1) / g - 1) * w
+    v = ((2 * rr.float() + 1) / g - 1) * w
+    uv = torch.stack([u.sum(dim=(1, 2)), v.sum(dim=(1, 2))], dim=1)
+    return uv, prob.flatten(1).max(dim=1).values
+
+
 class Forecaster(nn.Module):
     def __init__(self, cfg: ForecasterConfig):
         super().__init__()
@@ -220,7 +320,27 @@ class Forecaster(nn.Module):
         else:
             self.backbone = MobileNetBackbone()
         self.state_mlp = _mlp([STATE_SIZE, 128, 256, 256], nn.Tanh())
-        self.joint = _mlp([2 * FEATURE_SIZE, FEATURE_SIZE], nn.ReLU())
+        extra = 0
+        if cfg.frame == "ray":
+            if not hasattr(self.backbone, "forward_maps"):
+                raise ValueError(
+                    f"frame 'ray' needs a backbone with a feature map for the heatmap "
+                    f"(small_cnn or mobilenet_v2), not {cfg.backbone!r}"
+                )
+            ch = self.backbone.map_channels
+            self.heatmap = nn.Sequential(
+                nn.Conv2d(ch, 64, 3, padding=1),
+                nn.BatchNorm2d(64),
+                nn.ReLU(inplace=True),
+                nn.Conv2d(64, 64, 3, padding=1),
+                nn.BatchNorm2d(64),
+                nn.ReLU(inplace=True),
+                nn.Conv2d(64, 1, 1),
+            )
+            self.depth = _mlp([FEATURE_SIZE, 128, 64, 1])
+            self.visible = _mlp([FEATURE_SIZE, 64, 1])
+            extra = 3  # keypoint (u, v) and peak probability join r_t
+        self.joint = _mlp([2 * FEATURE_SIZE + extra, FEATURE_SIZE], nn.ReLU())
         self.heads = nn.ModuleDict({h: _mlp([FEATURE_SIZE, 128, 64, 3]) for h in cfg.heads})
         self.register_buffer("state_scale", STATE_SCALE.clone(), persistent=False)
         self.register_buffer(
@@ -236,12 +356,10 @@ class Forecaster(nn.Module):
         physical units."""
         x = frames.float() / 255.0 if frames.dtype == torch.uint8 else frames
         x = x - 0.5
-        r = self.joint(
-            torch.cat(
-                [self.backbone(x), self.state_mlp(state * self.state_mask / self.state_scale)],
-                dim=1,
-            )
-        )
+        s = self.state_mlp(state * self.state_mask / self.state_scale)
+        if self.cfg.frame == "ray":
+            return self._forward_ray(x, s, state)
+        r = self.joint(torch.cat([self.backbone(x), s], dim=1))
         out = {"features": r}
         if self.cfg.frame == "world":
             for name, head in self.heads.items():
@@ -259,6 +377,27 @@ class Forecaster(nn.Module):
                 out[name] = torch.einsum("bij,bj->bi", axes, h * TARGET_SCALE[name])
             else:
                 out[name] = h * TARGET_SCALE[name]
+        return out
+
+    def _forward_ray(
+        self, x: torch.Tensor, s: torch.Tensor, state: torch.Tensor
+    ) -> dict[str, torch.Tensor]:
+        feats, fmap = self.backbone.forward_maps(x)
+        logits = self.heatmap(fmap)[:, 0]  # (B, G, G)
+        uv, peak = local_soft_argmax(logits.detach())
+        r = self.joint(torch.cat([feats, s, uv, peak[:, None]], dim=1))
+        out = {"features": r, "heatmap": logits, "keypoint": uv}
+        depth = DEPTH_SCALE * torch.exp(self.depth(r)[:, 0].clamp(*DEPTH_LOG_RANGE))
+        cam = state[:, :3] + self.camera_offset
+        ray = unproject(uv, depth, cam, state[:, 9], state[:, 10])
+        vis = self.visible(r)[:, 0]
+        out["visible_logit"] = vis
+        for name, head in self.heads.items():
+            out[name] = head(r) * TARGET_SCALE[name]
+        if "position" in out:
+            w = torch.sigmoid(vis)[:, None]
+            out["position_ray"], out["position_reg"] = ray, out["position"]
+            out["position"] = w * ray + (1 - w) * out["position"]
         return out
 
     def forecast(

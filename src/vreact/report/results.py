@@ -17,6 +17,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -971,7 +972,66 @@ def section(e: ExperimentResult, figures: Path, md_dir: Path) -> tuple[str, list
             )
     elif name == "forecast-error":
         lines.append(table_forecast(e))
+        for c in e.cells:  # the forecast-vs-truth plot `evaluate-forecaster` drew, per model
+            src = e.directory / c.name / "forecast.png"
+            if c.status == "done" and src.is_file():
+                figures.mkdir(parents=True, exist_ok=True)
+                dst = figures / f"forecast_vs_truth_{c.axes.get('method', c.name)}.png"
+                shutil.copyfile(src, dst)
+                fig(dst, f"forecast vs truth, {c.label}")
     return "\n".join(lines), figs
+
+
+STRIP_AGENT = "ours-full"
+
+
+def strip_cell(results: dict[str, ExperimentResult]) -> Path | None:
+    """The evaluation cell whose episodes the strips replay: the full model at the default
+    setting (N = 1000 preferred, agent camera, mobility 1, no noise), from ``main`` first."""
+    best = None
+    for e in sorted(results.values(), key=lambda e: (e.name != "main", e.retrain, e.key)):
+        for c in e.cells:
+            a = c.axes
+            if (
+                a.get("method") == STRIP_AGENT
+                and c.status == "done"
+                and a.get("camera", "agent") == "agent"
+                and a.get("mobility", 1.0) == 1.0
+                and not a.get("noise")
+                and a.get("categories") is None
+                and a.get("horizon", 3) == 3
+            ):
+                score = (a.get("n") != 1000, e.name != "main")
+                if best is None or score < best[0]:
+                    best = (score, e.directory / c.name)
+    return None if best is None else best[1]
+
+
+def strips_section(results: dict[str, ExperimentResult], figures: Path, md_dir: Path) -> str:
+    """Replay a caught and a missed throw of the full model and embed their frame strips."""
+    from vreact.report.strips import replay_strip
+
+    cell = strip_cell(results)
+    if cell is None:
+        return ""
+    lines = [
+        "## A caught and a missed throw\n",
+        f"Replayed from `{cell}` (the same throw, env seed and agent seed as recorded); "
+        "five frames evenly spaced over the episode, each the third-person view (object "
+        "path yellow, drone path blue, the agent's forecast red) beside the 64 px ego frame "
+        "the agent saw.\n",
+    ]
+    for caught, tag in ((True, "catch"), (False, "miss")):
+        got = replay_strip(cell, caught, figures / f"strip_{tag}.png")
+        if got is None:
+            lines.append(f"- no {tag} in that cell\n")
+            continue
+        lines.append(
+            f"\n{tag.capitalize()}: episode {got['episode']}, {got['category']}, "
+            f"{got['difficulty']}, {got['steps']} steps, ends: {got['reason']}\n"
+        )
+        lines.append(f"\n![{tag}]({_rel(Path(got['path']), md_dir)})\n")
+    return "\n".join(lines)
 
 
 def videos_section(root: Path, md_dir: Path) -> str:
@@ -990,9 +1050,17 @@ def videos_section(root: Path, md_dir: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
-def render(root: str | Path, out: str | Path, figures: str | Path | None = None) -> dict:
+def render(
+    root: str | Path,
+    out: str | Path,
+    figures: str | Path | None = None,
+    strips: bool = False,
+    preamble: str | Path | None = None,
+) -> dict:
     """Write the report of every experiment under ``root`` to ``out`` (Markdown) and its
-    plots to ``figures`` (default: a ``figures`` folder next to ``out``)."""
+    plots to ``figures`` (default: a ``figures`` folder next to ``out``). ``strips``: also
+    replay a caught and a missed throw of the full model into frame strips (needs its
+    models); ``preamble``: a Markdown file put after the title (how the models were made)."""
     root, out = Path(root), Path(out)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such directory (run `vreact experiment` first)")
@@ -1000,6 +1068,11 @@ def render(root: str | Path, out: str | Path, figures: str | Path | None = None)
     results, notes = load_all(root)
     md_dir = out.parent
     parts = ["# Results: every experiment of the paper\n"]
+    if preamble:
+        pre = Path(preamble)
+        if not pre.is_file():
+            raise FileNotFoundError(f"--preamble {pre}: no such file")
+        parts.append(pre.read_text().rstrip() + "\n")
     presets = sorted({str(e.record.get("preset")) for e in results.values()})
     versions = sorted(
         {json.dumps(e.record.get("code_version"), sort_keys=True) for e in results.values()}
@@ -1053,6 +1126,10 @@ def render(root: str | Path, out: str | Path, figures: str | Path | None = None)
     vids = videos_section(root, md_dir)
     if vids:
         parts.append(vids)
+    if strips:
+        text = strips_section(results, figures, md_dir)
+        if text:
+            parts.append(text)
     if notes:
         parts.append("## Notes\n\n" + "\n".join(f"- {n}" for n in notes) + "\n")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -1073,7 +1150,7 @@ def main(cfg: dict) -> dict:
     if not root:
         raise ValueError("report needs DIR (an experiment directory or a folder of them)")
     out = cfg.get("out") or Path(root) / "results.md"
-    return render(root, out, cfg.get("figures"))
+    return render(root, out, cfg.get("figures"), bool(cfg.get("strips")), cfg.get("preamble"))
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -1086,5 +1163,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
     s.add_argument("dir", metavar="DIR", help="experiment directory, or a folder of them")
     s.add_argument("--out", default=None, help="Markdown file (default: DIR/results.md)")
     s.add_argument("--figures", default=None, help="PNG folder (default: next to --out)")
+    s.add_argument(
+        "--strips",
+        action="store_true",
+        help="replay a caught and a missed throw of the full model into frame strips",
+    )
+    s.add_argument(
+        "--preamble", default=None, help="Markdown file put after the title (e.g. methods)"
+    )
     s.set_defaults(fn=lambda args: main(vars(args)))
     return s

@@ -5,8 +5,14 @@ acceleration with weights 1 / 0.1 / 0.1) -> validation every ``val_every`` itera
 (best checkpoint kept) -> checkpoint (resume from it after an interruption).
 
 Presets: ``paper``: SGD lr 0.1 (momentum 0.9), divided by 10 every 15K iterations, batch
-128, MobileNetV2, 300 px. ``cpu``: Adam lr 1e-3 with cosine decay, batch 64, the small CNN,
-64 px: it trains in minutes on 2 cores.
+128, MobileNetV2, 300 px, the paper's world-frame heads. ``cpu``: Adam lr 1e-3 with cosine
+decay, batch 64, the small CNN, 64 px, 4,000 iterations, and the ``ray`` heads (the object
+detected by a heatmap and placed on its viewing ray: the paper's form reached 8-10 % success
+here, the ray heads 57 %; docs/results.md): it trains in about 16 minutes on 2 cores.
+
+With ``frame="ray"`` the loss adds the heatmap's cross-entropy and the ray position's L1
+(in-view samples only) and the visibility BCE (``RAY_WEIGHTS``); the ``position`` L1 then
+trains the world-frame regression that covers out-of-view frames.
 """
 
 from __future__ import annotations
@@ -74,8 +80,8 @@ class TrainConfig:
                 image_size=300,
                 val_every=1000,
             )
-        elif preset == "cpu":
-            base = {}
+        elif preset == "cpu":  # what trained best here (docs/results.md): the ray heads
+            base = dict(frame="ray", iterations=4000, val_every=500)
         else:
             raise ValueError(f"unknown preset {preset!r}; allowed: cpu, paper")
         base.update({k: v for k, v in kw.items() if v is not None})
@@ -114,6 +120,36 @@ def _targets(batch: dict) -> dict[str, torch.Tensor]:
     return {h: batch[k].float() for h, k in TARGET_KEYS.items() if k in batch}
 
 
+RAY_WEIGHTS = {"heatmap": 1.0, "position_ray": 1.0, "visible": 0.1}
+
+
+def ray_targets(model: Forecaster, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """Where the true object is in the latest frame (image point (B, 2)) and whether it is
+    in view (B,), from the simulator's drone position and the camera angles."""
+    from vreact.forecast.model import project_to_image
+
+    state = batch["drone_state"].float()
+    cam = batch["drone_pos_true"].float() + model.camera_offset
+    uv, _, vis = project_to_image(batch["object_pos"].float(), cam, state[:, 9], state[:, 10])
+    return uv, vis
+
+
+def ray_losses(model: Forecaster, pred: dict, batch: dict) -> dict[str, torch.Tensor]:
+    """The ``ray`` forecaster's extra terms: heatmap cross-entropy against the soft target
+    and L1 of the ray position, both on in-view samples only; visibility BCE on all."""
+    from vreact.forecast.model import heatmap_target
+
+    uv, vis = ray_targets(model, batch)
+    logits = pred["heatmap"].flatten(1)
+    grid = pred["heatmap"].shape[-1]
+    m = vis.float()
+    n = m.sum().clamp_min(1.0)
+    ce = -(heatmap_target(uv, grid) * torch.log_softmax(logits, dim=1)).sum(dim=1)
+    l1 = (pred["position_ray"] - batch["object_pos"].float()).abs().sum(dim=1)
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(pred["visible_logit"], m)
+    return {"heatmap": (ce * m).sum() / n, "position_ray": (l1 * m).sum() / n, "visible": bce}
+
+
 def loss_fn(out: dict, target: dict, weights: dict) -> tuple[torch.Tensor, dict]:
     terms = {h: (out[h] - target[h]).abs().sum(dim=1).mean() for h in out if h in target}
     total = sum(weights.get(h, 0.0) * v for h, v in terms.items())
@@ -135,9 +171,18 @@ def validate(model: Forecaster, loader, max_batches: int) -> dict:
             sums[h] = sums.get(h, 0.0) + float(
                 torch.linalg.vector_norm(out[h] - tgt[h], dim=1).sum()
             )
+        if model.cfg.frame == "ray":  # the detector: image-point error (px) when in view
+            uv, vis = ray_targets(model, batch)
+            px = torch.linalg.vector_norm(out["keypoint"] - uv, dim=1) * model.cfg.image_size / 2
+            sums["keypoint_px"] = sums.get("keypoint_px", 0.0) + float(px[vis].sum())
+            sums["in_view"] = sums.get("in_view", 0.0) + float(vis.sum())
         n += batch["frames"].shape[0]
     model.train()
-    return {f"val_l2_{h}": v / max(n, 1) for h, v in sums.items()}
+    res = {f"val_l2_{h}": v / max(n, 1) for h, v in sums.items() if h in model.cfg.heads}
+    if "in_view" in sums:
+        res["val_keypoint_px"] = sums["keypoint_px"] / max(sums["in_view"], 1.0)
+        res["val_in_view"] = sums["in_view"] / max(n, 1)
+    return res
 
 
 def _loop(loader):
@@ -230,7 +275,14 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     for it in bar:
         batch = next(batches)
         pred = model(batch["frames"], batch["drone_state"].float())
-        loss, terms = loss_fn({h: pred[h] for h in model.cfg.heads}, _targets(batch), cfg.weights)
+        heads = {h: pred[h] for h in model.cfg.heads}
+        if model.cfg.frame == "ray" and "position" in heads:
+            heads["position"] = pred["position_reg"]  # the blend is not trained directly
+        loss, terms = loss_fn(heads, _targets(batch), cfg.weights)
+        if model.cfg.frame == "ray":
+            extra = ray_losses(model, pred, batch)
+            loss = loss + sum(RAY_WEIGHTS[k] * v for k, v in extra.items())
+            terms.update({k: float(v.detach()) for k, v in extra.items()})
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -1,0 +1,52 @@
+"""Frame strips: an evaluated episode replays exactly into a PNG of a few frames."""
+
+import json
+
+import imageio.v2 as imageio
+import pytest
+
+from vreact.eval.evaluate import main as evaluate
+from vreact.report.strips import RENDER_SIZE, STRIP_FRAMES, pick_episode, replay_strip
+
+
+@pytest.fixture(scope="module")
+def cell(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cell") / "oracle"
+    evaluate(
+        {
+            "agent": "oracle",
+            "episodes": 6,
+            "image_size": 16,
+            "n_samples": 100,
+            "out": str(out),
+            "progress": False,
+        }
+    )
+    return out
+
+
+def test_replays_a_catch_and_a_miss_into_strips(cell, tmp_path):
+    rows = [json.loads(x) for x in (cell / "episodes.jsonl").read_text().splitlines()]
+    outcomes = {bool(r["caught"]) for r in rows}
+    for caught in outcomes:
+        got = replay_strip(cell, caught, tmp_path / f"{caught}.png")
+        want = pick_episode(cell, caught)
+        assert got["episode"] == want["episode"] and got["category"] == want["category"]
+        img = imageio.imread(got["path"])
+        assert img.shape[0] == RENDER_SIZE[1]
+        assert img.shape[1] > STRIP_FRAMES * RENDER_SIZE[0]  # 5 x (third-person + ego)
+    for caught in {True, False} - outcomes:
+        assert replay_strip(cell, caught, tmp_path / "none.png") is None
+
+
+def test_a_replay_that_does_not_reproduce_is_refused(cell, tmp_path):
+    rows = [json.loads(x) for x in (cell / "episodes.jsonl").read_text().splitlines()]
+    first = min(rows, key=lambda r: r["episode"])
+    forged = tmp_path / "forged"
+    forged.mkdir()
+    (forged / "config.json").write_text((cell / "config.json").read_text())
+    (forged / "episodes.jsonl").write_text(
+        json.dumps({**first, "caught": not first["caught"], "episode": -1}) + "\n"
+    )
+    with pytest.raises(RuntimeError, match="replaying episode -1"):
+        replay_strip(forged, not first["caught"], tmp_path / "x.png")
