@@ -51,13 +51,14 @@ Outputs are predicted in scaled units (``TARGET_SCALE``) and returned in m, m/s,
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import torch
 from torch import nn
 
 from vreact.forecast.nme import nme_rollout
-from vreact.world.drone import CAMERA_OFFSET
+from vreact.world.drone import CAMERA_FOVY, CAMERA_OFFSET
 
 BACKBONES = ("small_cnn", "keypoint_cnn", "mobilenet_v2")
 FRAMES = ("camera", "world", "ray")
@@ -69,6 +70,7 @@ DEPTH_LOG_RANGE = (-3.0, 1.5)  # depth between 0.12 and 11 m
 STATE_SIZE = 11
 HEATMAP_SIGMA = 0.75  # cells, std of the soft heatmap target around the true image point
 VISIBLE_MIN_DEPTH = 0.05  # m: a point closer than this in front of the camera is not in view
+TAN_HALF_FOV = math.tan(math.radians(CAMERA_FOVY) / 2)  # square frames: the same both ways
 FEATURE_SIZE = 256
 # typical magnitudes of position (m), velocity (m/s), acceleration (m/s^2): the heads
 # predict values divided by these, so the three losses start on a similar scale
@@ -239,14 +241,6 @@ def camera_axes_torch(pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     return torch.stack([right, up, forward], dim=2)
 
 
-def _tan_half_fov() -> float:
-    import math
-
-    from vreact.world.drone import CAMERA_FOVY
-
-    return math.tan(math.radians(CAMERA_FOVY) / 2)  # square frames: the same both ways
-
-
 def project_to_image(
     point: torch.Tensor, camera: torch.Tensor, pitch: torch.Tensor, yaw: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -256,7 +250,7 @@ def project_to_image(
     rel = torch.einsum("bij,bi->bj", camera_axes_torch(pitch, yaw), point - camera)
     depth = rel[:, 2]
     safe = torch.where(depth.abs() < 1e-6, torch.full_like(depth, 1e-6), depth)
-    t = _tan_half_fov()
+    t = TAN_HALF_FOV
     uv = torch.stack([rel[:, 0] / (safe * t), -rel[:, 1] / (safe * t)], dim=1)
     visible = (depth > VISIBLE_MIN_DEPTH) & (uv.abs() <= 1).all(dim=1)
     return uv, depth, visible
@@ -271,7 +265,7 @@ def unproject(
 ) -> torch.Tensor:
     """The inverse of :func:`project_to_image`: the point at forward depth ``depth`` (B,)
     on the viewing ray through image point ``uv`` (B, 2)."""
-    t = _tan_half_fov()
+    t = TAN_HALF_FOV
     ray = torch.stack([uv[:, 0] * t, -uv[:, 1] * t, torch.ones_like(depth)], dim=1)
     return camera + depth[:, None] * torch.einsum("bij,bj->bi", camera_axes_torch(pitch, yaw), ray)
 
@@ -295,7 +289,7 @@ def local_soft_argmax(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]
     a second mode elsewhere), and the peak's probability (B,)."""
     b, g, _ = logits.shape
     prob = torch.softmax(logits.flatten(1), dim=1).view(b, g, g)
-    peak = prob.flatten(1).argmax(dim=1)
+    peak_prob, peak = prob.flatten(1).max(dim=1)
     r, c = peak // g, peak % g
     offs = torch.tensor([-1, 0, 1], device=logits.device)
     rr = (r[:, None, None] + offs[None, :, None]).expand(b, 3, 3)
@@ -306,7 +300,7 @@ def local_soft_argmax(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]
     u = ((2 * cc.float() + 1) / g - 1) * w
     v = ((2 * rr.float() + 1) / g - 1) * w
     uv = torch.stack([u.sum(dim=(1, 2)), v.sum(dim=(1, 2))], dim=1)
-    return uv, prob.flatten(1).max(dim=1).values
+    return uv, peak_prob
 
 
 class Forecaster(nn.Module):

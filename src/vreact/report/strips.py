@@ -31,7 +31,7 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     ``path``; None when the cell has no such episode. Raises if the replay's outcome differs
     from the recorded one (the models changed since the cell ran)."""
     from vreact.agents import AgentConfig, make_agent
-    from vreact.config import EnvConfig
+    from vreact.config import EnvConfig, _from_dict
     from vreact.demo import run_episode
     from vreact.env import DroneCatchEnv
     from vreact.world.launcher import Throw
@@ -41,10 +41,7 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     if rec is None:
         return None
     cfg = json.loads((cell_dir / "config.json").read_text())
-    env_kw = dict(cfg["env_config"])
-    if env_kw.get("categories") is not None:
-        env_kw["categories"] = tuple(env_kw["categories"])
-    env_cfg = EnvConfig(**env_kw)
+    env_cfg = _from_dict(EnvConfig, dict(cfg["env_config"]), f"{cell_dir}/config.json [env]")
     agent = make_agent(cfg["agent"], AgentConfig(**cfg["agent_config"]), env_cfg)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=RENDER_SIZE)
     frames: list[np.ndarray] = []
