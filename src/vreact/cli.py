@@ -344,6 +344,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="learned action sampler run directory (ours-full; default: checkpoints/)",
     )
     s.add_argument(
+        "--policy-samples",
+        dest="policy_samples",
+        type=int,
+        default=None,
+        help="ours-full: at most this many of the N sequences from the policy, the rest "
+        "uniform (default: the N it was trained with; 0: all N, as the paper's release)",
+    )
+    s.add_argument(
         "--model",
         default=None,
         help="model-free policy run directory (modelfree; default: checkpoints/)",

@@ -120,3 +120,28 @@ def test_learned_agents_refuse_missing_or_mismatched_forecasters(name, tmp_path)
     (tmp_path / "forecaster.safetensors").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="corrupt"):
         make_agent(name, AgentConfig(forecaster=str(tmp_path)))
+
+
+def test_ours_full_caps_the_policy_at_its_training_n_unless_told(tmp_path):
+    from vreact.forecast.checkpoint import save_forecaster
+    from vreact.forecast.model import Forecaster, ForecasterConfig
+    from vreact.plan.learned_sampler import (
+        SamplerConfig,
+        SamplerPolicy,
+        forecaster_fingerprint,
+        save_sampler,
+    )
+
+    net = Forecaster(ForecasterConfig(image_size=64))
+    save_forecaster(net, tmp_path)
+    scfg = SamplerConfig(forecaster_id=forecaster_fingerprint(net))
+    save_sampler(SamplerPolicy(scfg), tmp_path / "s", extra={"train_config": {"n_samples": 12}})
+    base = AgentConfig(forecaster=str(tmp_path), sampler_run=str(tmp_path / "s"))
+    caps = {}
+    for cap in (None, 0, 50):
+        agent = make_agent("ours-full", base.replace(policy_samples=cap))
+        caps[cap] = agent.sampler.policy_samples
+        agent.close()
+    assert caps == {None: 12, 0: None, 50: 50}
+    with pytest.raises(ValueError, match="policy_samples"):
+        AgentConfig(policy_samples=-1)

@@ -68,6 +68,47 @@ def test_samples_concentrate_around_the_mean_and_stay_in_the_box():
     torch.testing.assert_close(s.sample(1000, 3, _context()), a)
 
 
+def _narrow_policy(mean: float = 0.5) -> SamplerPolicy:
+    pol = SamplerPolicy(SamplerConfig(max_acceleration=20.0, uniform_share=0.1))
+    with torch.no_grad():  # mean `mean` on every axis, std at the floor
+        pol.mean.weight.zero_()
+        pol.mean.bias.fill_(math.atanh(mean))
+        pol.std.weight.zero_()
+        pol.std.bias.fill_(-50.0)
+    return pol
+
+
+def test_policy_samples_caps_the_policys_share_the_rest_uniform():
+    pol = _narrow_policy()
+    capped = LearnedSampler(pol, seed=3, policy_samples=10)
+    a = capped.sample(1000, 3, _context())
+    assert a.shape == (3, 3, 1000) and float(a.abs().max()) <= 20.0 + 1e-6
+    # 9 Gaussian sequences (the mean first) and 1 uniform of the policy's 10, then uniform
+    near = (a - 10.0).abs().amax(dim=(0, 1)) < 5.0  # within 5 std floors (1 m/s^2) of the mean
+    assert bool(near[:9].all())
+    assert int(near[9:].sum()) == 0  # a uniform sequence lands there with p ~ 4e-6
+    assert float(a[:, :, 10:].std()) > 10.0  # uniform over [-20, 20]: std 11.5
+    # at N <= the cap it draws exactly what the uncapped sampler draws
+    free = LearnedSampler(pol, seed=5)
+    capped.seed(5)
+    torch.testing.assert_close(capped.sample(10, 3, _context()), free.sample(10, 3, _context()))
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="policy_samples"):
+            LearnedSampler(pol, policy_samples=bad)
+
+
+def test_trained_n_samples_reads_the_sampler_run(tmp_path):
+    from vreact.plan.learned_sampler import trained_n_samples
+
+    save_sampler(
+        SamplerPolicy(SamplerConfig()), tmp_path, extra={"train_config": {"n_samples": 10}}
+    )
+    assert trained_n_samples(tmp_path) == 10
+    save_sampler(SamplerPolicy(SamplerConfig()), tmp_path / "old")  # no training record
+    assert trained_n_samples(tmp_path / "old") is None
+    assert trained_n_samples(tmp_path / "missing") is None
+
+
 def test_missing_features_are_a_clear_error():
     s = LearnedSampler(SamplerPolicy(SamplerConfig()))
     ctx = _context()

@@ -73,11 +73,13 @@ def make_agent(
             )
             raise ValueError(f"agent {name} needs {kind}, but {run} has heads {net.cfg.heads}")
         if name == "ours-full":
-            from vreact.plan.learned_sampler import load_sampler
+            from vreact.plan.learned_sampler import load_sampler, trained_n_samples
 
             srun = Path(agent_cfg.sampler_run) if agent_cfg.sampler_run else DEFAULT_RUNS["sampler"]
             policy = load_sampler(srun, device=agent_cfg.device)
-            return learned.OursFullAgent(agent_cfg, env_cfg, net, policy)
+            return learned.OursFullAgent(
+                agent_cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun)
+            )
         cls = {
             "ours-uniform": learned.OursUniformAgent,
             "me-uniform": learned.MEUniformAgent,

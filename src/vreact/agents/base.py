@@ -22,7 +22,10 @@ class AgentConfig:
     position lowered by this much, so the basket (not the drone's centre) meets the object;
     ``sampler``: ``uniform`` (continuous) or ``discrete`` (the release's 21 levels per axis);
     ``position_model``: ``exact`` (constant acceleration over a step, as the env integrates)
-    or ``euler`` (the paper's d += v dt, v += a dt); ``seed`` for the sampler.
+    or ``euler`` (the paper's d += v dt, v += a dt); ``seed`` for the sampler;
+    ``policy_samples`` (ours-full): at most this many of the N sequences come from the
+    learned sampler's policy, the rest uniform; None: the N it was trained with (its
+    ``sampler.json``); 0: all N (the paper's release).
     """
 
     n_samples: int = 1000
@@ -36,6 +39,7 @@ class AgentConfig:
     forecaster: str | None = None  # run directory of a trained forecaster (learned agents)
     sampler_run: str | None = None  # run directory of a trained action sampler (ours-full)
     model: str | None = None  # run directory of a trained model-free policy (modelfree)
+    policy_samples: int | None = None  # ours-full: cap on the policy's share of N (0: none)
 
     def __post_init__(self) -> None:
         if (
@@ -54,6 +58,15 @@ class AgentConfig:
             raise ValueError(
                 f"unknown position_model {self.position_model!r}; "
                 f"allowed: {', '.join(POSITION_MODELS)}"
+            )
+        if self.policy_samples is not None and (
+            isinstance(self.policy_samples, bool)
+            or not isinstance(self.policy_samples, int)
+            or self.policy_samples < 0
+        ):
+            raise ValueError(
+                "policy_samples must be an integer >= 0 (0: all N from the policy) or None "
+                f"(the N the sampler was trained with), got {self.policy_samples!r}"
             )
         if not np.isfinite(self.height_offset):
             raise ValueError(f"height_offset must be finite (m), got {self.height_offset!r}")

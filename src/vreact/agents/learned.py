@@ -132,11 +132,22 @@ class OursFullAgent(OursUniformAgent):
 
     name = "ours-full"
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig, forecaster: Forecaster, policy):
+    def __init__(
+        self,
+        agent_cfg: AgentConfig,
+        env_cfg: EnvConfig,
+        forecaster: Forecaster,
+        policy,
+        trained_n_samples: int | None = None,
+    ):
+        """``trained_n_samples``: the N the sampler was trained with, the cap on its share
+        of the N sequences when ``agent_cfg.policy_samples`` is None (None: no cap)."""
         from vreact.plan.learned_sampler import LearnedSampler, forecaster_fingerprint
 
         check_sampler(policy.cfg, forecaster_fingerprint(forecaster), agent_cfg, env_cfg)
-        sampler = LearnedSampler(policy, agent_cfg.seed, agent_cfg.device)
+        cap = agent_cfg.policy_samples
+        cap = trained_n_samples if cap is None else (cap or None)
+        sampler = LearnedSampler(policy, agent_cfg.seed, agent_cfg.device, policy_samples=cap)
         super().__init__(agent_cfg, env_cfg, forecaster, sampler=sampler)
 
     def plan_extras(self) -> dict:

@@ -13,6 +13,14 @@ the planner is never much worse than the uniform one), and sequence 0, which is 
 repeated (the policy's own best guess is always a candidate). The MPC picks the cheapest;
 :meth:`SamplerPolicy.log_prob` gives the mixture's log-density of the executed action for
 the actor-critic update.
+
+``policy_samples`` caps how many of the N sequences come from the policy (the rest are
+uniform). The policy learns to propose candidates for an argmin over the N it is trained
+with; asked for many more, the argmin over its concentrated proposals becomes an exact
+minimizer of the H-step cost, which saturates the controls (bang-bang) and catches less
+than the same cost minimized loosely (docs/models.md, "At large N"). Capped at the training
+N, a larger N only adds uniform candidates, so the planner never gets worse with N than
+the policy at its training N or the uniform sampler at N.
 """
 
 from __future__ import annotations
@@ -146,9 +154,25 @@ class LearnedSampler(ActionSampler):
     After each :meth:`sample`, ``last`` holds the policy's inputs and output (what the
     actor-critic update needs)."""
 
-    def __init__(self, policy: SamplerPolicy, seed: int = 0, device: str = "cpu"):
+    def __init__(
+        self,
+        policy: SamplerPolicy,
+        seed: int = 0,
+        device: str = "cpu",
+        policy_samples: int | None = None,
+    ):
         super().__init__(policy.cfg.max_acceleration, seed, device)
+        if policy_samples is not None and (
+            isinstance(policy_samples, bool)
+            or not isinstance(policy_samples, int)
+            or policy_samples < 1
+        ):
+            raise ValueError(
+                f"policy_samples must be None (all N from the policy) or an integer >= 1, "
+                f"got {policy_samples!r}"
+            )
         self.policy = policy.to(self.device).eval()
+        self.policy_samples = policy_samples  # None: all N sequences from the policy
         self.last: dict | None = None
 
     def distribution(self, context: PlanContext) -> dict:
@@ -177,8 +201,10 @@ class LearnedSampler(ActionSampler):
         d = self.distribution(context)
         self.last = d
         out = torch.empty((horizon, 3, n), device=self.device)
-        n_uniform = int(round(self.policy.cfg.uniform_share * n)) if n > 1 else 0
-        n_gauss = n - n_uniform
+        n_policy = n if self.policy_samples is None else min(n, self.policy_samples)
+        n_uniform = int(round(self.policy.cfg.uniform_share * n_policy)) if n_policy > 1 else 0
+        n_gauss = n_policy - n_uniform
+        n_uniform = n - n_gauss  # the policy's uniform share plus every sequence beyond the cap
         noise = torch.randn((horizon, 3, n_gauss), generator=self.generator, device=self.device)
         out[:, :, :n_gauss] = d["mean"][None, :, None] + d["std"][None, :, None] * noise
         out[:, :, 0] = d["mean"][None, :]  # the mean sequence is always a candidate
@@ -210,6 +236,19 @@ def save_sampler(
         meta = {"sampler": policy.cfg.to_dict(), **(extra or {})}
         (run / SAMPLER_CONFIG).write_text(json.dumps(meta, indent=2))
     return run / name
+
+
+def trained_n_samples(run_dir) -> int | None:
+    """The N a sampler run was trained with (its ``sampler.json``), or None if unrecorded."""
+    import json
+    from pathlib import Path
+
+    try:
+        meta = json.loads((Path(run_dir) / SAMPLER_CONFIG).read_text())
+        n = meta["train_config"]["n_samples"]
+    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        return None
+    return int(n) if isinstance(n, int) and not isinstance(n, bool) and n >= 1 else None
 
 
 def load_sampler(run_dir, name: str = SAMPLER_WEIGHTS, device: str = "cpu") -> SamplerPolicy:
