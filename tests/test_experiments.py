@@ -377,15 +377,15 @@ def test_retrain_noise_and_unseen_record_under_their_condition(fakes, tmp_path):
     assert fakes["forecaster"][0]["iterations"] == 5
     assert fakes["forecaster"][0]["out"] == str(root / "forecaster")
     assert fakes["sampler"][0]["updates"] == 1 and fakes["sampler"][0]["mobility"] == 1.0
-    cell = json.loads(
-        (tmp_path / "exp" / "ours-full_N1000_noise0.05_retrained" / "cell.json").read_text()
-    )
-    assert any("no movement-noise option" in n for n in cell["notes"])
+    assert fakes["sampler"][0]["movement_noise"] == 0.05  # its rollouts under the noise too
+    assert "categories" not in fakes["sampler"][0]
 
     out2 = tmp_path / "exp2"
     E.main({"name": "unseen", "out": str(out2), "retrain": True, "progress": False, **models})
     gens = fakes["generate"][2:]
     assert {g["categories"] for g in gens} == {"seen"}  # trained on the 15 seen categories
+    assert fakes["sampler"][-1]["categories"] == "seen"  # the sampler's rollouts too
+    assert "movement_noise" not in fakes["sampler"][-1]
     evals = {Path(c["out"]).name: c for c in fakes["evaluate"][1:]}
     assert evals["ours-full_N1000_cat-unseen_retrained"]["categories"] == "unseen"
     root = (out2 / "models" / "seen-categories").resolve()

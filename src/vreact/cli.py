@@ -222,6 +222,16 @@ def _add_train_sampler(tsub) -> None:
     s.add_argument("--val-every", dest="val_every", type=int, default=None)
     s.add_argument("--val-episodes", dest="val_episodes", type=int, default=None)
     s.add_argument("--mobility", type=float, default=None)
+    s.add_argument(
+        "--movement-noise",
+        dest="movement_noise",
+        type=float,
+        default=None,
+        help="std of the drone's per-step displacement noise in the rollouts (m)",
+    )
+    s.add_argument(
+        "--categories", default=None, help="rollout categories: comma list, seen or unseen"
+    )
     s.add_argument("--seed", type=int, default=None)
     s.set_defaults(fn=_train, train_fn=_train_sampler)
 

@@ -31,9 +31,8 @@ train the action sampler against it (with the condition's mobility) into
 ``OUT/models/<condition>/``; the cells of that condition evaluate those models. Steps are
 shared where their inputs are equal (the recorder has no mobility setting, so every
 mobility level shares the default data and forecaster and retrains only the sampler), and
-each finished step is skipped on re-run. Limits of the trainers, recorded in each cell:
-the sampler trainer has no movement-noise or category option, so noise samplers are
-trained without noise and the unseen-category sampler on all 20 categories. The
+each finished step is skipped on re-run. The sampler's rollouts run under the condition
+too (its movement noise; for ``unseen``, the 15 seen categories only). The
 ``default`` condition (mobility 100%, no noise) is retrained too, so all levels share a
 recipe. Without ``--retrain`` the shipped models are evaluated under the changed condition
 (cheaper; a shipped sampler trained at 100% mobility cannot fly another mobility, so those
@@ -455,18 +454,12 @@ def retrain_steps(
             **settings["retrain_options"]["sampler"],
             "out": str(root / f"sampler-mob{_fmt(mob)}"),
         }
+        if data["movement_noise"]:  # only when set: the default condition's recipe unchanged
+            scfg["movement_noise"] = data["movement_noise"]
+        if data["categories"]:
+            scfg["categories"] = data["categories"]
         steps.append(Step("sampler", scfg["out"], scfg))
         models["sampler"] = scfg["out"]
-        if data["movement_noise"]:
-            notes.append(
-                "the sampler trainer has no movement-noise option: its sampler was trained "
-                "without noise (against the forecaster trained on noisy recordings)"
-            )
-        if data["categories"]:
-            notes.append(
-                "the sampler trainer has no category option: its training episodes include "
-                "all 20 categories (the unseen ones too)"
-            )
     return cond, steps, models, notes
 
 

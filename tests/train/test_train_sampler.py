@@ -130,6 +130,18 @@ def test_bad_input_is_refused(tmp_path):
         SamplerTrainConfig.for_preset("gpu", forecaster="x", out="y")
     with pytest.raises(FileNotFoundError):
         train(SamplerTrainConfig(forecaster=str(tmp_path / "none"), out=str(tmp_path / "o")))
+    with pytest.raises(ValueError, match="unknown object category"):
+        SamplerTrainConfig(forecaster="x", out="y", categories="teapot,unicorn")
+    with pytest.raises(ValueError, match="movement_noise"):
+        SamplerTrainConfig(forecaster="x", out="y", movement_noise=-0.1)
+
+
+def test_rollouts_run_under_the_training_condition():
+    cfg = SamplerTrainConfig(forecaster="x", out="y", movement_noise=0.05, categories="seen")
+    env = cfg.env_config("val")
+    assert env.split == "val" and env.movement_noise == 0.05
+    assert len(env.categories) == 15
+    assert SamplerTrainConfig(forecaster="x", out="y").env_config("train").categories is None
 
 
 def test_ours_full_refuses_a_sampler_of_another_forecaster_or_limits(forecaster_run, tmp_path):
@@ -178,3 +190,18 @@ def test_ours_full_plays_an_episode(forecaster_run, tmp_path, make_env):
         assert a.shape == (5,) and np.all(np.abs(a) <= 1)
         assert agent.sampler.last is not None  # the learned sampler was used
         obs, *_ = env.step(a)
+
+
+def test_a_run_from_before_an_option_existed_resumes(tmp_path):
+    import dataclasses
+    import json
+
+    from vreact.train.sampler import _check_existing
+
+    cfg = SamplerTrainConfig(forecaster="x", out=str(tmp_path))
+    old = dataclasses.asdict(cfg)
+    del old["movement_noise"], old["categories"]  # written before these options existed
+    (tmp_path / "train_config.json").write_text(json.dumps(old))
+    _check_existing(tmp_path, cfg)  # the missing options had their defaults: same run
+    with pytest.raises(ValueError, match="movement_noise"):
+        _check_existing(tmp_path, dataclasses.replace(cfg, movement_noise=0.1))

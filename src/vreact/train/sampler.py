@@ -27,7 +27,7 @@ import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import MISSING, asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +84,8 @@ class SamplerTrainConfig:
     val_every: int = 25
     val_episodes: int = 100
     mobility: float = 1.0
+    movement_noise: float = 0.0  # m, std of the drone's per-step displacement noise
+    categories: str | None = None  # comma list, "seen" or "unseen"; None: all 20
     image_size: int = 64
     seed: int = 0
 
@@ -114,6 +116,19 @@ class SamplerTrainConfig:
             raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
         if not 0 < self.mobility <= 1:
             raise ValueError(f"mobility must be in (0, 1], got {self.mobility!r}")
+        self.env_config("train")  # movement noise, categories: EnvConfig's checks and errors
+
+    def env_config(self, split: str):
+        """The env the rollouts of ``split`` run in (the training condition)."""
+        from vreact.config import EnvConfig
+
+        return EnvConfig(
+            split=split,
+            image_size=self.image_size,
+            mobility=self.mobility,
+            movement_noise=self.movement_noise,
+            categories=self.categories,
+        )
 
     @classmethod
     def for_preset(cls, preset: str, **kw) -> SamplerTrainConfig:
@@ -140,7 +155,6 @@ def _worker_state(split: str):
     if key not in _WORKER:
         from vreact.agents.base import AgentConfig
         from vreact.agents.learned import OursFullAgent
-        from vreact.config import EnvConfig
         from vreact.env import DroneCatchEnv
         from vreact.forecast.checkpoint import load_forecaster
         from vreact.plan.learned_sampler import SamplerPolicy
@@ -148,7 +162,7 @@ def _worker_state(split: str):
         from vreact.plan.samplers import UniformSampler
 
         cfg: SamplerTrainConfig = _WORKER["cfg"]
-        env_cfg = EnvConfig(split=split, image_size=cfg.image_size, mobility=cfg.mobility)
+        env_cfg = cfg.env_config(split)
         net = load_forecaster(cfg.forecaster)
         policy = SamplerPolicy(_sampler_config(cfg, net))
         agent_cfg = AgentConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
@@ -290,6 +304,10 @@ def _check_existing(out: Path, cfg: SamplerTrainConfig) -> None:
         return
     old = json.loads(path.read_text())
     new = json.loads(json.dumps(asdict(cfg)))
+    fields = SamplerTrainConfig.__dataclass_fields__
+    for k, f in fields.items():  # options added since the run started: their defaults
+        if k not in old and not isinstance(f.default, type(MISSING)):
+            old[k] = f.default
     diff = sorted(
         k for k in set(old) | set(new) if k not in ("updates",) and old.get(k) != new.get(k)
     )
