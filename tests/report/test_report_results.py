@@ -331,3 +331,17 @@ def test_preamble_goes_after_the_title_and_a_missing_one_is_named(fake_runs, tmp
     assert md.index("## How the models were made") < md.index("## Claims")
     with pytest.raises(FileNotFoundError, match="nope.md"):
         R.main({"dir": str(exp), "out": str(md_path), "preamble": str(tmp_path / "nope.md")})
+
+
+def test_an_unfinished_retrained_run_does_not_replace_the_shipped_one(tmp_path):
+    def exp(key, statuses):
+        cells = [R.CellResult(f"c{i}", f"c{i}", {}, st) for i, st in enumerate(statuses)]
+        return R.ExperimentResult(key, "noise", key.endswith("(retrained)"), tmp_path, {}, cells)
+
+    shipped = exp("noise", ["done", "done"])
+    partial = exp("noise (retrained)", ["done", "not run", "skipped: no sampler"])
+    assert (partial.n_done, partial.complete) == (2, False)
+    assert R.pick({"noise": shipped, "noise (retrained)": partial}, "noise") is shipped
+    assert R.pick({"noise (retrained)": partial}, "noise") is partial  # all there is
+    done = exp("noise (retrained)", ["done", "skipped: no sampler"])
+    assert R.pick({"noise": shipped, "noise (retrained)": done}, "noise") is done

@@ -159,6 +159,15 @@ class ExperimentResult:
     def by(self, **axes) -> list[CellResult]:
         return [c for c in self.cells if all(c.axes.get(k) == v for k, v in axes.items())]
 
+    @property
+    def n_done(self) -> int:
+        """Cells finished (or skipped for a recorded reason)."""
+        return sum(c.status == "done" or c.status.startswith("skipped") for c in self.cells)
+
+    @property
+    def complete(self) -> bool:
+        return self.n_done == len(self.cells)
+
 
 def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult:
     entry = record["experiments"][key]
@@ -211,9 +220,12 @@ def load_all(root: str | Path) -> tuple[dict[str, ExperimentResult], list[str]]:
 
 
 def pick(results: dict[str, ExperimentResult], name: str) -> ExperimentResult | None:
-    """The retrained variant of ``name`` where there is one (the paper's protocol), else
-    the shipped-model one."""
-    return results.get(f"{name} (retrained)") or results.get(name)
+    """The retrained variant of ``name`` where it is complete (the paper's protocol), else
+    the shipped-model one (else an unfinished retrained run, if that is all there is)."""
+    retrained, shipped = results.get(f"{name} (retrained)"), results.get(name)
+    if retrained is not None and (retrained.complete or shipped is None):
+        return retrained
+    return shipped
 
 
 # ---------------------------------------------------------------------------- numbers
@@ -1092,6 +1104,12 @@ def render(
         e = pick(results, name)
         if e is not None and by[name].holds is not None and (e.retrain or name != "unseen"):
             by[name].detail += f" [{'retrained' if e.retrain else 'shipped'} models]"
+        r = results.get(f"{name} (retrained)")
+        if r is not None and r is not e and by[name].holds is not None:
+            by[name].detail += (
+                f" (the retrained run is unfinished, {r.n_done} of {len(r.cells)} cells: "
+                "judged on the shipped models)"
+            )
     e = pick(results, "unseen")
     if e is not None and not e.retrain and by["unseen"].holds is not None:
         by["unseen"].detail += (
@@ -1102,7 +1120,7 @@ def render(
     parts.append(
         "Judged on the point estimates below (success %); differences inside the tables' "
         "95% intervals are within sampling noise. Where an experiment ran with both shipped "
-        "and retrained models, the retrained run is used.\n"
+        "and retrained models, the retrained run is used once all its cells are done.\n"
     )
     for c in cl:
         parts.append(f"- **{c.title}**: **{c.verdict}**. {c.detail}. Paper: {c.paper}.")
