@@ -50,3 +50,12 @@ def test_a_replay_that_does_not_reproduce_is_refused(cell, tmp_path):
     )
     with pytest.raises(RuntimeError, match="replaying episode -1"):
         replay_strip(forged, not first["caught"], tmp_path / "x.png")
+
+
+def test_a_cell_from_before_policy_samples_replays_with_the_policy_drawing_all_n():
+    from vreact.report.strips import recorded_agent_config
+
+    old = {"agent_config": {"n_samples": 1000, "horizon": 3}}  # no policy_samples key
+    assert recorded_agent_config(old).policy_samples == 0  # all N: the code of the time
+    new = {"agent_config": {"n_samples": 1000, "policy_samples": None}}
+    assert recorded_agent_config(new).policy_samples is None  # as recorded

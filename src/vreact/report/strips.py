@@ -26,11 +26,22 @@ def pick_episode(cell_dir: Path, caught: bool) -> dict | None:
     return min(rows, key=lambda r: r["episode"]) if rows else None
 
 
+def recorded_agent_config(cfg: dict):
+    """The :class:`AgentConfig` an evaluation cell ran with (its ``config.json``). Options
+    added since keep the behaviour of the code that ran it: a cell from before
+    ``policy_samples`` existed had ours-full draw all N sequences from its policy (0)."""
+    from vreact.agents import AgentConfig
+
+    ac = dict(cfg["agent_config"])
+    ac.setdefault("policy_samples", 0)
+    return AgentConfig(**ac)
+
+
 def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict | None:
     """Replay the first caught (or missed) episode of ``cell_dir`` and write its strip to
     ``path``; None when the cell has no such episode. Raises if the replay's outcome differs
     from the recorded one (the models changed since the cell ran)."""
-    from vreact.agents import AgentConfig, make_agent
+    from vreact.agents import make_agent
     from vreact.config import EnvConfig, _from_dict
     from vreact.demo import run_episode
     from vreact.env import DroneCatchEnv
@@ -42,7 +53,7 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
         return None
     cfg = json.loads((cell_dir / "config.json").read_text())
     env_cfg = _from_dict(EnvConfig, dict(cfg["env_config"]), f"{cell_dir}/config.json [env]")
-    agent = make_agent(cfg["agent"], AgentConfig(**cfg["agent_config"]), env_cfg)
+    agent = make_agent(cfg["agent"], recorded_agent_config(cfg), env_cfg)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=RENDER_SIZE)
     frames: list[np.ndarray] = []
     try:
