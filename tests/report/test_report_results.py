@@ -345,3 +345,15 @@ def test_an_unfinished_retrained_run_does_not_replace_the_shipped_one(tmp_path):
     assert R.pick({"noise (retrained)": partial}, "noise") is partial  # all there is
     done = exp("noise (retrained)", ["done", "skipped: no sampler"])
     assert R.pick({"noise": shipped, "noise (retrained)": done}, "noise") is done
+
+
+def test_report_of_several_experiment_dirs(fake_runs, tmp_path):
+    a = make_experiments(tmp_path / "a", ["difficulty"])
+    b = make_experiments(tmp_path / "b", ["horizon", "difficulty"])
+    res = R.main({"dir": [str(a), str(b)], "out": str(tmp_path / "r.md")})
+    md = (tmp_path / "r.md").read_text()
+    assert res["experiments"] == ["difficulty", "horizon"]
+    assert f"vreact report {a} {b}" in md
+    assert f"difficulty in {b} ignored: already read from {a}" in md  # the first DIR wins
+    with pytest.raises(FileNotFoundError, match="nowhere"):
+        R.main({"dir": [str(a), str(tmp_path / "nowhere")], "out": str(tmp_path / "r.md")})
