@@ -62,4 +62,5 @@ def test_experiment_and_report_commands_are_registered():
     args = p.parse_args(["experiment", "main", "--out", "D", "--only", "oracle_N10_x3"])
     assert args.name == "main" and args.only == ["oracle_N10_x3"]
     args = p.parse_args(["report", "D", "--out", "docs/results.md"])
-    assert args.dir == "D" and args.out == "docs/results.md"
+    assert args.dir == ["D"] and args.out == "docs/results.md"
+    assert p.parse_args(["report", "A", "B"]).dir == ["A", "B"]
