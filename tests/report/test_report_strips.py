@@ -59,3 +59,22 @@ def test_a_cell_from_before_policy_samples_replays_with_the_policy_drawing_all_n
     assert recorded_agent_config(old).policy_samples == 0  # all N: the code of the time
     new = {"agent_config": {"n_samples": 1000, "policy_samples": None}}
     assert recorded_agent_config(new).policy_samples is None  # as recorded
+
+
+def test_recorded_model_paths_are_found_again_after_the_tree_moved(tmp_path):
+    from vreact.agents import CHECKPOINTS
+    from vreact.report.strips import recorded_agent_config, relocate
+
+    gone = "/nowhere/old_tree/checkpoints/forecaster_cpu"
+    assert relocate(gone) == str(CHECKPOINTS / "forecaster_cpu")
+    exp = tmp_path / "exp"
+    (exp / "models" / "default" / "forecaster").mkdir(parents=True)
+    moved = "/nowhere/exp/models/default/forecaster"
+    assert relocate(moved, exp) == str(exp / "models" / "default" / "forecaster")
+    assert relocate("/nowhere/else/run") == "/nowhere/else/run"  # nothing to anchor on
+    here = str(tmp_path)
+    assert relocate(here) == here  # an existing path stays
+    cfg = {"agent_config": {"forecaster": gone, "sampler_run": moved, "model": None}}
+    ac = recorded_agent_config(cfg, exp)
+    assert ac.forecaster == str(CHECKPOINTS / "forecaster_cpu")
+    assert ac.sampler_run == str(exp / "models" / "default" / "forecaster")

@@ -26,14 +26,46 @@ def pick_episode(cell_dir: Path, caught: bool) -> dict | None:
     return min(rows, key=lambda r: r["episode"]) if rows else None
 
 
-def recorded_agent_config(cfg: dict):
-    """The :class:`AgentConfig` an evaluation cell ran with (its ``config.json``). Options
-    added since keep the behaviour of the code that ran it: a cell from before
-    ``policy_samples`` existed had ours-full draw all N sequences from its policy (0)."""
+MODEL_KEYS = ("forecaster", "sampler_run", "model")  # run directories in an agent config
+
+
+def relocate(path: str, experiment_dir: Path | None = None) -> str:
+    """A recorded model run directory, found again after the tree moved: a missing
+    ``.../checkpoints/NAME`` is looked up in this checkout's ``checkpoints/``, a missing
+    ``.../models/...`` (a retrained model) in ``experiment_dir``. Unchanged otherwise (a
+    replay that does not reproduce is refused anyway)."""
+    from vreact.agents import CHECKPOINTS
+
+    p = Path(path)
+    if p.exists():
+        return path
+    parts = p.parts
+    # (folder name to anchor on, where to look now, keep the folder name in the new path)
+    for anchor, base, keep in (
+        ("checkpoints", CHECKPOINTS, False),
+        ("models", experiment_dir, True),
+    ):
+        if base is None or anchor not in parts:
+            continue
+        i = len(parts) - 1 - parts[::-1].index(anchor)  # the last one
+        cand = Path(base, *parts[i if keep else i + 1 :])
+        if cand.exists():
+            return str(cand)
+    return path
+
+
+def recorded_agent_config(cfg: dict, experiment_dir: Path | None = None):
+    """The :class:`AgentConfig` an evaluation cell ran with (its ``config.json``), its
+    model paths relocated (:func:`relocate`). Options added since keep the behaviour of
+    the code that ran it: a cell from before ``policy_samples`` existed had ours-full draw
+    all N sequences from its policy (0)."""
     from vreact.agents import AgentConfig
 
     ac = dict(cfg["agent_config"])
     ac.setdefault("policy_samples", 0)
+    for key in MODEL_KEYS:
+        if ac.get(key):
+            ac[key] = relocate(ac[key], experiment_dir)
     return AgentConfig(**ac)
 
 
@@ -53,7 +85,7 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
         return None
     cfg = json.loads((cell_dir / "config.json").read_text())
     env_cfg = _from_dict(EnvConfig, dict(cfg["env_config"]), f"{cell_dir}/config.json [env]")
-    agent = make_agent(cfg["agent"], recorded_agent_config(cfg), env_cfg)
+    agent = make_agent(cfg["agent"], recorded_agent_config(cfg, cell_dir.parent), env_cfg)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=RENDER_SIZE)
     frames: list[np.ndarray] = []
     try:
