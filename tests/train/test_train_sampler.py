@@ -100,6 +100,30 @@ def test_imitation_pulls_the_mean_to_the_teacher():
     assert terms["imitation"] < 0.1
 
 
+def _trained_after_updates(threads: int) -> dict:
+    torch.manual_seed(0)
+    cfg = SamplerTrainConfig(forecaster="x", out="y", imitation_weight=1.0, epochs=2)
+    pol = SamplerPolicy(SamplerConfig())
+    opt = torch.optim.Adam(pol.parameters(), lr=cfg.lr)
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        for _ in range(3):
+            update(pol, opt, _batch(n=3000), cfg)
+        assert torch.get_num_threads() == threads  # the caller's setting is restored
+    finally:
+        torch.set_num_threads(before)
+    return {k: v.clone() for k, v in pol.state_dict().items()}
+
+
+def test_update_does_not_depend_on_the_thread_count():
+    # a multi-threaded float sum adds in another order; RL training amplifies that bit-level
+    # difference into another policy, so the update runs on one thread on every machine
+    one, two = _trained_after_updates(1), _trained_after_updates(2)
+    for k in one:
+        assert torch.equal(one[k], two[k]), k
+
+
 def test_train_writes_checkpoints_and_resumes(forecaster_run, tmp_path):
     run = tmp_path / "s"
     s = train(_cfg(forecaster_run, run), progress=False)

@@ -250,10 +250,26 @@ def _weights(policy) -> dict:
 
 def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
     """``cfg.epochs`` actor-critic steps over a batch of episodes; returns the last loss
-    terms. Advantages are normalized over the batch."""
-    for _ in range(cfg.epochs):
-        terms = _update_step(policy, optimizer, episodes, cfg)
+    terms. Advantages are normalized over the batch.
+
+    Runs on one torch thread (the caller's setting is restored): a multi-threaded sum adds
+    in an order that depends on the thread count, and training amplifies that bit-level
+    difference into another policy, so the same seed would give another sampler on a
+    machine with more cores or another ``OMP_NUM_THREADS``."""
+    with _one_torch_thread():
+        for _ in range(cfg.epochs):
+            terms = _update_step(policy, optimizer, episodes, cfg)
     return terms
+
+
+@contextlib.contextmanager
+def _one_torch_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
 
 
 def _update_step(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
