@@ -15,6 +15,7 @@ import numpy as np
 from vreact.agents import AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
+from vreact.jobs import one_torch_thread
 from vreact.report.video import side_by_side, write_video
 from vreact.task.throws import sample_throw
 
@@ -86,28 +87,29 @@ def main(cfg: dict) -> list[dict]:
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=(384, 288))
     tasks = [(i, sample_throw(np.random.default_rng([seed, i]), "test")) for i in range(throws)]
     records = []
-    for name in agents:
-        agent = make_agent(name, agent_cfg, env_cfg)
-        mine = []
-        for i, throw in tasks:
-            rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, None)}
-            mine.append(rec)
-        # videos: the first catch and the first miss, replayed
-        for want in (True, False):
-            hit = next((r for r in mine if bool(r["caught"]) == want), None)
-            if hit is None:
-                continue
-            i, throw = tasks[hit["throw"]]
-            tag = "catch" if want else "miss"
-            path = out / f"{name}_{tag}_{i:02d}_{throw.category}.mp4"
-            again = run_episode(env, agent, throw, seed + i, path)
-            if bool(again["caught"]) != want:
-                raise RuntimeError(f"replay of {name} throw {i} did not reproduce the episode")
-            hit["video"] = again["video"]
-        for rec in mine:
-            print(json.dumps(rec))
-        records += mine
-        agent.close()
+    with one_torch_thread():  # as `vreact evaluate`'s workers: the same episodes anywhere
+        for name in agents:
+            agent = make_agent(name, agent_cfg, env_cfg)
+            mine = []
+            for i, throw in tasks:
+                rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, None)}
+                mine.append(rec)
+            # videos: the first catch and the first miss, replayed
+            for want in (True, False):
+                hit = next((r for r in mine if bool(r["caught"]) == want), None)
+                if hit is None:
+                    continue
+                i, throw = tasks[hit["throw"]]
+                tag = "catch" if want else "miss"
+                path = out / f"{name}_{tag}_{i:02d}_{throw.category}.mp4"
+                again = run_episode(env, agent, throw, seed + i, path)
+                if bool(again["caught"]) != want:
+                    raise RuntimeError(f"replay of {name} throw {i} did not reproduce the episode")
+                hit["video"] = again["video"]
+            for rec in mine:
+                print(json.dumps(rec))
+            records += mine
+            agent.close()
     env.close()
     (out / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
     print()

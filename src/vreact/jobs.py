@@ -120,6 +120,22 @@ def version_key(v: Any) -> tuple:
 
 
 @contextlib.contextmanager
+def one_torch_thread():
+    """Torch on one thread inside the block (the caller's setting is restored after): a
+    multi-threaded sum adds in an order that depends on the thread count, so an episode or
+    a training step would differ in the last bits, and then in outcome, between machines,
+    ``OMP_NUM_THREADS`` settings, and in-process vs worker runs (workers use one thread)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
+@contextlib.contextmanager
 def progress(total: int, desc: str, enabled: bool):
     from tqdm import tqdm
 

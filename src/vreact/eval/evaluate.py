@@ -50,6 +50,7 @@ from vreact.jobs import (
     exclusive_lock,
     import_ray,
     jsonable,
+    one_torch_thread,
     run_pool,
     take,
     version_key,
@@ -224,8 +225,9 @@ def _ray_task(spec: tuple, task: EpisodeTask) -> dict:
 def _run_in_process(spec: tuple, tasks: list[EpisodeTask], agent) -> Iterator[dict]:
     runner = EpisodeRunner(*spec, agent=agent)
     try:
-        for task in tasks:
-            yield runner.run(task)
+        with one_torch_thread():  # as in a worker: the same episodes for any --workers
+            for task in tasks:
+                yield runner.run(task)
     finally:
         runner.close()
 

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vreact.jobs import watch_parent, write_json
+from vreact.jobs import one_torch_thread, watch_parent, write_json
 
 PRESETS = {
     # the paper / release: Adam 1e-4, gamma 0.99, entropy 0.5, value 0.5, clip 0.5
@@ -250,26 +250,13 @@ def _weights(policy) -> dict:
 
 def update(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
     """``cfg.epochs`` actor-critic steps over a batch of episodes; returns the last loss
-    terms. Advantages are normalized over the batch.
-
-    Runs on one torch thread (the caller's setting is restored): a multi-threaded sum adds
-    in an order that depends on the thread count, and training amplifies that bit-level
-    difference into another policy, so the same seed would give another sampler on a
-    machine with more cores or another ``OMP_NUM_THREADS``."""
-    with _one_torch_thread():
+    terms. Advantages are normalized over the batch. Runs on one torch thread
+    (:func:`vreact.jobs.one_torch_thread`): training amplifies a last-bit difference into
+    another policy, so the same seed gives the same sampler for any thread count."""
+    with one_torch_thread():
         for _ in range(cfg.epochs):
             terms = _update_step(policy, optimizer, episodes, cfg)
     return terms
-
-
-@contextlib.contextmanager
-def _one_torch_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
 
 
 def _update_step(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfig) -> dict:
