@@ -57,6 +57,38 @@ def test_resume_continues_where_it_stopped(data, tmp_path):
     assert [r["iteration"] for r in log] == [10, 20, 30, 40]
 
 
+def test_same_seed_and_thread_count_give_the_same_weights(data, tmp_path):
+    import torch
+    from safetensors.torch import load_file
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        a = train(_cfg(data, tmp_path / "a", iterations=10, seed=3))
+        b = train(_cfg(data, tmp_path / "b", iterations=10, seed=3))
+        train(_cfg(data, tmp_path / "c", iterations=10, seed=4))
+    finally:
+        torch.set_num_threads(before)
+    assert a["torch_threads"] == b["torch_threads"] == 1
+    wa, wb, wc = (load_file(tmp_path / r / "last.safetensors") for r in "abc")
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    assert not all(torch.equal(wa[k], wc[k]) for k in wa)  # the seed matters
+
+
+def test_resuming_on_another_thread_count_warns(data, tmp_path):
+    import torch
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(1)
+        train(_cfg(data, tmp_path / "run", iterations=10))
+        torch.set_num_threads(2)
+        with pytest.warns(UserWarning, match="trained on 1 torch threads and resumes on 2"):
+            train(_cfg(data, tmp_path / "run", iterations=20))
+    finally:
+        torch.set_num_threads(before)
+
+
 def test_cpp_heads_and_config_refusal(data, tmp_path):
     run = tmp_path / "cpp"
     train(_cfg(data, run, iterations=10, heads="position"))

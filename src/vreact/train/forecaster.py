@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -257,6 +258,14 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         sched.load_state_dict(st["scheduler"])
         start, best = int(st["iteration"]), float(st["best"])
         torch.set_rng_state(st["torch_rng"])
+        before = st.get("torch_threads")
+        if before is not None and int(before) != torch.get_num_threads():
+            warnings.warn(
+                f"{out} was trained on {before} torch threads and resumes on "
+                f"{torch.get_num_threads()}: the weights will differ from an uninterrupted run "
+                f"in the last digits and then more (set OMP_NUM_THREADS={before} to match)",
+                stacklevel=2,
+            )
     from torch.utils.tensorboard import SummaryWriter
 
     tb = SummaryWriter(str(out / "tb"), purge_step=start)
@@ -310,6 +319,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
                     "iteration": it + 1,
                     "best": best,
                     "torch_rng": torch.get_rng_state(),
+                    "torch_threads": torch.get_num_threads(),
                 },
                 out / ".state.pt.tmp",
             )
@@ -324,6 +334,9 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         "iterations": cfg.iterations,
         "best_val_l2_position": best,
         "seconds": time.time() - t0,
+        # a multi-threaded sum adds in a thread-count dependent order, and training
+        # amplifies the last bit: the same seed repeats only on the same thread count
+        "torch_threads": torch.get_num_threads(),
         **metrics,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
