@@ -378,9 +378,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from vreact.extras import extras_required
+
     args = build_parser().parse_args(argv)
     try:
-        args.fn(args)
+        with extras_required(f"vreact {args.command}"):
+            args.fn(args)
     except (ValueError, FileNotFoundError) as e:
         print(f"vreact {args.command}: error: {e}", file=sys.stderr)
         return 2

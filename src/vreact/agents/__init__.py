@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from importlib import resources
 from pathlib import Path
 
 from vreact.agents.base import Agent, AgentConfig
@@ -25,8 +26,19 @@ LEARNED = {
     "cpp": "cpp",
     "cpp-kf": "cpp",
 }
-# shipped cpu-preset checkpoints (checkpoints/README.md says how they were made)
-CHECKPOINTS = Path(__file__).resolve().parents[3] / "checkpoints"
+
+
+def shipped_checkpoints() -> Path:
+    """The folder of the shipped cpu-preset checkpoints (checkpoints/README.md says how they
+    were made): package data ``vreact/checkpoints`` in an installed wheel (setup.py maps the
+    repository's ``checkpoints/`` there), else ``checkpoints/`` of the source checkout."""
+    packaged = resources.files("vreact").joinpath("checkpoints")
+    if packaged.is_dir():
+        return Path(str(packaged))
+    return Path(__file__).resolve().parents[3] / "checkpoints"
+
+
+CHECKPOINTS = shipped_checkpoints()
 DEFAULT_RUNS = {
     "forecaster": CHECKPOINTS / "forecaster_cpu",
     "cpp": CHECKPOINTS / "cpp_cpu",
