@@ -42,6 +42,29 @@ def _gl_context_class():
     return importlib.import_module(f"mujoco.{backend}").GLContext
 
 
+# the process that created a GL context here, and its llvmpipe thread count then: a fork of
+# it inherits Mesa's state but not its threads, and hangs on its first frame unless the
+# count was 0 (vreact's default, see vreact/__init__.py)
+_gl_owner: tuple[int, str] | None = None
+
+
+def _check_fork_safe() -> None:
+    global _gl_owner
+    pid, threads = os.getpid(), os.environ.get("LP_NUM_THREADS", "")
+    if _gl_owner is not None and _gl_owner[0] != pid and _gl_owner[1] != "0":
+        from vreact.errors import UsageError
+
+        raise UsageError(
+            "this process was forked from one that had rendered with llvmpipe threads "
+            f"(LP_NUM_THREADS={_gl_owner[1] or 'unset'}), and would hang on its first frame; "
+            "start workers with spawn or forkserver (e.g. gymnasium.make_vec(..., "
+            "vectorization_mode='async', vector_kwargs={'context': 'spawn'})), or leave "
+            "LP_NUM_THREADS at 0"
+        )
+    if _gl_owner is None or _gl_owner[0] != pid:
+        _gl_owner = (pid, threads)
+
+
 MAX_CACHED_CONTEXTS = 6  # scenes whose GPU-side resources stay uploaded
 _current: Renderer | None = None  # the renderer whose GL context is current in this process
 
@@ -49,6 +72,7 @@ _current: Renderer | None = None  # the renderer whose GL context is current in 
 class Renderer:
     def __init__(self, max_width: int, max_height: int, max_geom: int = 3000):
         _preload_triton()
+        _check_fork_safe()
         self._gl = _gl_context_class()(max_width, max_height)
         global _current
         self._gl.make_current()
