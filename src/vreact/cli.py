@@ -61,6 +61,36 @@ def _stats(args) -> None:
     stats.main(vars(args))
 
 
+def _export(args) -> None:
+    from vreact import export
+
+    export.main(vars(args))
+
+
+def _add_export_command(sub) -> None:
+    s = sub.add_parser(
+        "export",
+        help="recorded episodes (vreact generate) as a robomimic HDF5 or a LeRobot dataset",
+        description="Export the HDF5 shards of `vreact generate` for other tools: robomimic "
+        "(one HDF5 file: data/demo_N, mask/train and mask/valid, loads with robomimic's "
+        "SequenceDataset) or lerobot (a LeRobot v3.0 dataset directory: meta/, parquet, one "
+        "mp4 per episode at 50 fps; loads with lerobot's LeRobotDataset). Each frame is the "
+        "one the drone saw when it chose the action beside it.",
+    )
+    s.add_argument("--format", required=True, choices=["robomimic", "lerobot"])
+    s.add_argument("data", metavar="DATA", help="dataset directory (vreact generate --out)")
+    s.add_argument("out", metavar="OUT", help="robomimic: the .hdf5 file; lerobot: a directory")
+    s.add_argument(
+        "--valid-fraction",
+        dest="valid_fraction",
+        type=float,
+        default=0.1,
+        help="share of episodes in the validation split (every k-th episode)",
+    )
+    s.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
+    s.set_defaults(fn=_export)
+
+
 def _add_data_commands(sub) -> None:
     """``throws``, ``generate`` and ``stats``: the throw dataset (vreact.data)."""
     s = sub.add_parser(
@@ -372,6 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("dirs", nargs="+", metavar="DIR")
     s.set_defaults(fn=_table)
     _add_data_commands(sub)
+    _add_export_command(sub)
     _add_model_commands(sub)
     _add_experiment_commands(sub)
     return p
