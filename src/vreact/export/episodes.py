@@ -54,9 +54,10 @@ def dataset_config(root: str | Path) -> dict:
     return scan.config
 
 
-def episode_indices(root: str | Path) -> list[tuple[int, Path, str]]:
-    """(episode, shard, group) of every complete episode, in episode order. Damage is an
-    error that names the shard (``vreact generate --repair`` sets it aside)."""
+def episode_indices(root: str | Path) -> list[tuple[int, Path, str, dict]]:
+    """(episode, shard, group, record) of every complete episode, in episode order; the
+    record holds its index fields (num_samples, category, throw_id, outcome, ...). Damage is
+    an error that names the shard (``vreact generate --repair`` sets it aside)."""
     from vreact.data import shards
 
     found = []
@@ -67,17 +68,17 @@ def episode_indices(root: str | Path) -> list[tuple[int, Path, str]]:
                 "; ".join(str(p) for p in scan.problems)
                 + " (rerun the generate command with --repair to set damaged data aside)"
             )
-        found += [(int(r["episode"]), path, r["group"]) for r in scan.records]
+        found += [(int(r["episode"]), path, r["group"], r) for r in scan.records]
     if not found:
         raise UsageError(f"{root} holds no complete episode")
-    return sorted(found)
+    return sorted(found, key=lambda x: x[0])
 
 
 def iter_episodes(root: str | Path) -> Iterator[Episode]:
     """Every complete episode of ``root``, in episode order, read one at a time."""
     from vreact.data import shards
 
-    for episode, path, group in episode_indices(root):
+    for episode, path, group, _ in episode_indices(root):
         with shards.open_shard(path) as f:
             g = f[group]
             arrays = shards.read_episode(g)

@@ -43,7 +43,7 @@ def export_robomimic(data: str | Path, out: str | Path, valid_fraction: float = 
 
     out = Path(out)
     config = dataset_config(data)
-    indices = [e for e, _, _ in episode_indices(data)]
+    indices = [e[0] for e in episode_indices(data)]
     valid = valid_episodes(indices, valid_fraction)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".partial")
