@@ -37,6 +37,8 @@ from vreact.export.episodes import Episode, episode_indices, iter_episodes, vali
 CODEBASE_VERSION = "v3.0"
 FPS = 50  # Hz: one frame per control step of 0.02 s
 CHUNKS_SIZE = 1000  # files per chunk folder (lerobot's default)
+GOP, CRF = 2, 10  # H.264: a keyframe every 2 frames (lerobot's: fast seeks), near-lossless
+QUANTILES = (0.01, 0.10, 0.50, 0.90, 0.99)  # stats q01 ... q99, as lerobot's writer
 VIDEO_KEY = "observation.images.ego"
 DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
@@ -66,10 +68,12 @@ def features(image_size: int) -> dict:
         "video.width": image_size,
         "video.codec": "h264",
         "video.pix_fmt": "yuv420p",
-        "video.is_depth_map": False,
         "video.fps": FPS,
         "video.channels": 3,
         "has_audio": False,
+        "video.g": GOP,
+        "video.crf": CRF,
+        "is_depth_map": False,
     }
     return {
         VIDEO_KEY: {
@@ -233,8 +237,7 @@ def _write_video(path: Path, frames: np.ndarray) -> None:
         pixelformat="yuv420p",
         macro_block_size=1,
         ffmpeg_log_level="error",
-        # a keyframe every 2 frames (lerobot's choice: fast random access), near-lossless
-        ffmpeg_params=["-g", "2", "-crf", "10"],
+        ffmpeg_params=["-g", str(GOP), "-crf", str(CRF)],
     ) as w:
         for f in frames:
             w.append_data(f)
@@ -280,64 +283,61 @@ def _write_tasks(path: Path, tasks: dict[str, int]) -> None:
 
 
 class _Stats:
-    """Per-feature min, max, mean, std and count, per episode and over all episodes."""
+    """Per-feature min, max, mean, std, quantiles and count, per episode and over all
+    episodes (the quantiles of all episodes: the count-weighted mean of the episodes', as
+    lerobot aggregates them)."""
 
     def __init__(self):
-        self.parts: dict[str, list[tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]]
-        self.parts = {}
+        self.parts: dict[str, list[tuple[int, dict]]] = {}
 
     def add(self, ep: Episode, table) -> dict:
-        arrays = {
-            k: np.asarray(table.column(k).combine_chunks().flatten()).reshape(ep.length, -1)
-            if k in ("observation.state", "observation.environment_state", "action")
-            else np.asarray(table.column(k)).reshape(ep.length, 1).astype(np.float64)
-            for k in (
-                "observation.state",
-                "observation.environment_state",
-                "action",
-                "next.reward",
-                "next.done",
-                "timestamp",
-                "frame_index",
-                "episode_index",
-                "index",
-                "task_index",
-            )
-        }
-        out = {k: self._one(k, a.astype(np.float64)) for k, a in arrays.items()}
-        img = ep.frames[:-1].reshape(-1, 3).astype(np.float64) / 255.0
-        out[VIDEO_KEY] = self._one(VIDEO_KEY, img, image=True)
+        vectors = ("observation.state", "observation.environment_state", "action")
+        scalars = ("next.reward", "next.done", "timestamp", "frame_index", "episode_index")
+        scalars += ("index", "task_index")
+        arrays = {k: np.stack(table.column(k).to_numpy(zero_copy_only=False)) for k in vectors}
+        for k in scalars:
+            arrays[k] = table.column(k).to_numpy(zero_copy_only=False).reshape(-1, 1)
+        arrays[VIDEO_KEY] = ep.frames[:-1].reshape(-1, 3) / 255.0
+        out = {}
+        for k, a in arrays.items():
+            st = _describe(a.astype(np.float64))
+            self.parts.setdefault(k, []).append((a.shape[0], st))
+            out[k] = _fmt(st, k == VIDEO_KEY)
         return out
-
-    def _one(self, key: str, a: np.ndarray, image: bool = False) -> dict:
-        n = a.shape[0]
-        mn, mx, mean, sq = a.min(0), a.max(0), a.mean(0), (a**2).mean(0)
-        self.parts.setdefault(key, []).append((n, mn, mx, mean, sq))
-        return _fmt(n, mn, mx, mean, sq, image)
 
     def total(self) -> dict:
         out = {}
         for key, parts in self.parts.items():
-            n = sum(p[0] for p in parts)
-            w = np.array([p[0] for p in parts], dtype=np.float64)[:, None] / n
-            mn = np.min([p[1] for p in parts], axis=0)
-            mx = np.max([p[2] for p in parts], axis=0)
-            mean = (w * np.array([p[3] for p in parts])).sum(0)
-            sq = (w * np.array([p[4] for p in parts])).sum(0)
-            out[key] = _fmt(n, mn, mx, mean, sq, key == VIDEO_KEY)
+            n = np.array([p[0] for p in parts], dtype=np.float64)
+            w = (n / n.sum())[:, None]
+            st = {"count": int(n.sum())}
+            st["min"] = np.min([p[1]["min"] for p in parts], axis=0)
+            st["max"] = np.max([p[1]["max"] for p in parts], axis=0)
+            mean = (w * np.array([p[1]["mean"] for p in parts])).sum(0)
+            second = (w * np.array([p[1]["std"] ** 2 + p[1]["mean"] ** 2 for p in parts])).sum(0)
+            st["mean"], st["std"] = mean, np.sqrt(np.maximum(second - mean**2, 0.0))
+            for q in _qnames():
+                st[q] = (w * np.array([p[1][q] for p in parts])).sum(0)
+            out[key] = _fmt(st, key == VIDEO_KEY)
         return out
 
 
-def _fmt(n, mn, mx, mean, sq, image: bool) -> dict:
-    std = np.sqrt(np.maximum(sq - mean**2, 0.0))
+def _qnames() -> list[str]:
+    return [f"q{round(q * 100):02d}" for q in QUANTILES]
 
-    def shape(a):  # images: per channel, (3, 1, 1) as lerobot keeps them
-        return a.reshape(3, 1, 1).tolist() if image else a.tolist()
 
-    return {
-        "min": shape(mn),
-        "max": shape(mx),
-        "mean": shape(mean),
-        "std": shape(std),
-        "count": [int(n)],
-    }
+def _describe(a: np.ndarray) -> dict:
+    st = {"count": a.shape[0], "min": a.min(0), "max": a.max(0), "mean": a.mean(0)}
+    st["std"] = a.std(0)
+    for name, v in zip(_qnames(), np.quantile(a, QUANTILES, axis=0), strict=True):
+        st[name] = v
+    return st
+
+
+def _fmt(st: dict, image: bool) -> dict:
+    """JSON-ready stats; images per channel with shape (3, 1, 1), as lerobot keeps them."""
+    out = {"count": [int(st["count"])]}
+    for k, v in st.items():
+        if k != "count":
+            out[k] = np.asarray(v).reshape(3, 1, 1).tolist() if image else np.asarray(v).tolist()
+    return out
