@@ -131,3 +131,26 @@ def test_the_wheel_runs_the_demo_in_a_fresh_venv(wheel, tmp_path):
     recs = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
     assert [x["agent"] for x in recs] == ["ours-full", "cpp-kf", "oracle"]
     assert "| ours-full |" in r.stdout and "| oracle |" in r.stdout
+    # recording and exporting run from the wheel too
+    vreact = str(venv / "bin" / "vreact")
+    _run(
+        [
+            vreact,
+            "generate",
+            "--split",
+            "val",
+            "--episodes",
+            "1",
+            "--policy",
+            "still",
+            "--image-size",
+            "32",
+            "--out",
+            "data",
+            "--no-progress",
+        ],
+        work,
+        env,
+    )
+    _run([vreact, "export", "--format", "robomimic", "data", "throws.hdf5"], work, env)
+    assert (work / "throws.hdf5").stat().st_size > 0
