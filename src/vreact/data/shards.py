@@ -1,6 +1,8 @@
 """HDF5 shards of recorded episodes: layout, crash-safe writing, scanning and verification.
 
-**Layout** (close to robomimic's). One file per worker, ``shard_{w}.h5``::
+**Layout** (close to robomimic's, but not robomimic's: ``vreact export`` writes the
+robomimic and LeRobot formats, frames aligned with their actions). One file per worker,
+``shard_{w}.h5``::
 
     /                      attrs: format, format_version, config (JSON), shard
     /data                  attrs: env_args (JSON)
