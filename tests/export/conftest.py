@@ -5,10 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from exporthelpers import EPISODES, IMAGE
 
 from vreact.data import generate as gen
-
-EPISODES, IMAGE = 3, 32
 
 
 @pytest.fixture(scope="session")
@@ -16,23 +15,3 @@ def recorded(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("export") / "data"
     gen.generate("val", EPISODES, "random", out=out, image_size=IMAGE, progress=False)
     return out
-
-
-def replay_latest_frames(attrs: dict, actions) -> list:
-    """Re-run an episode from its recorded seed, throw and actions: the latest ego frame
-    (H, W, 3) of every observation, the reset's first."""
-    from vreact.env import DroneCatchEnv
-    from vreact.world.launcher import Throw
-
-    env = DroneCatchEnv(split=attrs["split"], image_size=IMAGE)
-    try:
-        obs, _ = env.reset(
-            seed=int(attrs["env_seed"]), options={"throw": Throw.from_dict(attrs["throw"])}
-        )
-        latest = [obs["frames"][6:9].transpose(1, 2, 0)]
-        for a in actions:
-            obs, *_ = env.step(a)
-            latest.append(obs["frames"][6:9].transpose(1, 2, 0))
-        return latest
-    finally:
-        env.close()

@@ -13,7 +13,7 @@ import imageio.v3 as iio
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from conftest import EPISODES, IMAGE
+from exporthelpers import EPISODES, IMAGE
 
 from vreact.cli import main
 from vreact.data import shards

@@ -8,7 +8,7 @@ import json
 import h5py
 import numpy as np
 import pytest
-from conftest import EPISODES, IMAGE, replay_latest_frames
+from exporthelpers import EPISODES, IMAGE, replay_latest_frames
 
 from vreact.cli import main
 
