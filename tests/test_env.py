@@ -746,3 +746,54 @@ def test_oracle_camera_mode_observes_the_camera_angles():
         assert "camera" not in agent_env.reset(seed=0)[0]
     finally:
         agent_env.close()
+
+
+# ---------------------------------------------------------------------------- strict input
+@pytest.mark.parametrize(
+    "action, error",
+    [
+        (np.zeros((5, 1), np.float32), ValueError),
+        (np.zeros((1, 5), np.float32), ValueError),
+        (np.zeros(4, np.float32), ValueError),
+        (np.zeros(5, np.complex64), TypeError),
+        (np.zeros(5, bool), TypeError),
+        (["a"] * 5, TypeError),
+        (np.array([0, 0, np.nan, 0, 0], np.float32), ValueError),
+        (np.array([0, 0, 0, np.inf, 0]), ValueError),
+    ],
+)
+def test_a_malformed_action_raises(make_env, action, error):
+    env = make_env()
+    env.reset(seed=0)
+    with pytest.raises(error):
+        env.step(action)
+    env.step(np.zeros(5, np.float32))  # the env is still usable
+    env.step([0, 0, 0, 0, 0])  # a list of 5 ints is an action
+
+
+@pytest.mark.parametrize(
+    "kw", [{"proprioception": "yes"}, {"proprioception": 1}, {"render_size": (0, 10)}]
+)
+def test_constructor_arguments_of_the_wrong_type_raise(kw):
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        DroneCatchEnv(image_size=16, **kw)
+
+
+def test_unknown_reset_options_raise(make_env):
+    env = make_env()
+    with pytest.raises(ValueError, match="unknown reset options.*'throws'"):
+        env.reset(seed=0, options={"throws": 3})
+    with pytest.raises(ValueError, match="must be a dict"):
+        env.reset(seed=0, options=[("throw_id", 3)])
+    env.reset(seed=0, options={"throw_id": None})  # the known ones pass
+
+
+def test_step_and_reset_after_close_raise(make_env):
+    env = make_env()
+    env.reset(seed=0)
+    env.close()
+    env.close()  # closing twice is fine
+    with pytest.raises(RuntimeError, match="closed"):
+        env.step(np.zeros(5, np.float32))
+    with pytest.raises(RuntimeError, match="closed"):
+        env.reset(seed=0)

@@ -377,12 +377,30 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _os_error_message(e: OSError) -> str:
+    """An OSError on a user's path, as one line naming the path."""
+    what = e.strerror or str(e)
+    if e.filename2 is not None:
+        return f"{e.filename} -> {e.filename2}: {what}; check the paths"
+    return f"{e.filename}: {what}; check the path (it must exist, or be a writable location)"
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one subcommand. User errors (:class:`vreact.errors.UsageError`, any
+    ``ValueError``, and an ``OSError`` on a named path) print one line,
+    ``vreact CMD: error: ...``, and return 2; anything else is a bug and keeps its
+    traceback."""
     args = build_parser().parse_args(argv)
+    command = args.command if getattr(args, "what", None) is None else f"train {args.what}"
     try:
         args.fn(args)
     except (ValueError, FileNotFoundError) as e:
-        print(f"vreact {args.command}: error: {e}", file=sys.stderr)
+        print(f"vreact {command}: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        if e.filename is None:
+            raise
+        print(f"vreact {command}: error: {_os_error_message(e)}", file=sys.stderr)
         return 2
     return 0
 

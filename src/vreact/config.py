@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 CAMERA_MODES = ("agent", "fixed", "oracle")
@@ -71,6 +72,9 @@ class EnvConfig:
             and 0 < self.launch_tau <= 1
         ):
             raise ValueError(f"launch_tau must be in (0, 1] s, got {self.launch_tau!r}")
+        if not isinstance(self.proprioception, bool | np.bool_):
+            raise ValueError(f"proprioception must be True or False, got {self.proprioception!r}")
+        object.__setattr__(self, "proprioception", bool(self.proprioception))
         if self.categories is not None:
             object.__setattr__(self, "categories", resolve_categories(self.categories))
 

@@ -15,6 +15,7 @@ import numpy as np
 from vreact.agents import AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
+from vreact.errors import UsageError
 from vreact.jobs import one_torch_thread
 from vreact.report.video import side_by_side, write_video
 from vreact.task.throws import sample_throw
@@ -77,12 +78,26 @@ def main(cfg: dict) -> list[dict]:
     """Run each agent on the same ``throws`` test throws (no video: fast), print the
     success table, then replay one catch and one miss per agent with video (the same
     seeds reproduce the same episode exactly)."""
-    out = Path(cfg.get("out") or "runs/demo")
-    throws = int(cfg.get("throws") or 24)
-    seed = int(cfg.get("seed") or 0)
-    agents = [a for a in str(cfg.get("agents") or DEFAULT_AGENTS).split(",") if a]
-    env_cfg = EnvConfig(split="test", image_size=int(cfg.get("image_size") or 64))
-    agent_cfg = AgentConfig(n_samples=int(cfg.get("n_samples") or 1000), seed=seed)
+    from vreact import checks
+    from vreact.agents import AGENT_NAMES
+
+    def get(key, default):
+        v = cfg.get(key)
+        return default if v is None else v  # 0 is a value (refused below), not the default
+
+    throws, _, _, seed = checks.run_counts(
+        "test", get("throws", 24), 1, 1, get("seed", 0), "--throws"
+    )
+    agents = [a for a in str(get("agents", DEFAULT_AGENTS)).split(",") if a]
+    unknown = [a for a in agents if a not in AGENT_NAMES]
+    if unknown or not agents:
+        raise UsageError(
+            f"--agents {get('agents', DEFAULT_AGENTS)!r}: unknown agent(s) {unknown}; "
+            f"use a comma list of {', '.join(AGENT_NAMES)}"
+        )
+    env_cfg = EnvConfig(split="test", image_size=get("image_size", 64))
+    agent_cfg = AgentConfig(n_samples=get("n_samples", 1000), seed=seed)
+    out = checks.out_dir(get("out", "runs/demo"), create=False)
     out.mkdir(parents=True, exist_ok=True)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=(384, 288))
     tasks = [(i, sample_throw(np.random.default_rng([seed, i]), "test")) for i in range(throws)]

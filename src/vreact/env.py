@@ -20,6 +20,7 @@ PITCH_SCALE = math.pi / 2  # rad per unit of normalized pitch action
 YAW_SCALE = math.pi  # rad per unit of normalized yaw action
 GRAVITY = 9.81  # m/s^2
 PROPRIO_SIZE = 11  # position (3), velocity (3), acceleration (3), camera pitch, yaw
+RESET_OPTIONS = frozenset({"throw", "throw_id"})
 
 
 def initial_camera_angles() -> tuple[float, float]:
@@ -53,7 +54,10 @@ class DroneCatchEnv(gym.Env):
     capped at 40 m/s), then the camera's absolute pitch (times pi/2 rad, > 0 looks up) and
     yaw (times pi rad, 0 looks at the launcher, > 0 to the left). The camera entries are
     ignored in ``fixed`` (looks straight ahead) and ``oracle`` (always points at the true
-    object) camera modes. Values outside [-1, 1] are clipped; NaN or infinite values raise.
+    object) camera modes. Values outside [-1, 1] are clipped. Strict input: an action of
+    another shape than ``(5,)`` (e.g. ``(5, 1)``) or with NaN/infinite values raises
+    ``ValueError``; one of a non-real dtype (complex, bool, strings, objects) raises
+    ``TypeError``.
 
     **Reward** (the paper's): ``1{caught} - 0.01 * ||drone - object||`` per step; the terms
     are in ``info["reward_terms"]``.
@@ -82,6 +86,11 @@ class DroneCatchEnv(gym.Env):
     ``ValueError``), ``render_mode``
     (``rgb_array``: third-person view), ``render_size`` (width, height of that view),
     ``launch_tau`` (s, the launcher's force-to-velocity model), ``world`` (a backend).
+
+    **Strictness.** ``reset`` options other than ``throw`` and ``throw_id`` raise
+    ``ValueError``; so do constructor arguments of the wrong type (``proprioception`` must
+    be a bool, ``render_size`` two positive ints). ``step`` before ``reset`` and ``reset`` or
+    ``step`` after ``close`` raise ``RuntimeError``; ``close`` may be called more than once.
 
     The same seed and throw give bit-identical frames and states.
 
@@ -121,7 +130,14 @@ class DroneCatchEnv(gym.Env):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; allowed: rgb_array or None")
         self.render_mode = render_mode
-        self.render_size = tuple(int(v) for v in render_size)
+        size = tuple(render_size) if isinstance(render_size, list | tuple) else ()
+        if len(size) != 2 or not all(
+            isinstance(v, int | np.integer) and not isinstance(v, bool) and 0 < v <= 4096
+            for v in size
+        ):
+            raise ValueError(f"render_size must be (width, height) in px, got {render_size!r}")
+        self.render_size = tuple(int(v) for v in size)
+        self._closed = False
         self._fixed_throw = _as_throw(throw) if throw is not None else None
         self._throw_table_arg = throw_table
         self._throw_table = None  # loaded on the first reset that names a throw id
@@ -145,6 +161,15 @@ class DroneCatchEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if self._closed:
+            raise RuntimeError("reset() on a closed DroneCatchEnv; make a new env")
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        unknown = sorted(set(options or {}) - RESET_OPTIONS)
+        if unknown:
+            raise ValueError(
+                f"unknown reset options {unknown}; allowed: {', '.join(sorted(RESET_OPTIONS))}"
+            )
         super().reset(seed=seed)
         options = options or {}
         if options.get("throw_id") is not None:
@@ -179,13 +204,20 @@ class DroneCatchEnv(gym.Env):
         return self._observation(), self._info()
 
     def step(self, action):
+        if self._closed:
+            raise RuntimeError("step() on a closed DroneCatchEnv; make a new env")
         if self.throw is None:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
-        if a.shape != (5,):
-            raise ValueError(
-                f"action must have 5 entries (ax, ay, az, pitch, yaw), got shape {a.shape}"
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(
+                f"action must be real numbers (float32 in [-1, 1]), got dtype {raw.dtype}"
             )
+        if raw.shape != (5,):
+            raise ValueError(
+                f"action must have shape (5,): 5 entries (ax, ay, az, pitch, yaw), got {raw.shape}"
+            )
+        a = raw.astype(np.float64)
         if not np.all(np.isfinite(a)):
             raise ValueError(
                 f"action contains NaN or infinite values: {a.tolist()}; "
@@ -212,7 +244,9 @@ class DroneCatchEnv(gym.Env):
         return self.world.render_third_person(w, h)
 
     def close(self):
-        self.world.close()
+        if not self._closed:
+            self._closed = True
+            self.world.close()
 
     # ------------------------------------------------------------------ internals
     def _table_throw(self, throw_id) -> Throw:

@@ -472,10 +472,15 @@ def resolve_settings(preset: str, cfg: dict) -> dict:
                     settings[key][k].update(cfg[key].get(k) or {})
             else:
                 settings[key] = cfg[key]
-    for key in ("episodes", "image_size", "n_samples", "train_episodes", "val_episodes"):
-        v = settings[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-            raise ValueError(f"{key} must be an integer >= 1, got {v!r}")
+    from vreact import checks
+    from vreact.config import IMAGE_SIZE_RANGE
+
+    checks.run_counts("test", settings["episodes"])
+    checks.count(settings["image_size"], "image_size", *IMAGE_SIZE_RANGE, " px")
+    checks.count(settings["n_samples"], "n_samples", 1)
+    checks.planner_memory(settings["n_samples"], 3, "n_samples")
+    checks.run_counts("train", settings["train_episodes"], flag="train_episodes")
+    checks.run_counts("val", settings["val_episodes"], flag="val_episodes")
     return settings
 
 
@@ -856,8 +861,14 @@ def main(cfg: dict) -> dict:
     backend = cfg.get("backend", "process")
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-    workers = int(cfg.get("workers", 1))
-    out = Path(cfg["out"])
+    from vreact import checks
+
+    workers = checks.workers(cfg.get("workers", 1))
+    if cfg.get("seed") is not None:
+        checks.count(cfg["seed"], "--seed", 0)
+    if cfg.get("ray_address") is not None and backend != "ray":
+        raise ValueError("--ray-address needs the ray backend (--backend ray)")
+    out = checks.out_dir(cfg["out"], create=False)
     settings = resolve_settings(preset, cfg)
     models = default_models(preset)
     for role, key in (("forecaster", "forecaster"), ("cpp", "cpp"), ("sampler", "sampler_run")):
@@ -890,6 +901,8 @@ def main(cfg: dict) -> dict:
     )
     selected = select_cells(cells, cfg.get("only"))
     check_models(selected, models, preset, settings["image_size"])
+    for role, run in models.items():  # the weights are the ones their JSON records
+        checks.verify_weights(run, role)
     for c in selected:
         _check_cell_dir(out, c)
 

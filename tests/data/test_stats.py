@@ -40,6 +40,6 @@ def test_stats_prints_plots_and_saves(reference, tmp_path, capsys):
 
 def test_stats_of_a_missing_directory_is_an_error(tmp_path, capsys):
     assert cli_main(["stats", str(tmp_path / "nope")]) == 2
-    assert "no dataset directory" in capsys.readouterr().err
+    assert "nope: no such directory" in capsys.readouterr().err
     with pytest.raises(FileNotFoundError, match="no shards"):
         stats.dataset_stats(tmp_path)

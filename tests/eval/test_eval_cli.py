@@ -49,9 +49,9 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     assert main(["evaluate", "--agent", "nope", "--out", str(out)]) == 2
     assert "vreact evaluate: error: unknown agent 'nope'" in capsys.readouterr().err
     assert main(["evaluate", "--agent", "still", "--n-samples", "0", "--out", str(out)]) == 2
-    assert "vreact evaluate: error: n_samples" in capsys.readouterr().err
+    assert "vreact evaluate: error: --n-samples" in capsys.readouterr().err
     assert main(["evaluate", "--agent", "still", "--workers", "0", "--out", str(out)]) == 2
-    assert "vreact evaluate: error: workers" in capsys.readouterr().err
+    assert "vreact evaluate: error: --workers" in capsys.readouterr().err
     assert not out.exists()
     assert main(["table", str(out)]) == 2
     assert "vreact table: error:" in capsys.readouterr().err

@@ -194,9 +194,10 @@ def test_report_finds_experiment_dirs_below_and_marks_unfinished(fake_runs, tmp_
 
 
 def test_report_of_an_empty_folder_and_a_missing_one(tmp_path):
-    res = R.main({"dir": str(tmp_path), "out": str(tmp_path / "r.md")})
-    assert set(res["not_run"]) == set(ALL) and res["figures"] == []
-    assert {c["verdict"] for c in res["claims"]} == {"not run"}
+    # no experiment at all is a mistake (a wrong DIR), not a page of "not run"
+    with pytest.raises(ValueError, match="no experiment"):
+        R.main({"dir": str(tmp_path), "out": str(tmp_path / "r.md")})
+    assert not (tmp_path / "r.md").exists()
     with pytest.raises(FileNotFoundError, match="no such directory"):
         R.main({"dir": str(tmp_path / "nope")})
 

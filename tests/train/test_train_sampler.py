@@ -130,7 +130,7 @@ def test_train_writes_checkpoints_and_resumes(forecaster_run, tmp_path):
     log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines()]
     assert [r["update"] for r in log] == [1, 2]
     assert "val_success" in log[-1] and 0 <= s["best_val_success"] <= 1
-    for name in ("sampler.safetensors", "last.safetensors", "optimizer.pt", "sampler.json"):
+    for name in ("sampler.safetensors", "last.safetensors", "state.pt", "sampler.json"):
         assert (run / name).is_file()
     # the config file describes the best weights, not the latest ones saved after them
     meta = json.loads((run / "sampler.json").read_text())

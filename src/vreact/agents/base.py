@@ -42,14 +42,12 @@ class AgentConfig:
     policy_samples: int | None = None  # ours-full: cap on the policy's share of N (0: none)
 
     def __post_init__(self) -> None:
-        if (
-            isinstance(self.n_samples, bool)
-            or not isinstance(self.n_samples, int)
-            or self.n_samples < 1
-        ):
-            raise ValueError(f"n_samples (N) must be an integer >= 1, got {self.n_samples!r}")
-        if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
-            raise ValueError(f"horizon (H) must be an integer >= 1, got {self.horizon!r}")
+        from vreact import checks
+
+        checks.count(self.n_samples, "n_samples", 1, None, " (N, the planner's samples)")
+        checks.horizon(self.horizon, "horizon")
+        checks.planner_memory(self.n_samples, self.horizon, "n_samples")
+        checks.device(self.device, "--device")
         if self.cost not in COSTS:
             raise ValueError(f"unknown cost {self.cost!r}; allowed: {', '.join(COSTS)}")
         if self.sampler not in SAMPLERS:
@@ -68,8 +66,7 @@ class AgentConfig:
                 "policy_samples must be an integer >= 0 (0: all N from the policy) or None "
                 f"(the N the sampler was trained with), got {self.policy_samples!r}"
             )
-        if not np.isfinite(self.height_offset):
-            raise ValueError(f"height_offset must be finite (m), got {self.height_offset!r}")
+        checks.number(self.height_offset, "height_offset", unit="m")
 
     def replace(self, **kw) -> AgentConfig:
         return dataclasses.replace(self, **kw)

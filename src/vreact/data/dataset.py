@@ -53,7 +53,10 @@ class ThrowWindows(Dataset):
         categories: Iterable[str] | None = None,
         episodes: Iterable[int] | None = None,
         cache_episodes: int = 256,
+        verify: bool = False,
     ):
+        """``verify``: check every array's CRC-32 first (reads the whole dataset once) and
+        refuse a damaged episode, naming its shard."""
         if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 0:
             raise ValueError(f"horizon must be an integer >= 0, got {horizon!r}")
         if isinstance(root, str | Path):
@@ -74,10 +77,12 @@ class ThrowWindows(Dataset):
         ep_shard, ep_index, ep_len, records = [], [], [], []
         seen: dict[int, str] = {}
         for s, path in enumerate(paths):
-            scan = shards.scan_shard(path)
-            whole = [p for p in scan.problems if p.episode is None]
+            scan = shards.scan_shard(path, deep=verify)
+            whole = [p for p in scan.problems if p.episode is None or verify]
             if whole:
-                raise CorruptShardError("; ".join(str(p) for p in whole))
+                raise CorruptShardError(
+                    f"{root}: damaged dataset: " + "; ".join(str(p) for p in whole[:5])
+                )
             for rec in scan.records:
                 k = rec["episode"]
                 if keep_eps is not None and k not in keep_eps:
@@ -106,6 +111,19 @@ class ThrowWindows(Dataset):
         self._files: dict[int, object] = {}
         self._pid: int | None = None
         self._cache: OrderedDict = OrderedDict()
+
+    def check_image_size(self, size: int, what: str) -> None:
+        """Refuse frames of another size than ``size`` px (what ``what`` was made for)."""
+        if len(self) == 0:
+            return
+        got = int(self[0]["frames"].shape[-1])
+        if got != int(size):
+            from vreact.errors import UsageError
+
+            raise UsageError(
+                f"the dataset {self.paths[0]} holds {got} px frames but {what} takes "
+                f"{size} px; record the data with --image-size {size} or use a matching model"
+            )
 
     # ------------------------------------------------------------------ torch API
     def __len__(self) -> int:

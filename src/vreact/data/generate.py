@@ -56,6 +56,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from vreact import checks
 from vreact.agents import AgentConfig
 from vreact.config import EnvConfig
 from vreact.data import shards
@@ -66,7 +67,6 @@ from vreact.data.table import load_throw_table
 from vreact.eval.evaluate import code_version, config_diff, episode_seeds
 from vreact.jobs import (
     BACKENDS,
-    check_int,
     exclusive_lock,
     import_ray,
     jsonable,
@@ -627,22 +627,22 @@ def generate(
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; allowed: {', '.join(SPLITS)}")
     check_policy(policy)
-    episodes = check_int("episodes", episodes, 1)
-    workers = check_int("workers", workers, 1)
-    seed = check_int("seed", seed, 0)
+    episodes = checks.count(episodes, "--episodes", 1)
+    workers = checks.workers(workers)
+    seed = checks.count(seed, "--seed", 0)
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
-        raise ValueError("a Ray address needs the ray backend (--backend ray)")
-    if not (isinstance(min_free_mb, int | float) and min_free_mb >= 0):
-        raise ValueError(f"min_free_mb must be a number >= 0, got {min_free_mb!r}")
+        raise ValueError("--ray-address needs the ray backend (--backend ray)")
+    checks.number(min_free_mb, "--min-free-mb", 0, unit="MB")
     if backend == "ray":
         import_ray()
     mix = mix or MixConfig()
     if camera_offset_deg is not None:
         if policy != "mixed":
             raise ValueError("--camera-offset-deg is a setting of the mixed policy")
-        mix = dataclasses.replace(mix, camera_offset_deg=float(camera_offset_deg))
+        off = checks.number(camera_offset_deg, "--camera-offset-deg", 0, 180, unit="deg")
+        mix = dataclasses.replace(mix, camera_offset_deg=off)
     env_config = EnvConfig(split=split, image_size=image_size, movement_noise=movement_noise)
     if forecaster is not None and policy != "learner":
         raise ValueError("--forecaster is only used by the learner policy (--policy learner)")
@@ -781,6 +781,7 @@ def main(cfg: dict) -> dict:
         )
     if "out" not in cfg:
         raise ValueError("generate needs 'out' (--out DIR)")
+    checks.out_dir(cfg["out"], create=False)
     summary = generate(**cfg)
     print(format_summary(summary))
     print(f"wrote {Path(cfg['out']) / INDEX_FILE}")

@@ -10,7 +10,8 @@ and the outcome shares.
 
 Writes ``stats.json``, ``stats.png`` (one panel per quantity, categories along x) and
 ``collisions.png`` (per-category collision histograms) to ``--out`` (default ``DIR/stats``).
-Reads only the small state arrays, never the frames.
+Checks every array's CRC-32 first (a shard with damaged frames or states is an error
+naming the shard and episode); the statistics themselves read only the state arrays.
 """
 
 from __future__ import annotations
@@ -36,10 +37,14 @@ def episode_rows(root: str | Path) -> list[dict]:
     if not paths:
         raise FileNotFoundError(f"no shards ({shards.SHARD_PATTERN}) in {root}")
     for path in paths:
-        scan = shards.scan_shard(path)
-        whole = [p for p in scan.problems if p.episode is None]
-        if whole:
-            raise CorruptShardError("; ".join(str(p) for p in whole))
+        scan = shards.scan_shard(path, deep=True)  # every array's CRC-32
+        if scan.problems:
+            raise CorruptShardError(
+                f"{root}: damaged dataset: "
+                + "; ".join(str(p) for p in scan.problems[:5])
+                + "; set the damage aside with `vreact generate ... --repair` (same command "
+                "as the recording) or record the dataset again"
+            )
         with shards.open_shard(path, "r") as f:
             for rec in scan.records:
                 g = f[rec["group"]]
@@ -185,11 +190,12 @@ def plot_stats(s: dict, out: Path) -> list[Path]:
 
 
 def dataset_stats(root: str | Path, out: str | Path | None = None) -> dict:
-    root = Path(root)
-    if not root.is_dir():
-        raise FileNotFoundError(f"no dataset directory {root}")
-    s = compute_stats(episode_rows(root))
-    out = Path(out) if out is not None else root / "stats"
+    from vreact import checks
+
+    root = checks.in_dir(root, "DIR", "record one with `vreact generate --out DIR`")
+    rows = episode_rows(root)
+    out = checks.out_dir(out if out is not None else root / "stats")
+    s = compute_stats(rows)
     pngs = plot_stats(s, out)
     (out / "stats.json").write_text(json.dumps(s, indent=2) + "\n")
     s["files"] = [str(p) for p in [*pngs, out / "stats.json"]]

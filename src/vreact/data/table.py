@@ -372,8 +372,11 @@ def main(cfg: dict) -> Path:
     out = cfg.get("out")
     if not out:
         raise ValueError("throws needs --out PATH (a .parquet file)")
+    from vreact import checks
+
     seed = cfg.get("seed")
-    seed = CANONICAL_SEED if seed is None else seed
+    seed = CANONICAL_SEED if seed is None else checks.count(seed, "--seed", 0)
+    checks.out_file(out)
     t = canonical_table() if seed == CANONICAL_SEED else ThrowTable(make_throw_table(seed))
     path = t.write(out)
     for line in summary_lines(t):

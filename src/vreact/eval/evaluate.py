@@ -41,12 +41,12 @@ from typing import Any
 import numpy as np
 
 import vreact
+from vreact import checks
 from vreact.agents import AGENT_NAMES, AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.eval.stats import summarize
 from vreact.jobs import (
     BACKENDS,
-    check_int,
     exclusive_lock,
     import_ray,
     jsonable,
@@ -477,14 +477,12 @@ def evaluate(
 ) -> dict:
     """Evaluate ``agent`` and return the summary; with ``out``, write (or resume) the run
     there. All input is checked before any episode runs or any file is written."""
-    episodes = check_int("episodes", episodes, 1)
-    repeats = check_int("repeats", repeats, 1)
-    workers = check_int("workers", workers, 1)
-    seed = check_int("seed", seed, 0)
+    split = env_config.split if isinstance(env_config, EnvConfig) else "test"
+    episodes, repeats, workers, seed = checks.run_counts(split, episodes, repeats, workers, seed)
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
-        raise ValueError("a Ray address needs the ray backend (--backend ray)")
+        raise ValueError("--ray-address needs the ray backend (--backend ray)")
     agent_config = agent_config if agent_config is not None else AgentConfig(seed=seed)
     env_config = env_config if env_config is not None else EnvConfig(split="test")
     if not isinstance(agent_config, AgentConfig) or not isinstance(env_config, EnvConfig):
@@ -591,7 +589,9 @@ def main(cfg: dict) -> dict:
     for key in ("agent", "out"):
         if key not in cfg:
             raise ValueError(f"evaluate needs {key!r}")
-    seed = check_int("seed", cfg.get("seed", 0), 0)
+    seed = checks.count(cfg.get("seed", 0), "--seed", 0)
+    checks.run_counts(cfg.get("split", "test"), cfg.get("episodes", 100), cfg.get("repeats", 1))
+    checks.out_dir(cfg["out"], create=False)
     agent_config = AgentConfig(**{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed)
     env_config = EnvConfig(
         split=cfg.get("split", "test"), **{k: cfg[k] for k in ENV_KEYS if k in cfg}

@@ -12,6 +12,7 @@ import torch
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
+from vreact.errors import UsageError
 from vreact.forecast.checkpoint import load_forecaster
 
 HEADS = {"position": "object_pos", "velocity": "object_vel", "acceleration": "object_acc"}
@@ -29,7 +30,8 @@ def forecast_errors(
     from vreact.data.dataset import ThrowWindows
 
     net = load_forecaster(run)
-    ds = ThrowWindows(data)
+    ds = ThrowWindows(data, verify=True)
+    ds.check_image_size(net.cfg.image_size, f"the forecaster {run}")
     n = len(ds) if max_samples is None else min(len(ds), int(max_samples))
     idx = np.linspace(0, len(ds) - 1, n).astype(int).tolist()
     loader = DataLoader(torch.utils.data.Subset(ds, idx), batch_size=batch_size)
@@ -90,8 +92,16 @@ def main(cfg: dict) -> dict:
             f"no recordings at {data!r}; record some with "
             "`vreact generate --split test --episodes 200 --out DIR`"
         )
+    from vreact import checks
+
+    if cfg.get("max_samples") is not None:
+        checks.count(cfg["max_samples"], "--max-samples", 1)
+    if not run:
+        raise UsageError("evaluate-forecaster needs --run (a forecaster run directory)")
+    checks.in_dir(run, "--run", "train one with `vreact train forecaster`")
+    checks.in_dir(data, "--data", "record one with `vreact generate --out DIR`")
+    out = checks.out_dir(cfg.get("out") or Path(run) / "forecast_eval", create=False)
     res = forecast_errors(run, data, cfg.get("max_samples"))
-    out = Path(cfg.get("out") or Path(run) / "forecast_eval")
     out.mkdir(parents=True, exist_ok=True)
     res["plot"] = str(
         plot_forecasts(run, data, out / "forecast.png", int(cfg.get("plot_episodes", 4)))

@@ -231,10 +231,24 @@ def save_sampler(
     save_file({k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}, str(tmp))
     tmp.replace(run / name)
     # the config file describes the best weights (sampler.safetensors); other names (the
-    # latest weights of a run, same config) write it only when it is missing
-    if name == SAMPLER_WEIGHTS or not (run / SAMPLER_CONFIG).is_file():
+    # latest weights of a run, same config) write it only when it is missing, and add
+    # their sha256 to it
+    from vreact.checks import HASH_KEY, record_hash
+    from vreact.jobs import write_json
+
+    old = {}
+    if (run / SAMPLER_CONFIG).is_file():
+        try:
+            old = json.loads((run / SAMPLER_CONFIG).read_text())
+        except ValueError:
+            old = {}
+    if name == SAMPLER_WEIGHTS or not isinstance(old, dict) or "sampler" not in old:
         meta = {"sampler": policy.cfg.to_dict(), **(extra or {})}
-        (run / SAMPLER_CONFIG).write_text(json.dumps(meta, indent=2))
+        if isinstance(old, dict) and isinstance(old.get(HASH_KEY), dict):
+            meta[HASH_KEY] = old[HASH_KEY]
+    else:
+        meta = old
+    write_json(run / SAMPLER_CONFIG, record_hash(meta, run / name))
     return run / name
 
 
@@ -259,7 +273,14 @@ def load_sampler(run_dir, name: str = SAMPLER_WEIGHTS, device: str = "cpu") -> S
     from safetensors import SafetensorError
     from safetensors.torch import load_file
 
+    from vreact.checks import check_finite, check_hash
+
     run = Path(run_dir)
+    if not run.is_dir():
+        raise FileNotFoundError(
+            f"no sampler run at {run} (not a directory); train one with "
+            f"`vreact train sampler --forecaster RUN --out {run}`"
+        )
     for p in (run / SAMPLER_CONFIG, run / name):
         if not p.is_file():
             raise FileNotFoundError(
@@ -267,12 +288,15 @@ def load_sampler(run_dir, name: str = SAMPLER_WEIGHTS, device: str = "cpu") -> S
                 f"`vreact train sampler --forecaster RUN --out {run}`"
             )
     try:
-        cfg = SamplerConfig.from_dict(json.loads((run / SAMPLER_CONFIG).read_text())["sampler"])
+        meta = json.loads((run / SAMPLER_CONFIG).read_text())
+        cfg = SamplerConfig.from_dict(meta["sampler"])
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
         raise ValueError(f"corrupt sampler config {run / SAMPLER_CONFIG}: {e}") from e
     policy = SamplerPolicy(cfg)
     try:
         state = load_file(str(run / name), device=device)
+        check_finite(state, run / name)
+        check_hash(run / name, meta, run / SAMPLER_CONFIG)
         policy.load_state_dict(state)
     except (SafetensorError, OSError, RuntimeError) as e:
         raise ValueError(

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from vreact.errors import UsageError
 from vreact.experiments import (
     CAMERA_LABELS,
     EXPERIMENT_FILE,
@@ -175,8 +176,8 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     for name in entry.get("cells", []):
         meta = record.get("cells", {}).get(name, {})
         d = directory / name
-        summary = read_json_dict(d / "summary.json") if meta.get("kind") != "forecast" else None
-        errors = read_json_dict(d / "errors.json") if meta.get("kind") == "forecast" else None
+        summary = _read_result(d / "summary.json") if meta.get("kind") != "forecast" else None
+        errors = _read_result(d / "errors.json") if meta.get("kind") == "forecast" else None
         status = str(entry.get("status", {}).get(name, "not run"))
         if summary is not None:
             status = "done" if summary.get("complete", True) else "unfinished"
@@ -201,6 +202,20 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     )
 
 
+def _read_result(path: Path) -> dict | None:
+    """A cell's result file: None when it is not there (the cell did not finish); a file
+    that is there but not a JSON object is damage, not "not run"."""
+    if not path.exists():
+        return None
+    d = read_json_dict(path)
+    if d is None:
+        raise UsageError(
+            f"{path} is damaged (not a whole JSON object); rerun the experiment with the "
+            "same command to rewrite it, or delete the file to report the cell as not run"
+        )
+    return d
+
+
 def _roots(root) -> list[Path]:
     return [Path(r) for r in root] if isinstance(root, list | tuple) else [Path(root)]
 
@@ -214,8 +229,10 @@ def load_all(root) -> tuple[dict[str, ExperimentResult], list[str]]:
     for d in [d for r in _roots(root) for d in find_experiment_dirs(r)]:
         record = read_json_dict(d / EXPERIMENT_FILE)
         if not record or not isinstance(record.get("experiments"), dict):
-            notes.append(f"{d / EXPERIMENT_FILE}: not a readable experiment record (ignored)")
-            continue
+            raise UsageError(
+                f"{d / EXPERIMENT_FILE} is damaged (not a readable experiment record); "
+                "rerun `vreact experiment` on that directory or remove it from DIR"
+            )
         for key in record["experiments"]:
             if key in results:
                 notes.append(f"{key} in {d} ignored: already read from {results[key].directory}")
@@ -1079,12 +1096,22 @@ def render(
     plots to ``figures`` (default: a ``figures`` folder next to ``out``). ``strips``: also
     replay a caught and a missed throw of the full model into frame strips (needs its
     models); ``preamble``: a Markdown file put after the title (how the models were made)."""
+    from vreact import checks
+
     roots, out = _roots(root), Path(out)
     for r in roots:
         if not r.is_dir():
             raise FileNotFoundError(f"{r}: no such directory (run `vreact experiment` first)")
-    figures = Path(figures) if figures else out.parent / "figures"
+    if preamble and not Path(preamble).is_file():
+        raise FileNotFoundError(f"--preamble {preamble}: no such file")
     results, notes = load_all(roots)
+    if not results:
+        raise UsageError(
+            f"no experiment ({EXPERIMENT_FILE}) in {', '.join(map(str, roots))} or two levels "
+            "below; run `vreact experiment NAME --out DIR` first"
+        )
+    checks.out_file(out)
+    figures = checks.out_dir(figures if figures else out.parent / "figures", "--figures")
     md_dir = out.parent
     parts = ["# Results: every experiment of the paper\n"]
     if preamble:

@@ -11,12 +11,13 @@ from __future__ import annotations
 import json
 from collections import Counter, defaultdict
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
+from vreact.errors import UsageError
 from vreact.task import rules
+from vreact.task.splits import SPLITS
 from vreact.task.throws import sample_throw
 from vreact.world.drone import BASKET_HEIGHT, DRONE_HALF, MAX_ACCELERATION
 from vreact.world.mujoco_world import MujocoWorld
@@ -150,15 +151,21 @@ def format_report(s: dict) -> str:
 
 def main(cfg: dict) -> dict:
     """``vreact calibrate``: cfg keys split, throws, seed, launch_tau, out."""
-    s = calibrate(
-        cfg.get("split", "test"),
-        int(cfg.get("throws", 1000)),
-        int(cfg.get("seed", 0)),
-        cfg.get("launch_tau"),
+    from vreact import checks
+
+    split = cfg.get("split") or "test"
+    if split not in SPLITS:
+        raise UsageError(f"--split {split!r} is not a split; use one of {', '.join(SPLITS)}")
+    throws, _, _, seed = checks.run_counts(
+        split, cfg.get("throws", 1000), 1, 1, cfg.get("seed", 0), "--throws"
     )
+    tau = cfg.get("launch_tau")
+    if tau is not None:
+        tau = checks.number(tau, "--launch-tau", 0, 1, lo_open=True, unit="s")
+    out = checks.out_dir(cfg["out"], create=False) if cfg.get("out") else None
+    s = calibrate(split, throws, seed, tau)
     print(format_report(s))
-    if cfg.get("out"):
-        out = Path(cfg["out"])
+    if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         (out / "calibration.json").write_text(json.dumps(s, indent=2))
         print(f"wrote {out / 'calibration.json'}")

@@ -32,7 +32,13 @@ def resolve_categories(categories: str | list[str] | tuple[str, ...] | None) -> 
         return UNSEEN_CATEGORIES
     if isinstance(categories, str):
         categories = [c for c in categories.split(",") if c.strip()]
-    names = tuple(get_category(c).name for c in categories)
+    try:
+        names = tuple(get_category(c).name for c in categories)
+    except ValueError as e:
+        raise ValueError(f"--categories {','.join(map(str, categories))!r}: {e}") from e
     if not names:
-        raise ValueError("the category list is empty; name at least one category")
+        raise ValueError(
+            "--categories: the category list is empty; name at least one category "
+            "(a comma list, seen, unseen or all)"
+        )
     return names

@@ -29,8 +29,13 @@ import torch
 from torch.utils.data import ConcatDataset, DataLoader, Subset
 from tqdm import tqdm
 
-from vreact.forecast.checkpoint import load_training_state, save_forecaster
+from vreact.errors import UsageError
+from vreact.forecast.checkpoint import save_forecaster
 from vreact.forecast.model import Forecaster, ForecasterConfig
+from vreact.jobs import write_json
+from vreact.train.state import read_json, read_state, write_rows, write_state
+
+STATE_KEYS = ("model", "optimizer", "scheduler", "iteration", "best", "torch_rng")
 
 HEADS_ALL = ("position", "velocity", "acceleration")
 
@@ -61,13 +66,23 @@ class TrainConfig:
     state_inputs: str = "pose"  # drone-state entries the network sees: pose | full
 
     def __post_init__(self) -> None:
+        from vreact import checks
+        from vreact.config import IMAGE_SIZE_RANGE
+
         if self.optimizer not in ("adam", "sgd"):
             raise ValueError(f"unknown optimizer {self.optimizer!r}; allowed: adam, sgd")
-        for name in ("iterations", "batch_size", "val_every", "val_batches"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
-        if not self.lr > 0:
-            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        for name in ("iterations", "batch_size", "val_every", "val_batches", "lr_step"):
+            checks.count(getattr(self, name), name)
+        checks.count(self.seed, "seed", 0)
+        checks.workers(self.workers, "--workers", lo=0)
+        checks.count(self.image_size, "image_size", *IMAGE_SIZE_RANGE, " px")
+        checks.number(self.lr, "lr", 0, lo_open=True)
+        bad = [h for h in self.heads if h not in HEADS_ALL]
+        if bad or not self.heads or "position" not in self.heads:
+            raise UsageError(
+                f"--heads {','.join(self.heads)!r}: use a comma list of {', '.join(HEADS_ALL)} "
+                "that includes position ('position' alone trains the CPP baseline)"
+            )
 
     @classmethod
     def for_preset(cls, preset: str, **kw) -> TrainConfig:
@@ -186,41 +201,75 @@ def validate(model: Forecaster, loader, max_batches: int) -> dict:
     return res
 
 
-def _loop(loader):
-    while True:
-        yield from loader
+class EpochBatches(torch.utils.data.Sampler):
+    """Batches of ``batch_size`` indices of ``n`` samples, forever, from iteration
+    ``start`` on: epoch ``e`` is the permutation drawn from a generator seeded with
+    (seed, e), and iteration ``i`` is batch ``i mod (n // batch_size)`` of epoch
+    ``i // (n // batch_size)`` (the rest of each epoch is dropped). The data order is a
+    function of the iteration alone, so a resumed run sees exactly the batches an
+    uninterrupted one would."""
+
+    def __init__(self, n: int, batch_size: int, seed: int, start: int = 0):
+        self.n, self.batch_size, self.seed, self.start = n, batch_size, seed, start
+        self.per_epoch = n // batch_size
+
+    def __iter__(self):
+        it = self.start
+        while True:
+            epoch, k = divmod(it, self.per_epoch)
+            g = torch.Generator().manual_seed(int(self.seed) * 1_000_003 + epoch)
+            perm = torch.randperm(self.n, generator=g)
+            for j in range(k, self.per_epoch):
+                yield perm[j * self.batch_size : (j + 1) * self.batch_size].tolist()
+            it = (epoch + 1) * self.per_epoch
+
+    def __len__(self) -> int:  # pragma: no cover - infinite; DataLoader asks only if sized
+        return 2**62
 
 
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
-    out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from vreact import checks
+
+    out = checks.out_dir(cfg.out)
     cfg_file = out / "train_config.json"
+    state_file = out / "state.pt"
     if cfg_file.exists():
-        old = json.loads(cfg_file.read_text())
+        old = read_json(cfg_file, f"delete {out} or use a new --out")
         mine = json.loads(json.dumps(asdict(cfg)))
+        # 'out' may differ: a moved run directory resumes; 'iterations' may grow
         diff = sorted(
-            k for k in set(old) | set(mine) if old.get(k) != mine.get(k) and k != "iterations"
+            k
+            for k in set(old) | set(mine)
+            if old.get(k) != mine.get(k) and k not in ("iterations", "out")
         )
         if diff:
             raise ValueError(
                 f"{out} holds a training run with another config (differs in {diff}); "
                 "use a new --out or delete the directory"
             )
-    cfg_file.write_text(json.dumps(asdict(cfg), indent=2))
+    st = read_state(state_file, STATE_KEYS) if state_file.exists() else None
+    start_net = None
+    if cfg.init:
+        from vreact.forecast.checkpoint import load_forecaster
+
+        start_net = load_forecaster(cfg.init)
+    write_json(cfg_file, asdict(cfg))
     torch.manual_seed(cfg.seed)
     train_set, val_set = _datasets(cfg)
+    for ds in (train_set, val_set):
+        base = ds.dataset if isinstance(ds, Subset) else ds
+        for part in getattr(base, "datasets", [base]):
+            part.check_image_size(cfg.image_size, f"--image-size {cfg.image_size}")
     if len(train_set) < cfg.batch_size:  # drop_last would leave no batch: the loop would spin
         raise ValueError(
             f"{cfg.data} has {len(train_set)} training windows, fewer than one batch "
             f"({cfg.batch_size}); record more episodes or lower --batch-size"
         )
-    g = torch.Generator().manual_seed(cfg.seed)
+    start = int(st["iteration"]) if st is not None else 0
     loader = DataLoader(
         train_set,
-        batch_size=cfg.batch_size,
-        shuffle=True,
-        generator=g,
-        drop_last=True,
+        batch_sampler=EpochBatches(len(train_set), cfg.batch_size, cfg.seed, start),
+        generator=torch.Generator().manual_seed(cfg.seed),  # worker seeds; not the global RNG
         num_workers=cfg.workers,
         persistent_workers=cfg.workers > 0,
     )
@@ -230,10 +279,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
             cfg.backbone, cfg.image_size, tuple(cfg.heads), cfg.frame, cfg.state_inputs
         )
     )
-    if cfg.init:
-        from vreact.forecast.checkpoint import load_forecaster
-
-        start_net = load_forecaster(cfg.init)
+    if start_net is not None:
         if start_net.cfg != model.cfg:
             raise ValueError(f"--init {cfg.init} is a {start_net.cfg} forecaster, not {model.cfg}")
         model.load_state_dict(start_net.state_dict())
@@ -249,14 +295,12 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
                 + 0.95 * 0.5 * (1 + math.cos(math.pi * min(i, cfg.iterations) / cfg.iterations))
             ),
         )
-    start, best = 0, math.inf
-    state_file = out / "state.pt"
-    if state_file.exists():  # resume
-        st = load_training_state(state_file)
+    best, rows = math.inf, []
+    if st is not None:  # resume
         model.load_state_dict(st["model"])
         opt.load_state_dict(st["optimizer"])
         sched.load_state_dict(st["scheduler"])
-        start, best = int(st["iteration"]), float(st["best"])
+        best, rows = float(st["best"]), list(st.get("log", []))
         torch.set_rng_state(st["torch_rng"])
         before = st.get("torch_threads")
         if before is not None and int(before) != torch.get_num_threads():
@@ -269,9 +313,9 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     from torch.utils.tensorboard import SummaryWriter
 
     tb = SummaryWriter(str(out / "tb"), purge_step=start)
-    log = (out / "log.jsonl").open("a")
+    write_rows(out / "log.jsonl", rows)  # the rows of the checkpoint (a kill may have cut the file)
     model.train()
-    batches = _loop(loader)
+    batches = iter(loader)
     bar = tqdm(
         range(start, cfg.iterations),
         initial=start,
@@ -311,7 +355,9 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
                 best = score
                 save_forecaster(model, out, extra={"iteration": it + 1, **metrics})
             save_forecaster(model, out, name="last.safetensors")
-            torch.save(
+            rows.append({"iteration": it + 1, "loss": float(loss.detach()), **metrics})
+            write_state(
+                state_file,
                 {
                     "model": model.state_dict(),
                     "optimizer": opt.state_dict(),
@@ -320,16 +366,11 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
                     "best": best,
                     "torch_rng": torch.get_rng_state(),
                     "torch_threads": torch.get_num_threads(),
+                    "log": rows,
                 },
-                out / ".state.pt.tmp",
-            )
-            (out / ".state.pt.tmp").replace(state_file)
-            log.write(
-                json.dumps({"iteration": it + 1, "loss": float(loss.detach()), **metrics}) + "\n"
-            )
-            log.flush()
+            )  # the commit; then what derives from it
+            write_rows(out / "log.jsonl", rows)
     tb.close()
-    log.close()
     summary = {
         "iterations": cfg.iterations,
         "best_val_l2_position": best,
@@ -353,11 +394,13 @@ def main(cfg: dict) -> dict:
     unknown = set(cfg) - known
     if unknown:
         raise ValueError(f"unknown training options {sorted(unknown)}; allowed: {sorted(known)}")
-    missing = [d for d in str(cfg.get("data") or "").split(",") if d and not Path(d).exists()]
+    missing = [d for d in str(cfg.get("data") or "").split(",") if d and not Path(d).is_dir()]
+    if cfg.get("val_data") and not Path(cfg["val_data"]).is_dir():
+        missing.append(cfg["val_data"])
     if not cfg.get("data") or missing:
         raise FileNotFoundError(
-            f"no dataset at {cfg.get('data')!r}; record one with "
-            "`vreact generate --split train --episodes 2000 --out DIR`"
+            f"no dataset directory at {', '.join(missing) or repr(cfg.get('data'))}; record "
+            "one with `vreact generate --split train --episodes 2000 --out DIR`"
         )
     summary = train(TrainConfig.for_preset(preset, **cfg))
     print(json.dumps(summary))

@@ -29,7 +29,7 @@ statistics) differ from the one being updated (batch statistics of one small rol
 function in rollouts and updates; ``norm="batch"`` keeps the backbone as it is.
 
 Run directory: ``config.json`` (this config), ``policy.safetensors`` (policy weights),
-``optimizer.pt`` (optimizer state, loaded with ``weights_only=True``), ``progress.json``
+``state.pt`` (the checkpoint, loaded with ``weights_only=True``), ``progress.json``
 (env steps, episodes, seconds, the recent episodes), ``curve.jsonl`` (one row per chunk:
 frames, success rate and mean episode reward over the last 100 episodes), ``tb/``
 (TensorBoard: SB3's own scalars plus ``catch/success_rate`` and ``catch/ep_reward``),
@@ -39,9 +39,13 @@ used; :func:`load_policy` rebuilds the network from ``config.json``.
 Resume: re-running with the same ``out`` rebuilds the model, loads the weights and the
 optimizer state, sets ``num_timesteps`` and continues to ``total_timesteps`` (which, with
 ``checkpoint_every``, ``device`` and ``start_method``, may change between runs; any other
-change is refused). The envs restart with fresh episodes (seeded from ``seed`` plus the
-steps done), so at most one chunk of work is lost. Training stops at the first rollout
-boundary (``n_steps * n_envs`` env steps) at or past ``total_timesteps``.
+change is refused). The checkpoint is one ``state.pt`` (weights, optimizer state, progress,
+curve rows; committed by an atomic rename, see :mod:`vreact.train.state`); the other files
+are rewritten from it. Every chunk, in an uninterrupted run as in a resumed one, starts
+with every RNG seeded from ``seed`` plus the steps done and fresh episodes in all envs, so
+a resumed run repeats an uninterrupted one exactly and at most one chunk of work is lost.
+Training stops at the first rollout boundary (``n_steps * n_envs`` env steps) at or past
+``total_timesteps``.
 """
 
 from __future__ import annotations
@@ -64,7 +68,10 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 from tqdm import tqdm
 
+from vreact.checks import HASH_KEY, check_hash, record_hash
 from vreact.config import EnvConfig
+from vreact.errors import UsageError
+from vreact.train.state import STATE, read_state, write_rows, write_state
 
 ALGOS = ("a2c", "ppo")
 PRESETS = ("cpu", "paper")
@@ -154,7 +161,7 @@ class ModelFreeConfig:
         if not _is_int(self.seed) or self.seed < 0:
             fail(f"seed must be an integer >= 0, got {self.seed!r}")
         if not _is_num(self.learning_rate) or self.learning_rate <= 0:
-            fail(f"learning_rate must be a finite number > 0, got {self.learning_rate!r}")
+            fail(f"learning_rate (--lr) must be a finite number > 0, got {self.learning_rate!r}")
         if not _is_num(self.gamma) or not 0 < self.gamma <= 1:
             fail(f"gamma must be in (0, 1], got {self.gamma!r}")
         if not _is_num(self.gae_lambda) or not 0 <= self.gae_lambda <= 1:
@@ -165,8 +172,10 @@ class ModelFreeConfig:
                 fail(f"{name} must be a finite number >= 0, got {v!r}")
         if not _is_num(self.max_grad_norm) or self.max_grad_norm <= 0:
             fail(f"max_grad_norm must be a finite number > 0, got {self.max_grad_norm!r}")
-        if not isinstance(self.device, str) or not self.device:
-            fail(f"device must be a torch device name (cpu, cuda, auto), got {self.device!r}")
+        from vreact import checks
+
+        checks.workers(self.n_envs, "n_envs")
+        checks.device(self.device, "--device", allow_auto=True)
         rollout = self.n_steps * self.n_envs
         if self.algo == "ppo":
             if self.batch_size is None:
@@ -351,29 +360,48 @@ def _write_json(path: Path, data: dict) -> None:
     tmp.replace(path)
 
 
-def save_checkpoint(model, run: Path, progress: dict) -> None:
-    """Weights, then optimizer state, then ``progress.json`` (the commit record), each
-    written to a temporary file and renamed."""
+def save_checkpoint(model, run: Path, progress: dict, rows: list[dict] | None = None) -> None:
+    """Commit ``state.pt`` (weights, optimizer state, progress record, curve rows: one
+    atomic rename), then write what derives from it: ``policy.safetensors`` (its sha256 in
+    ``config.json``), ``progress.json`` and ``curve.jsonl``."""
+    write_state(
+        run / STATE,
+        {
+            "policy": model.policy.state_dict(),
+            "optimizer": model.policy.optimizer.state_dict(),
+            "progress": json.dumps(progress),
+            "curve": json.dumps(rows or []),
+        },
+    )
+    _write_derived(model.policy, run, progress, rows)
+
+
+def _write_derived(policy, run: Path, progress: dict, rows: list[dict] | None) -> None:
     from safetensors.torch import save_model
 
-    meta = {"num_timesteps": str(int(model.num_timesteps))}
     tmp = run / f".{WEIGHTS}.tmp"
-    save_model(model.policy, str(tmp), metadata=meta)
+    save_model(policy, str(tmp), metadata={"num_timesteps": str(progress["num_timesteps"])})
     tmp.replace(run / WEIGHTS)
-    tmp = run / f".{OPTIMIZER}.tmp"
-    torch.save(model.policy.optimizer.state_dict(), tmp)
-    tmp.replace(run / OPTIMIZER)
+    cfg = json.loads((run / CONFIG).read_text())
+    _write_json(run / CONFIG, record_hash(cfg, run / WEIGHTS))
     _write_json(run / PROGRESS, progress)
+    if rows is not None:
+        write_rows(run / CURVE, rows)
 
 
 def _load_weights(policy: nn.Module, path: Path, device: str = "cpu") -> None:
     from safetensors import SafetensorError
-    from safetensors.torch import load_model
+    from safetensors.torch import load_file, load_model
+
+    from vreact.checks import check_finite
 
     if not path.is_file():
         raise FileNotFoundError(f"model-free policy weights missing: {path}; {FIX}")
     try:
+        check_finite(load_file(str(path)), path)
         load_model(policy, str(path), strict=True, device=str(device))
+    except UsageError:
+        raise
     except (SafetensorError, OSError, RuntimeError, ValueError) as e:
         raise ValueError(
             f"corrupt or mismatched model-free policy weights {path}: {e}; retrain "
@@ -398,7 +426,16 @@ def _read_progress(run: Path) -> dict | None:
 
 def restore_checkpoint(model, run: Path) -> dict:
     """Load the run's last checkpoint into ``model`` (weights, optimizer, num_timesteps);
-    returns the saved progress record."""
+    returns the saved progress record (with the committed curve rows under ``curve``)."""
+    if (run / STATE).is_file():
+        st = read_state(run / STATE, ("policy", "optimizer", "progress", "curve"))
+        model.policy.load_state_dict(st["policy"])
+        model.policy.optimizer.load_state_dict(st["optimizer"])
+        progress = json.loads(st["progress"])
+        rows = json.loads(st["curve"])
+        model.num_timesteps = int(progress["num_timesteps"])
+        _write_derived(model.policy, run, progress, rows)  # a kill may have cut them
+        return {**progress, "curve": rows}
     progress = _read_progress(run)
     if progress is None:
         raise FileNotFoundError(f"no checkpoint in {run}: {run / PROGRESS} is missing")
@@ -421,6 +458,22 @@ def restore_checkpoint(model, run: Path) -> dict:
     return progress
 
 
+def _read_committed(run: Path) -> dict | None:
+    """The last commit's progress record (``state.pt``; else an older run's
+    ``progress.json``), or None when the run has none yet."""
+    if (run / STATE).is_file():
+        st = read_state(run / STATE, ("policy", "optimizer", "progress", "curve"))
+        return {**json.loads(st["progress"]), "curve": json.loads(st["curve"])}
+    return _read_progress(run)
+
+
+def _fresh_start(model, seed: int) -> None:
+    """Seed every RNG from ``seed`` and start fresh episodes in all envs."""
+    model.set_random_seed(seed)
+    model._last_obs = model.env.reset()
+    model._last_episode_starts = np.ones((model.env.num_envs,), dtype=bool)
+
+
 def _check_config(run: Path, cfg: ModelFreeConfig) -> None:
     path = run / CONFIG
     if not path.exists():
@@ -430,6 +483,7 @@ def _check_config(run: Path, cfg: ModelFreeConfig) -> None:
     except json.JSONDecodeError as e:
         raise ValueError(f"corrupt {path}: {e}; delete {run} or use another --out") from e
     mine = json.loads(json.dumps(cfg.to_dict()))
+    old.pop(HASH_KEY, None)
     diff = sorted(
         k
         for k in set(old) | set(mine)
@@ -546,9 +600,9 @@ def train(cfg: ModelFreeConfig, progress: bool = True) -> dict:
     run.mkdir(parents=True, exist_ok=True)
     _check_config(run, cfg)
     _write_json(run / CONFIG, cfg.to_dict())
-    saved = _read_progress(run)
+    saved = _read_committed(run)
     start = int(saved["num_timesteps"]) if saved else 0
-    rows = _sync_curve(run, saved)
+    rows = saved["curve"] if saved and "curve" in saved else _sync_curve(run, saved)
     prior_seconds = float(saved.get("seconds", 0.0)) if saved else 0.0
 
     t0 = time.time()
@@ -559,6 +613,7 @@ def train(cfg: ModelFreeConfig, progress: bool = True) -> dict:
         model = build_model(cfg, venv, seed=cfg.seed + start)
         if saved:
             restore_checkpoint(model, run)
+            saved.pop("curve", None)
         model.set_logger(configure(str(run / "tb"), ["tensorboard"]))
         bar = tqdm(
             total=cfg.total_timesteps,
@@ -578,6 +633,9 @@ def train(cfg: ModelFreeConfig, progress: bool = True) -> dict:
         while model.num_timesteps < cfg.total_timesteps:
             chunk = min(cfg.checkpoint_every, cfg.total_timesteps - model.num_timesteps)
             cb.chunk = []
+            # every chunk starts as a resumed run does: RNGs seeded from the steps done,
+            # fresh episodes; so a resumed run repeats an uninterrupted one exactly
+            _fresh_start(model, cfg.seed + int(model.num_timesteps))
             model.learn(
                 chunk,
                 callback=cb,
@@ -605,10 +663,8 @@ def train(cfg: ModelFreeConfig, progress: bool = True) -> dict:
                 "recent": [list(e) for e in cb.recent],
                 "curve_row": row,
             }
-            save_checkpoint(model, run, record)
-            with (run / CURVE).open("a") as f:
-                f.write(json.dumps(row) + "\n")
             rows.append(row)
+            save_checkpoint(model, run, record, rows)
             model.logger.dump(model.num_timesteps)
             bar.set_postfix(success=f"{rate:.1%}" if rate is not None else "-")
         final_steps = int(model.num_timesteps)
@@ -647,8 +703,9 @@ def load_config(run_dir: str | Path) -> ModelFreeConfig:
         raise FileNotFoundError(f"no model-free run at {run}: {path} is missing; {FIX}")
     try:
         d = json.loads(path.read_text())
+        d.pop(HASH_KEY, None)
         return ModelFreeConfig(**d)
-    except (json.JSONDecodeError, TypeError, ValueError) as e:
+    except (json.JSONDecodeError, TypeError, AttributeError, ValueError) as e:
         raise ValueError(f"corrupt model-free config {path}: {e}; retrain or restore it") from e
 
 
@@ -682,7 +739,8 @@ def load_policy(
             "use a matching run"
         )
     policy = build_policy(cfg, device=device)
-    _load_weights(policy, run / WEIGHTS, device=device)
+    _load_weights(policy, run / WEIGHTS, device=device)  # NaN/inf first, then the hash
+    check_hash(run / WEIGHTS, json.loads((run / CONFIG).read_text()), run / CONFIG)
     policy.set_training_mode(False)
     return policy, cfg
 

@@ -34,6 +34,17 @@ import numpy as np
 import torch
 
 from vreact.jobs import one_torch_thread, watch_parent, write_json
+from vreact.train.state import (
+    STATE,
+    read_json,
+    read_state,
+    rng_state,
+    set_rng_state,
+    write_rows,
+    write_state,
+)
+
+STATE_KEYS = ("policy", "optimizer", "update", "best", "rng", "log")
 
 PRESETS = {
     # the paper / release: Adam 1e-4, gamma 0.99, entropy 0.5, value 0.5, clip 0.5
@@ -106,14 +117,19 @@ class SamplerTrainConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        from vreact import checks
+
         for name in ("lr", "grad_clip"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+            checks.number(getattr(self, name), name, 0, lo_open=True)
         for name in ("entropy_weight", "value_weight", "imitation_weight"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)!r}")
-        if not 0 < self.gamma <= 1:
-            raise ValueError(f"gamma must be in (0, 1], got {self.gamma!r}")
+            checks.number(getattr(self, name), name, 0)
+        checks.number(self.gamma, "gamma", 0, 1, lo_open=True)
+        checks.count(self.seed, "seed", 0)
+        checks.workers(self.workers)
+        checks.horizon(self.horizon)
+        checks.planner_memory(self.n_samples, self.horizon, "n_samples", self.workers)
+        checks.planner_memory(self.teacher_samples, self.horizon, "teacher_samples", self.workers)
+        checks.count(self.val_episodes, "val_episodes", 1, 5000, " (the val split's 5000 throws)")
         if not 0 < self.mobility <= 1:
             raise ValueError(f"mobility must be in (0, 1], got {self.mobility!r}")
         self.env_config("train")  # movement noise, categories: EnvConfig's checks and errors
@@ -305,14 +321,16 @@ def _check_existing(out: Path, cfg: SamplerTrainConfig) -> None:
     path = out / "train_config.json"
     if not path.is_file():
         return
-    old = json.loads(path.read_text())
+    old = read_json(path, f"delete {out} or use a new --out")
     new = json.loads(json.dumps(asdict(cfg)))
     fields = SamplerTrainConfig.__dataclass_fields__
     for k, f in fields.items():  # options added since the run started: their defaults
         if k not in old and not isinstance(f.default, type(MISSING)):
             old[k] = f.default
     diff = sorted(
-        k for k in set(old) | set(new) if k not in ("updates",) and old.get(k) != new.get(k)
+        k
+        for k in set(old) | set(new)
+        if k not in ("updates", "out") and old.get(k) != new.get(k)  # a moved run resumes
     )
     if diff:
         raise ValueError(
@@ -325,6 +343,7 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
+    from vreact import checks
     from vreact.forecast.checkpoint import load_forecaster
     from vreact.plan.learned_sampler import (
         SamplerPolicy,
@@ -332,24 +351,30 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
         save_sampler,
     )
 
-    out = Path(cfg.out)
+    out = checks.out_dir(cfg.out)
     _check_existing(out, cfg)
-    out.mkdir(parents=True, exist_ok=True)
+    net = load_forecaster(cfg.forecaster)  # also checks that it exists
+    state_path, progress_path = out / STATE, out / "progress.json"
+    st = read_state(state_path, STATE_KEYS) if state_path.is_file() else None
     write_json(out / "train_config.json", asdict(cfg))
     torch.manual_seed(cfg.seed)
-    net = load_forecaster(cfg.forecaster)  # also checks that it exists
     policy = SamplerPolicy(_sampler_config(cfg, net))
     optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.lr)
-    state_path, progress_path = out / "optimizer.pt", out / "progress.json"
     start, best, history = 0, -1.0, []
-    if progress_path.is_file() and (out / "last.safetensors").is_file():
-        prog = json.loads(progress_path.read_text())
+    if st is not None:  # resume from the last commit
+        policy.load_state_dict(st["policy"])
+        optimizer.load_state_dict(st["optimizer"])
+        start, best, history = int(st["update"]), float(st["best"]), list(st["log"])
+        set_rng_state(st["rng"])
+    elif progress_path.is_file() and (out / "last.safetensors").is_file():  # older runs
+        prog = read_json(progress_path, f"delete {out} to start fresh")
         policy.load_state_dict(load_sampler(out, "last.safetensors").state_dict())
-        optimizer.load_state_dict(torch.load(state_path, map_location="cpu", weights_only=True))
+        opt_path = out / "optimizer.pt"
+        optimizer.load_state_dict(torch.load(opt_path, map_location="cpu", weights_only=True))
         start, best = int(prog["update"]), float(prog["best_val_success"])
     extra = {"forecaster": str(cfg.forecaster), "train_config": asdict(cfg)}
-    tb = SummaryWriter(str(out / "tb"))
-    log = (out / "log.jsonl").open("a")
+    tb = SummaryWriter(str(out / "tb"), purge_step=start)
+    write_rows(out / "log.jsonl", history)  # the committed rows (a kill may have cut it)
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(
         cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(asdict(cfg), os.getpid())
@@ -379,15 +404,25 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
             for k, v in metrics.items():
                 if k != "update":
                     tb.add_scalar(f"train/{k}", v, u + 1)
-            log.write(json.dumps(metrics) + "\n")
-            log.flush()
-            # checkpoint (weights first, progress last: an interrupted write redoes an update)
+            history.append(metrics)
+            # the commit (everything a resume needs), then what derives from it: a kill
+            # before the commit redoes this update exactly
+            write_state(
+                state_path,
+                {
+                    "policy": policy.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "update": u + 1,
+                    "best": best,
+                    "rng": rng_state(),
+                    "log": history,
+                },
+            )
             save_sampler(policy, out, "last.safetensors", extra=extra)
             if not (out / "sampler.safetensors").is_file():
                 save_sampler(policy, out, extra=extra)
-            torch.save(optimizer.state_dict(), state_path)
             write_json(progress_path, {"update": u + 1, "best_val_success": best})
-            history.append(metrics)
+            write_rows(out / "log.jsonl", history)
             bar.update(1)
             bar.set_postfix(success=f"{success:.2f}", std=f"{terms['std']:.2f}")
     finally:
@@ -395,7 +430,6 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
         with contextlib.suppress(Exception):
             pool.shutdown(wait=True, cancel_futures=True)
         tb.close()
-        log.close()
     summary = {
         "updates": cfg.updates,
         "best_val_success": best,

@@ -428,6 +428,10 @@ def build_room(spec: mujoco.MjSpec, layout: RoomLayout) -> None:
 
 def main(cfg: dict) -> None:
     """``vreact scenes``: one line per room; with ``render`` a PNG preview of each."""
+    if cfg.get("render"):
+        from vreact.checks import out_dir
+
+        out_dir(cfg["render"], "--render")
     for i in range(N_SCENES):
         lay = generate_room(i)
         kinds = ", ".join(sorted({f.kind for f in lay.furniture}))
