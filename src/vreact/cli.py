@@ -232,6 +232,13 @@ def _add_train_sampler(tsub) -> None:
     s.add_argument(
         "--categories", default=None, help="rollout categories: comma list, seen or unseen"
     )
+    s.add_argument(
+        "--image-size",
+        dest="image_size",
+        type=int,
+        default=None,
+        help="ego frame size of the rollouts (px; the forecaster's)",
+    )
     s.add_argument("--seed", type=int, default=None)
     s.set_defaults(fn=_train, train_fn=_train_sampler)
 

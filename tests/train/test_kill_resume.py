@@ -145,7 +145,16 @@ def test_modelfree_training_killed_and_resumed_is_exact(tmp_path):
     _run(common + ["--out", str(ref)])
     n = run_with_kills(common + ["--out", str(killed)], killed, "state.pt", 2, seed=3)
     assert n >= 1
-    _same_bytes(ref, killed, ["policy.safetensors"])
+    # the weights tensor by tensor, bit for bit, and the same metadata (safetensors writes
+    # SB3's shared-tensor aliases in a per-process hash order: the headers' bytes differ)
+    from safetensors import safe_open
+
+    with safe_open(ref / "policy.safetensors", "pt") as a:
+        with safe_open(killed / "policy.safetensors", "pt") as b:
+            assert a.metadata() == b.metadata() and sorted(a.keys()) == sorted(b.keys())
+            for k in a.keys():
+                ta, tb = a.get_tensor(k), b.get_tensor(k)
+                assert ta.numpy().tobytes() == tb.numpy().tobytes(), k
     # the curve rows agree in everything but the wall-clock seconds
     assert _curve_without_clock(ref) == _curve_without_clock(killed)
     assert len(_curve_without_clock(ref)) == 6

@@ -58,7 +58,7 @@ def run64(tmp_path_factory):
         ({"start_method": "fork"}, "allowed: spawn, forkserver"),
         ({"total_timesteps": 0}, "total_timesteps must be an integer >= 1"),
         ({"n_envs": 1.5}, "n_envs must be an integer"),
-        ({"learning_rate": -1.0}, "learning_rate must be"),
+        ({"learning_rate": -1.0}, r"learning_rate \(--lr\) must be"),
         ({"gamma": 1.5}, "gamma must be in"),
         ({"max_grad_norm": 0.0}, "max_grad_norm must be"),
         ({"image_size": 8}, "image_size must be an integer in"),
@@ -138,7 +138,7 @@ def test_extractor_needs_nine_channel_frames():
 # ---------------------------------------------------------------------------- training
 def test_a_tiny_run_writes_checkpoints_curve_and_summary(run64):
     run, summary = run64
-    for name in ("config.json", "policy.safetensors", "optimizer.pt", "progress.json"):
+    for name in ("config.json", "policy.safetensors", "state.pt", "progress.json"):
         assert (run / name).is_file(), name
     assert [r["num_timesteps"] for r in _curve(run)] == [32, 64]
     progress = json.loads((run / "progress.json").read_text())
@@ -149,8 +149,13 @@ def test_a_tiny_run_writes_checkpoints_curve_and_summary(run64):
     assert (run / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert list((run / "tb").glob("events.out.tfevents.*"))
     assert json.loads((run / "config.json").read_text())["image_size"] == S
-    opt = torch.load(run / "optimizer.pt", weights_only=True)
+    opt = torch.load(run / "state.pt", weights_only=True)["optimizer"]
     assert opt["state"], "optimizer state should hold RMSprop statistics after updates"
+    # the weights' sha256 is in config.json, and loading checks it
+    from vreact.checks import sha256
+
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["weights_sha256"]["policy.safetensors"] == sha256(run / "policy.safetensors")
 
 
 def test_resume_continues_from_the_saved_step_count(run64, tmp_path):
