@@ -30,7 +30,7 @@ def _cfg(out, **kw):
         image_size=S,
         n_steps=8,
         total_timesteps=64,
-        checkpoint_every=32,
+        checkpoint_every=64,
         progress=False,
     )
     return {**base, **kw}
@@ -42,7 +42,8 @@ def _curve(run):
 
 @pytest.fixture(scope="module")
 def run64(tmp_path_factory):
-    """A finished tiny A2C run: 64 env steps in chunks of 32."""
+    """A finished tiny A2C run: 64 env steps in one chunk (each chunk starts fresh
+    episodes, so a chunk longer than an episode, 50 steps, sees one end)."""
     run = tmp_path_factory.mktemp("mf") / "run"
     summary = main(_cfg(run))
     return run, summary
@@ -140,7 +141,7 @@ def test_a_tiny_run_writes_checkpoints_curve_and_summary(run64):
     run, summary = run64
     for name in ("config.json", "policy.safetensors", "state.pt", "progress.json"):
         assert (run / name).is_file(), name
-    assert [r["num_timesteps"] for r in _curve(run)] == [32, 64]
+    assert [r["num_timesteps"] for r in _curve(run)] == [64]
     progress = json.loads((run / "progress.json").read_text())
     assert progress["num_timesteps"] == 64 and progress["episodes"] == summary["episodes"]
     assert summary["num_timesteps"] == 64 and summary["resumed_from"] == 0
@@ -167,13 +168,13 @@ def test_resume_continues_from_the_saved_step_count(run64, tmp_path):
     summary = main(_cfg(run, total_timesteps=128))
     assert summary["resumed_from"] == 64 and summary["num_timesteps"] == 128
     rows = _curve(run)
-    assert [r["num_timesteps"] for r in rows] == [32, 64, 96, 128]
-    assert "chunk_episodes" in rows[2] and "seconds" in rows[2]  # the real row, not the stale one
+    assert [r["num_timesteps"] for r in rows] == [64, 128]
+    assert "chunk_episodes" in rows[1] and "seconds" in rows[1]  # the real row, not the stale one
     assert summary["episodes"] >= run64[1]["episodes"]
     assert json.loads((run / "progress.json").read_text())["num_timesteps"] == 128
     # nothing left to do: a rerun trains no more steps
     again = main(_cfg(run, total_timesteps=128))
-    assert again["num_timesteps"] == 128 and len(_curve(run)) == 4
+    assert again["num_timesteps"] == 128 and len(_curve(run)) == 2
 
 
 def test_a_changed_config_is_refused(run64, tmp_path):

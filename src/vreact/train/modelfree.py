@@ -599,6 +599,15 @@ def train(cfg: ModelFreeConfig, progress: bool = True) -> dict:
     run = Path(cfg.out)
     run.mkdir(parents=True, exist_ok=True)
     _check_config(run, cfg)
+    if cfg.checkpoint_every < 10 * 50 * cfg.n_envs:  # 50: the steps of an episode
+        import warnings
+
+        warnings.warn(
+            f"checkpoint_every {cfg.checkpoint_every} is short: every chunk starts fresh "
+            "episodes (what makes a resume exact), so chunks of a few episodes cut many "
+            f"short; prefer >= {10 * 50 * cfg.n_envs} env steps",
+            stacklevel=2,
+        )
     _write_json(run / CONFIG, cfg.to_dict())
     saved = _read_committed(run)
     start = int(saved["num_timesteps"]) if saved else 0
