@@ -43,6 +43,28 @@ def _gl_context_class():
 
 
 MAX_CACHED_CONTEXTS = 6  # scenes whose GPU-side resources stay uploaded
+
+
+def release_freed_memory() -> None:
+    """Hand memory freed by the C allocator back to the OS (glibc ``malloc_trim``).
+
+    Switching scenes frees one ``MjrContext`` (its textures, a few MB) and allocates
+    another; glibc keeps the freed pages in its arenas, where they fragment, and the
+    process's RSS crept up by about 2 MB per 1,000 env steps with resets
+    (benchmarks/soak.py). Trimming after each eviction keeps it flat. No-op elsewhere."""
+    global _trim
+    if _trim is None:
+        try:
+            import ctypes
+
+            _trim = ctypes.CDLL("libc.so.6").malloc_trim
+        except (OSError, AttributeError):
+            _trim = False
+    if _trim:
+        _trim(0)
+
+
+_trim = None
 _current: Renderer | None = None  # the renderer whose GL context is current in this process
 
 
@@ -86,9 +108,13 @@ class Renderer:
             self._scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             self._scn.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
         self._contexts[id(model)] = (model, self._con, self._scn)
+        evicted = False
         while len(self._contexts) > MAX_CACHED_CONTEXTS:
             _, con, _ = self._contexts.pop(next(iter(self._contexts)))
             con.free()
+            evicted = True
+        if evicted:
+            release_freed_memory()
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
         if hidden_group is not None:
             self.option.geomgroup[hidden_group] = 0
