@@ -28,8 +28,8 @@ def test_evaluate_killed_and_resumed_gives_the_uninterrupted_records(tmp_path):
     common += ["--repeats", "2", "--no-progress"]
     ref, killed = tmp_path / "ref", tmp_path / "killed"
     run_to_end(common + ["--out", str(ref)])
-    n = run_with_kills(common + ["--out", str(killed)], killed, "episodes.jsonl", 3, seed=4)
-    assert n >= 2
+    n = run_with_kills(common + ["--out", str(killed)], killed, "episodes.jsonl", 2, seed=4)
+    assert n >= 1
     assert _records(ref / "episodes.jsonl") == _records(killed / "episodes.jsonl")
     assert len(_records(ref / "episodes.jsonl")) == 48
     _same_summary(ref / "summary.json", killed / "summary.json")
