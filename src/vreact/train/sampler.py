@@ -373,6 +373,9 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
         optimizer.load_state_dict(torch.load(opt_path, map_location="cpu", weights_only=True))
         start, best = int(prog["update"]), float(prog["best_val_success"])
     extra = {"forecaster": str(cfg.forecaster), "train_config": asdict(cfg)}
+    if st is not None:  # what derives from the commit (a kill may have come before it)
+        save_sampler(policy, out, "last.safetensors", extra=extra)
+        write_json(progress_path, {"update": start, "best_val_success": best})
     tb = SummaryWriter(str(out / "tb"), purge_step=start)
     write_rows(out / "log.jsonl", history)  # the committed rows (a kill may have cut it)
     ctx = multiprocessing.get_context("spawn")
