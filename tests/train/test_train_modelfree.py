@@ -30,7 +30,7 @@ def _cfg(out, **kw):
         image_size=S,
         n_steps=8,
         total_timesteps=64,
-        checkpoint_every=32,
+        checkpoint_every=64,
         progress=False,
     )
     return {**base, **kw}
@@ -42,7 +42,8 @@ def _curve(run):
 
 @pytest.fixture(scope="module")
 def run64(tmp_path_factory):
-    """A finished tiny A2C run: 64 env steps in chunks of 32."""
+    """A finished tiny A2C run: 64 env steps in one chunk (each chunk starts fresh
+    episodes, so a chunk longer than an episode, 50 steps, sees one end)."""
     run = tmp_path_factory.mktemp("mf") / "run"
     summary = main(_cfg(run))
     return run, summary
@@ -58,7 +59,7 @@ def run64(tmp_path_factory):
         ({"start_method": "fork"}, "allowed: spawn, forkserver"),
         ({"total_timesteps": 0}, "total_timesteps must be an integer >= 1"),
         ({"n_envs": 1.5}, "n_envs must be an integer"),
-        ({"learning_rate": -1.0}, "learning_rate must be"),
+        ({"learning_rate": -1.0}, r"learning_rate \(--lr\) must be"),
         ({"gamma": 1.5}, "gamma must be in"),
         ({"max_grad_norm": 0.0}, "max_grad_norm must be"),
         ({"image_size": 8}, "image_size must be an integer in"),
@@ -138,9 +139,9 @@ def test_extractor_needs_nine_channel_frames():
 # ---------------------------------------------------------------------------- training
 def test_a_tiny_run_writes_checkpoints_curve_and_summary(run64):
     run, summary = run64
-    for name in ("config.json", "policy.safetensors", "optimizer.pt", "progress.json"):
+    for name in ("config.json", "policy.safetensors", "state.pt", "progress.json"):
         assert (run / name).is_file(), name
-    assert [r["num_timesteps"] for r in _curve(run)] == [32, 64]
+    assert [r["num_timesteps"] for r in _curve(run)] == [64]
     progress = json.loads((run / "progress.json").read_text())
     assert progress["num_timesteps"] == 64 and progress["episodes"] == summary["episodes"]
     assert summary["num_timesteps"] == 64 and summary["resumed_from"] == 0
@@ -149,8 +150,13 @@ def test_a_tiny_run_writes_checkpoints_curve_and_summary(run64):
     assert (run / "curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert list((run / "tb").glob("events.out.tfevents.*"))
     assert json.loads((run / "config.json").read_text())["image_size"] == S
-    opt = torch.load(run / "optimizer.pt", weights_only=True)
+    opt = torch.load(run / "state.pt", weights_only=True)["optimizer"]
     assert opt["state"], "optimizer state should hold RMSprop statistics after updates"
+    # the weights' sha256 is in config.json, and loading checks it
+    from vreact.checks import sha256
+
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["weights_sha256"]["policy.safetensors"] == sha256(run / "policy.safetensors")
 
 
 def test_resume_continues_from_the_saved_step_count(run64, tmp_path):
@@ -162,13 +168,13 @@ def test_resume_continues_from_the_saved_step_count(run64, tmp_path):
     summary = main(_cfg(run, total_timesteps=128))
     assert summary["resumed_from"] == 64 and summary["num_timesteps"] == 128
     rows = _curve(run)
-    assert [r["num_timesteps"] for r in rows] == [32, 64, 96, 128]
-    assert "chunk_episodes" in rows[2] and "seconds" in rows[2]  # the real row, not the stale one
+    assert [r["num_timesteps"] for r in rows] == [64, 128]
+    assert "chunk_episodes" in rows[1] and "seconds" in rows[1]  # the real row, not the stale one
     assert summary["episodes"] >= run64[1]["episodes"]
     assert json.loads((run / "progress.json").read_text())["num_timesteps"] == 128
     # nothing left to do: a rerun trains no more steps
     again = main(_cfg(run, total_timesteps=128))
-    assert again["num_timesteps"] == 128 and len(_curve(run)) == 4
+    assert again["num_timesteps"] == 128 and len(_curve(run)) == 2
 
 
 def test_a_changed_config_is_refused(run64, tmp_path):
