@@ -56,13 +56,14 @@ def dataset_config(root: str | Path) -> dict:
 
 def episode_indices(root: str | Path) -> list[tuple[int, Path, str, dict]]:
     """(episode, shard, group, record) of every complete episode, in episode order; the
-    record holds its index fields (num_samples, category, throw_id, outcome, ...). Damage is
-    an error that names the shard (``vreact generate --repair`` sets it aside)."""
+    record holds its index fields (num_samples, category, throw_id, outcome, ...). Damage
+    (including a CRC-32 mismatch of any array: the scan is deep) is an error that names the
+    shard (``vreact generate --repair`` sets it aside)."""
     from vreact.data import shards
 
     found = []
     for path in shards.shard_paths(root):
-        scan = shards.scan_shard(path)
+        scan = shards.scan_shard(path, deep=True)  # every array's CRC-32
         if scan.problems:
             raise UsageError(
                 "; ".join(str(p) for p in scan.problems)
