@@ -265,7 +265,7 @@ def test_experiments_share_a_directory_and_its_cells(fakes, tmp_path):
 def test_directory_of_another_preset_or_code_version_is_refused(fakes, tmp_path, monkeypatch):
     models = fake_models(tmp_path / "m")
     run(tmp_path, models, name="horizon", only=["ours-uniform_N1000_H1"])
-    with pytest.raises(ValueError, match="cpu preset, not paper.*delete"):
+    with pytest.raises(ValueError, match="preset: 'cpu' there, 'paper' now.*delete"):
         run(tmp_path, models, name="horizon", preset="paper")
     monkeypatch.setattr(E, "current_code_version", lambda: {**VERSION, "git_commit": "def"})
     with pytest.raises(ValueError, match="code version.*new --out"):
@@ -276,17 +276,17 @@ def test_directory_of_another_preset_or_code_version_is_refused(fakes, tmp_path,
 def test_other_settings_or_models_are_refused(fakes, tmp_path):
     models = fake_models(tmp_path / "m")
     run(tmp_path, models, name="horizon", only=["ours-uniform_N1000_H1"])
-    with pytest.raises(ValueError, match="other settings.*episodes"):
+    with pytest.raises(ValueError, match="different config.*settings.episodes"):
         run(tmp_path, models, name="horizon", episodes=7)
     other = fake_models(tmp_path / "m2")
-    with pytest.raises(ValueError, match="other models"):
+    with pytest.raises(ValueError, match=r"different config.*models\."):
         run(tmp_path, other, name="horizon")
 
 
 def test_non_experiment_directory_is_refused(fakes, tmp_path):
     (tmp_path / "exp").mkdir()
     (tmp_path / "exp" / "something").write_text("x")
-    with pytest.raises(ValueError, match="not an experiment directory"):
+    with pytest.raises(ValueError, match="not empty but holds no experiment.json"):
         run(tmp_path, fake_models(tmp_path / "m"), name="category")
 
 

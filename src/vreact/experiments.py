@@ -7,7 +7,7 @@ turns it, for a preset, into *cells*: one ``vreact evaluate`` config (or one for
 measurement) and a label each.
 
 **Layout.** ``OUT/experiment.json`` records the preset, the code version
-(:func:`vreact.eval.evaluate.code_version`), the settings, the model runs used and, per
+(:func:`vreact.jobs.code_version`), the settings, the model runs used and, per
 experiment run into ``OUT``, its cells and their status. Every cell writes into
 ``OUT/<cell>/`` through ``vreact.eval.evaluate.main`` (so a cell resumes per episode) plus a
 ``cell.json`` saying which models it used (shipped or retrained); ``summary.json`` gets the
@@ -22,7 +22,11 @@ not compared), settings or model runs is refused, with how to start fresh.
 **Order.** Cells run one after another, each with ``workers`` episode workers (the
 simplest correct use of the machine: a cell's episodes are independent, and one pool at a
 time never oversubscribes the cores). ``--only CELL ...`` (names or shell patterns) runs a
-subset.
+subset. With ``--backend ray [--ray-address ADDR]`` every retrain step and every cell is a
+Ray task (:mod:`vreact.jobs.graph`) that starts when the steps it reads are done, so
+independent conditions and cells run side by side on the cluster, each fanning its
+episodes out as Ray tasks; a training step asks for a GPU under ``--device cuda``. On a
+cluster of several machines ``--out`` must be on a file system all nodes share.
 
 **--retrain** (``mobility``, ``noise``, ``unseen``): the paper retrained its models under
 each changed condition. The plan per condition: record training data under it
@@ -64,16 +68,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vreact.jobs import (
-    BACKENDS,
-    exclusive_lock,
-    jsonable,
-    read_json_dict,
-    version_key,
-    write_json,
-)
+from vreact.jobs import BACKENDS, RunDir, check_backend, jsonable, read_json_dict, write_json
+from vreact.jobs.graph import Step as GraphStep
+from vreact.jobs.graph import run_steps
+from vreact.jobs.rundir import LOCK_FILE
 
-EXPERIMENT_FILE, CELL_FILE, LOCK_FILE = "experiment.json", "cell.json", ".experiment.lock"
+EXPERIMENT_FILE, CELL_FILE = "experiment.json", "cell.json"
+# experiment.json entries that are the run's status, not its identity
+STATUS_KEYS = ("experiments", "cells", "retrain_steps", "updated", "forecast_data")
 STEP_SUFFIX = ".step.json"  # OUT/models/<condition>/<step>.step.json: the step finished
 FORMAT = 1
 PRESET_NAMES = ("cpu", "paper")
@@ -665,7 +667,7 @@ def run_train_sampler(cfg: dict) -> dict:
 
 
 def current_code_version() -> dict:
-    from vreact.eval.evaluate import code_version
+    from vreact.jobs import code_version
 
     return code_version()
 
@@ -682,52 +684,38 @@ def _fresh(out: Path) -> str:
     return f"use a new --out, or delete {out} to start fresh"
 
 
+def experiment_dir(out: Path, identity: dict) -> RunDir:
+    """The run directory of ``out`` (:class:`vreact.jobs.RunDir`): experiment.json holds
+    the identity (format, preset, settings, model runs; the code version must match too)
+    and the status of every experiment and cell run into it."""
+    ident = {k: v for k, v in jsonable(identity).items() if k != "code_version"}
+    config = {"format": FORMAT, **ident}
+
+    def validate(saved: dict) -> None:
+        if saved.get("format") != FORMAT:
+            raise ValueError(
+                f"{out / EXPERIMENT_FILE} is not a readable vreact experiment record; {_fresh(out)}"
+            )
+
+    run = RunDir(
+        out,
+        config,
+        job="vreact experiment",
+        what="an experiment record",
+        config_file=EXPERIMENT_FILE,
+        ignore=STATUS_KEYS,
+        strict_version=True,
+        validate=validate,
+        owned=lambda d: any(p.name != LOCK_FILE for p in d.iterdir()),
+    )
+    run.version = identity["code_version"]
+    return run
+
+
 def check_experiment_dir(out: Path, identity: dict) -> dict | None:
     """The saved experiment.json of ``out`` (None when there is none); raises when ``out``
     belongs to another preset, code version, settings or model runs."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a directory")
-    path = out / EXPERIMENT_FILE
-    if not path.is_file():
-        if out.is_dir() and any(p.name != LOCK_FILE for p in out.iterdir()):
-            raise ValueError(
-                f"{out} is not empty and holds no {EXPERIMENT_FILE}, so it is not an "
-                f"experiment directory; {_fresh(out)}"
-            )
-        return None
-    saved = read_json_dict(path)
-    if saved is None or saved.get("format") != FORMAT:
-        raise ValueError(f"{path} is not a readable vreact experiment record; {_fresh(out)}")
-    if saved.get("preset") != identity["preset"]:
-        raise ValueError(
-            f"{out} holds experiments of the {saved.get('preset')} preset, not "
-            f"{identity['preset']}; results of two presets must not mix: {_fresh(out)}"
-        )
-    if version_key(saved.get("code_version")) != version_key(identity["code_version"]):
-        raise ValueError(
-            f"{out} was made by code version {saved.get('code_version')}, this is "
-            f"{identity['code_version']}; results of two code versions must not mix: "
-            f"{_fresh(out)}"
-        )
-    for key in ("settings", "models"):
-        if saved.get(key) != jsonable(identity[key]):
-            diff = sorted(
-                k
-                for k in set(saved.get(key) or {}) | set(identity[key])
-                if (saved.get(key) or {}).get(k) != jsonable(identity[key]).get(k)
-            )
-            raise ValueError(
-                f"{out} was made with other {key} (differing in {', '.join(diff)}); {_fresh(out)}"
-            )
-    return saved
-
-
-def _locked(out: Path):
-    return exclusive_lock(
-        out / LOCK_FILE,
-        f"another `vreact experiment` is running in {out}; wait for it or use another --out",
-        mode="a",
-    )
+    return experiment_dir(out, identity).check()
 
 
 def experiment_key(name: str, retrain: bool) -> str:
@@ -754,13 +742,17 @@ def _check_cell_dir(out: Path, cell: Cell) -> None:
         )
 
 
-def run_step(step: Step) -> str:
-    """Run one retrain step unless it finished before; 'done' or 'ran'."""
+RUNTIME_KEYS = ("workers", "progress", "backend", "ray_address")  # speed, not the recipe
+
+
+def run_step(step: Step, runtime: dict | None = None) -> str:
+    """Run one retrain step unless it finished before; 'done' or 'ran'. ``runtime``:
+    backend and Ray address for the steps that fan out (recording, sampler rollouts)."""
     out = Path(step.out)
     marker_path = out.parent / (out.name + STEP_SUFFIX)
     marker = read_json_dict(marker_path)
     # workers only set the speed (the recorder resumes with any number of them)
-    cfg = jsonable({k: v for k, v in step.cfg.items() if k not in ("workers", "progress")})
+    cfg = jsonable({k: v for k, v in step.cfg.items() if k not in RUNTIME_KEYS})
     if marker is not None:
         if marker.get("cfg") != cfg:
             raise ValueError(
@@ -768,7 +760,10 @@ def run_step(step: Step) -> str:
             )
         return "done"
     print(f"[experiment] retrain step {step.kind}: {out}", flush=True)
-    result = globals()[STEP_RUNNERS[step.kind]](dict(step.cfg))
+    call = dict(step.cfg)
+    if step.kind in ("generate", "sampler") and runtime:
+        call.update({k: v for k, v in runtime.items() if v is not None})
+    result = globals()[STEP_RUNNERS[step.kind]](call)
     if step.kind != "generate":
         role = "forecaster" if step.kind == "forecaster" else "sampler"
         missing = missing_model_files(str(out), role)
@@ -828,8 +823,66 @@ def forecast_data_plan(cfg: dict, out: Path, preset: str, settings: dict, saved:
     return str(target), Step("generate", str(target), gcfg)
 
 
+def _steps_of(cells: list[Cell]) -> list[Step]:
+    """The retrain steps the runnable ``cells`` need, each once, in plan order."""
+    steps: dict[str, Step] = {}
+    for c in cells:
+        if c.skip:
+            continue
+        for s in c.steps:
+            if s.out in steps and jsonable(steps[s.out].cfg) != jsonable(s.cfg):
+                raise AssertionError(f"two retrain steps write {s.out} differently")
+            steps.setdefault(s.out, s)
+    return list(steps.values())
+
+
+# CPUs a step's Ray task asks for: recording, sampler training and evaluation fan their
+# episodes out as Ray tasks of their own (one CPU each) and only coordinate; forecaster
+# training runs torch on the task's CPUs (capped at the largest node's).
+STEP_CPUS = {"generate": 1, "forecaster": 4, "sampler": 1, "evaluate": 1}
+GPU_STEPS = ("forecaster", "sampler", "evaluate")  # ask for a GPU under --device cuda
+
+
+def experiment_plan(
+    out: Path,
+    cells: list[Cell],
+    data_step: Step | None,
+    run_opts: dict,
+    runtime: dict,
+    device: str | None,
+) -> list[GraphStep]:
+    """The retrain steps and the cells to run, as steps of :mod:`vreact.jobs.graph`: a
+    step after the steps whose outputs it reads, a cell after its models' steps (and the
+    forecast-error recording). Under ``--backend ray`` each is a Ray task with the
+    resources of :data:`STEP_CPUS` (and a GPU under ``--device cuda``)."""
+    cuda = bool(device) and str(device).startswith("cuda")
+
+    def gpus(kind: str) -> float:
+        return 1.0 if cuda and kind in GPU_STEPS else 0.0
+
+    steps = ([data_step] if data_step else []) + _steps_of(cells)
+    outs = {s.out for s in steps}
+    plan = []
+    for s in steps:
+        deps = tuple(v for v in jsonable(s.cfg).values() if v in outs and v != s.out)
+        plan.append(GraphStep(s.out, run_step, (s, runtime), deps, STEP_CPUS[s.kind], gpus(s.kind)))
+    for c in cells:
+        if c.skip or cell_done(out, c):
+            continue
+        deps = tuple(s.out for s in c.steps)
+        if c.kind == "forecast" and data_step is not None:
+            deps += (data_step.out,)
+        plan.append(
+            GraphStep(
+                c.name, run_cell, (out, c, run_opts), deps, STEP_CPUS["evaluate"], gpus("evaluate")
+            )
+        )
+    return plan
+
+
 # ---------------------------------------------------------------------------- entry point
 CFG_KEYS = ("name", "preset", "out", "workers", "backend", "ray_address", "retrain", "only")
+CFG_KEYS += ("device",)
 CFG_KEYS += ("progress", "forecaster", "cpp", "sampler_run", "model", "data") + SETTING_KEYS
 
 
@@ -854,8 +907,7 @@ def main(cfg: dict) -> dict:
     if not cfg.get("out"):
         raise ValueError("experiment needs --out DIR")
     backend = cfg.get("backend", "process")
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
+    check_backend(backend, cfg.get("ray_address"))
     workers = int(cfg.get("workers", 1))
     out = Path(cfg["out"])
     settings = resolve_settings(preset, cfg)
@@ -871,7 +923,8 @@ def main(cfg: dict) -> dict:
         "settings": settings,
         "models": models,
     }
-    saved = check_experiment_dir(out, identity)
+    run = experiment_dir(out, identity)
+    saved = run.check()
 
     retrain = bool(cfg.get("retrain"))
     data_step = None
@@ -893,13 +946,15 @@ def main(cfg: dict) -> dict:
     for c in selected:
         _check_cell_dir(out, c)
 
-    out.mkdir(parents=True, exist_ok=True)
     key = experiment_key(name, retrain)
     run_opts = {"workers": workers, "backend": backend, "progress": cfg.get("progress", True)}
     if cfg.get("ray_address"):
         run_opts["ray_address"] = cfg["ray_address"]
-    with _locked(out):
-        record = (read_json_dict(out / EXPERIMENT_FILE) if saved else None) or {
+    if cfg.get("device"):
+        run_opts["device"] = cfg["device"]
+    runtime = {"backend": backend, "ray_address": cfg.get("ray_address")}
+    with run.open():
+        record = (run.read_saved() if saved else None) or {
             "format": FORMAT,
             **jsonable(identity),
             "experiments": {},
@@ -930,45 +985,38 @@ def main(cfg: dict) -> dict:
 
         save()
         statuses: dict[str, str] = {}
-        if data_step is not None:
-            record["retrain_steps"][data_step.out] = {"kind": "generate", "status": "running"}
-            save()
-            run_step(data_step)
-            record["retrain_steps"][data_step.out]["status"] = "done"
-            save()
-        steps: dict[str, Step] = {}
-        for c in selected:
-            if c.skip:
-                continue
-            for s in c.steps:
-                if s.out in steps and jsonable(steps[s.out].cfg) != jsonable(s.cfg):
-                    raise AssertionError(f"two retrain steps write {s.out} differently")
-                steps.setdefault(s.out, s)
-        for s in steps.values():
-            record["retrain_steps"][s.out] = {"kind": s.kind, "cfg": jsonable(s.cfg)}
-            record["retrain_steps"][s.out]["status"] = "running"
-            save()
-            run_step(s)
-            record["retrain_steps"][s.out]["status"] = "done"
-            save()
+        plan = experiment_plan(out, selected, data_step, run_opts, runtime, cfg.get("device"))
         for c in selected:
             if c.skip:
                 statuses[c.name] = f"skipped: {c.skip}"
                 print(f"[experiment] {c.name}: skipped ({c.skip})", flush=True)
-                continue
-            if cell_done(out, c):
+            elif cell_done(out, c):
                 statuses[c.name] = "done (skipped: finished before)"
                 print(f"[experiment] {c.name}: finished before, skipped", flush=True)
                 entry["status"][c.name] = "done"
-                continue
-            print(f"[experiment] {c.name}: {c.label}", flush=True)
-            entry["status"][c.name] = "running"
+        kinds = {s.out: s for s in ([data_step] if data_step else []) + _steps_of(selected)}
+
+        def started(step: GraphStep) -> None:
+            if step.key in kinds:
+                s = kinds[step.key]
+                record["retrain_steps"][s.out] = {"kind": s.kind, "status": "running"}
+                if s is not data_step:
+                    record["retrain_steps"][s.out]["cfg"] = jsonable(s.cfg)
+            else:
+                print(f"[experiment] {step.key}: {step.args[1].label}", flush=True)
+                entry["status"][step.key] = "running"
             save()
-            run_cell(out, c, run_opts)
-            entry["status"][c.name] = "done" if cell_done(out, c) else "unfinished"
-            statuses[c.name] = entry["status"][c.name]
+
+        def finished(step: GraphStep, result) -> None:
+            if step.key in kinds:
+                record["retrain_steps"][step.key]["status"] = "done"
+            else:
+                entry["status"][step.key] = "done" if cell_done(out, step.args[1]) else "unfinished"
+                statuses[step.key] = entry["status"][step.key]
             record["updated"] = time.strftime("%Y-%m-%d %H:%M:%S")
             save()
+
+        run_steps(plan, backend, cfg.get("ray_address"), started, finished)
     print(f"[experiment] {key}: wrote {out / EXPERIMENT_FILE}; `vreact report {out}` tabulates")
     return {"experiment": name, "retrain": retrain, "out": str(out), "cells": statuses}
 
@@ -990,6 +1038,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=1, help="episode workers per cell")
     s.add_argument("--backend", default="process", choices=BACKENDS)
     s.add_argument("--ray-address", dest="ray_address", default=None)
+    s.add_argument("--device", default=None, help="planner device of the cells (cpu, cuda)")
     s.add_argument(
         "--retrain",
         action="store_true",

@@ -10,7 +10,6 @@ import signal
 import subprocess
 import sys
 import time
-import types
 from pathlib import Path
 
 import h5py
@@ -390,48 +389,3 @@ def test_ray_backend_needs_ray(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(ValueError, match="pip install ray"):
         run_gen(tmp_path / "ray", backend="ray")
-
-
-class _FakeRay(types.ModuleType):
-    """Just enough of Ray's API, run eagerly in-process."""
-
-    def __init__(self):
-        super().__init__("ray")
-        self.initialized = False
-
-    def init(self, address=None):
-        self.initialized = True
-
-    def is_initialized(self):
-        return self.initialized
-
-    def shutdown(self):
-        self.initialized = False
-
-    def put(self, x):
-        return x
-
-    class Ref:
-        def __init__(self, value):
-            self.value = value
-
-    def remote(self, num_cpus=1):
-        def wrap(fn):
-            return types.SimpleNamespace(remote=lambda *a: self.Ref(fn(*a)))
-
-        return wrap
-
-    def wait(self, refs, num_returns=1):
-        return refs[:num_returns], refs[num_returns:]
-
-    def get(self, ref):
-        return ref.value
-
-
-def test_ray_backend_writes_one_shard_per_slot(reference, tmp_path, monkeypatch):
-    monkeypatch.setitem(sys.modules, "ray", _FakeRay())
-    out = tmp_path / "ray"
-    s = run_gen(out, backend="ray", workers=2)
-    assert s["complete"]
-    assert [p.name for p in shards.shard_paths(out)] == ["shard_0.h5", "shard_1.h5"]
-    assert_same_content(reference, out)

@@ -11,6 +11,7 @@ import pytest
 from vreact.agents import AgentConfig
 from vreact.config import EnvConfig
 from vreact.eval import evaluate as ev
+from vreact.jobs.rundir import LOCK_FILE
 from vreact.task.throws import sample_throw
 
 EPISODES, REPEATS = 3, 2
@@ -303,7 +304,7 @@ def test_resuming_with_other_code_warns_and_records_both_versions(copy_of, count
 
 def test_a_directory_in_use_is_refused(copy_of):
     fcntl = pytest.importorskip("fcntl")
-    with open(copy_of / ev.EPISODES_FILE, "a+b") as f:
+    with open(copy_of / LOCK_FILE, "a+b") as f:
         fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         with pytest.raises(ValueError, match="another `vreact evaluate`"):
             run(copy_of)

@@ -5,7 +5,7 @@ resumably, into HDF5 shards (layout: :mod:`vreact.data.shards`).
 (the canonical one unless ``table`` names a parquet file; with ``categories``, the ``k``-th
 throw of those categories, e.g. ``--split train --categories seen`` for the unseen-category
 experiment), flown by the behavior policy (:mod:`vreact.data.mix`); its env
-and policy seeds are ``vreact.eval.evaluate.episode_seeds(seed, 0, k)``. So an episode
+and policy seeds are ``vreact.jobs.episode_seeds(seed, 0, k)``. So an episode
 depends only on (config, seed, k), not on which worker records it or when.
 
 **Output** (``out``): ``config.json`` (what defines the dataset, plus the code version),
@@ -32,7 +32,10 @@ the run stops with an error, the shards already written intact.
 **Backends.** ``process`` (default): ``workers`` processes started with ``spawn``, each with
 its own env, policy and shard; one worker runs in-process. ``ray``: the episodes run as Ray
 tasks (at most ``workers`` in flight) on ``ray.init(address=ray_address)`` or a local Ray and
-come back to this process, which writes them (one shard per task slot); Ray is optional.
+come back to this process, which writes them (one shard per task slot); Ray is optional
+(``pip install 'vreact[ray]'``). The backends are the job engine's
+(:mod:`vreact.jobs.engine`: the recorder is the worker, the shard writer its sink); config,
+lock, refusal and code version are the run directory's (:class:`vreact.jobs.RunDir`).
 """
 
 from __future__ import annotations
@@ -40,15 +43,10 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
-import multiprocessing
-import multiprocessing.util
 import os
 import shutil
-import signal
-import threading
 import time
 import warnings
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,18 +61,17 @@ from vreact.data.mix import MODES, MixConfig, check_policy
 from vreact.data.policy import BehaviorPolicy
 from vreact.data.shards import CorruptShardError, DiskFullError, Problem
 from vreact.data.table import load_throw_table
-from vreact.eval.evaluate import code_version, config_diff, episode_seeds
 from vreact.jobs import (
-    BACKENDS,
+    CRITICAL,
+    Job,
+    RunDir,
+    check_backend,
     check_int,
-    exclusive_lock,
+    config_diff,
+    episode_seeds,
     import_ray,
     jsonable,
-    run_pool,
-    take,
-    version_key,
-    watch_parent,
-    write_json,
+    run_tasks,
 )
 from vreact.jobs import progress as progress_bar
 from vreact.plan.dynamics import DeadReckoning, DroneModel
@@ -145,7 +142,7 @@ class EpisodeRecorder:
         self.model = DroneModel.for_mobility(env_config.mobility, agent_config.position_model)
         self.split = env_config.split
 
-    def record(self, task: GenTask) -> dict:
+    def run(self, task: GenTask) -> dict:
         env, pol = self.env, self.policy
         obs, info = env.reset(seed=task.env_seed, options={"throw": task.throw})
         mode = pol.reset(obs, info, seed=task.policy_seed)
@@ -210,6 +207,8 @@ class EpisodeRecorder:
         }
         return {"attrs": attrs, "arrays": arrays}
 
+    record = run
+
     def close(self) -> None:
         self.policy.close()
         self.env.close()
@@ -236,20 +235,23 @@ def check_free(path: Path, min_free: int) -> None:
         )
 
 
-_WRITE_LOCK = threading.Lock()  # held while a shard is being written
-
-
 class ShardWriter:
-    """Appends episodes to one shard (``shard_{slot}.h5``), opened on the first write."""
+    """Appends episodes to one shard (``shard_{slot}.h5``), opened on the first write: the
+    sink of the recording job (in the worker with the process backend, in this process
+    with Ray). Writes hold :data:`vreact.jobs.CRITICAL`, so a worker whose parent died
+    finishes its write before it exits."""
 
     def __init__(self, out: Path, slot: int, config: dict, min_free: int):
         self.out, self.slot, self.config, self.min_free = Path(out), slot, config, min_free
         self.name = shards.shard_name(slot)
         self._f = None
 
+    def before(self, task: GenTask) -> None:
+        check_free(self.out, self.min_free)  # before simulating for nothing
+
     def write(self, episode: dict) -> dict:
         check_free(self.out, self.min_free)
-        with _WRITE_LOCK:
+        with CRITICAL:
             if self._f is None:
                 self._f = shards.open_shard(self.out / self.name, "a")
                 shards.init_shard(self._f, self.config, self.name)
@@ -257,134 +259,37 @@ class ShardWriter:
         return record_of(episode["attrs"], self.name)
 
     def close(self) -> None:
-        with _WRITE_LOCK:
+        with CRITICAL:
             if self._f is not None:
                 with contextlib.suppress(Exception):
                     self._f.close()
                 self._f = None
 
 
-class _Worker:
-    """A recorder and the shard it writes."""
-
-    def __init__(self, spec: tuple, slot: int):
-        policy, agent_config, env_config, mix, out, config, min_free = spec
-        self.writer = ShardWriter(out, slot, config, min_free)
-        self.recorder = EpisodeRecorder(policy, agent_config, env_config, mix)
-
-    def run(self, task: GenTask) -> dict:
-        check_free(self.writer.out, self.writer.min_free)  # before simulating for nothing
-        return self.writer.write(self.recorder.record(task))
-
-    def close(self) -> None:
-        self.writer.close()
-        self.recorder.close()
+def _recorder(spec: tuple) -> EpisodeRecorder:
+    policy, agent_config, env_config, mix = spec[:4]
+    return EpisodeRecorder(policy, agent_config, env_config, mix)
 
 
-# Worker-process state (process backend): one _Worker per process, with its shard slot.
-_SPEC: tuple | None = None
-_SLOT: int | None = None
-_WORKER: _Worker | None = None
-_RECORDER: tuple | None = None  # (spec, EpisodeRecorder) for Ray tasks
+def _writer(spec: tuple, slot: int) -> ShardWriter:
+    out, config, min_free = spec[4:]
+    return ShardWriter(out, slot, config, min_free)
 
 
-def _worker() -> _Worker:
-    global _WORKER
-    if _WORKER is None:
-        _WORKER = _Worker(_SPEC, _SLOT)
-        multiprocessing.util.Finalize(_WORKER, _WORKER.close, exitpriority=10)
-    return _WORKER
-
-
-def _init_worker(spec: tuple, slots, parent_pid: int) -> None:
-    """Pool initializer: take a shard slot, build the recorder (a failure is raised by the
-    first task instead), ignore Ctrl-C (the parent stops the pool: the episodes in flight are
-    finished and written) and exit if the parent dies, but never in the middle of a write."""
-    global _SPEC, _SLOT
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    # one core per worker: no oversubscription by llvmpipe's or torch's own threads
-    os.environ.setdefault("LP_NUM_THREADS", "1")
-    import torch
-
-    torch.set_num_threads(1)
-    _SPEC, _SLOT = spec, slots.get()
-    watch_parent(parent_pid, period=0.5, lock=_WRITE_LOCK)
-    with contextlib.suppress(Exception):
-        _worker()
-
-
-def _pool_task(task: GenTask) -> dict:
-    return _worker().run(task)
-
-
-def _ray_record(spec: tuple, task: GenTask) -> dict:
-    global _RECORDER
-    if _RECORDER is None or _RECORDER[0] != spec:
-        if _RECORDER is not None:
-            _RECORDER[1].close()
-        _RECORDER = (spec, EpisodeRecorder(*spec[:4]))
-    return _RECORDER[1].record(task)
-
-
-def _run_in_process(spec: tuple, tasks: list[GenTask]) -> Iterator[dict]:
-    worker = _Worker(spec, 0)
-    try:
-        for task in tasks:
-            yield worker.run(task)
-    finally:
-        worker.close()
-
-
-def _run_pool(spec: tuple, tasks: list[GenTask], workers: int) -> Iterator[dict]:
-    slots = multiprocessing.get_context("spawn").Queue()  # one shard slot per worker
-    for w in range(min(workers, len(tasks))):
-        slots.put(w)
-    return run_pool(tasks, workers, _pool_task, _init_worker, (spec, slots, os.getpid()))
-
-
-def _run_ray(spec: tuple, tasks: list[GenTask], workers: int, address: str | None):
-    ray = import_ray()
-    started = not ray.is_initialized()
-    if started:
-        ray.init(address=address) if address else ray.init()
-    _, _, _, _, out, config, min_free = spec
-    writers = {w: ShardWriter(out, w, config, min_free) for w in range(workers)}
-    try:
-        remote = ray.remote(num_cpus=1)(_ray_record)
-        spec_ref = ray.put(spec)
-        todo = iter(tasks)
-        pending = {}
-        for slot, task in enumerate(take(todo, workers)):
-            pending[remote.remote(spec_ref, task)] = slot
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                slot = pending.pop(ref)
-                yield writers[slot].write(ray.get(ref))
-                for task in take(todo, 1):
-                    pending[remote.remote(spec_ref, task)] = slot
-    finally:
-        for w in writers.values():
-            w.close()
-        if started:
-            ray.shutdown()
-
-
-def run_tasks(
-    spec: tuple,
-    tasks: list[GenTask],
-    workers: int = 1,
-    backend: str = "process",
-    ray_address: str | None = None,
-) -> Iterator[dict]:
-    """Index records of the recorded ``tasks``, in completion order."""
-    if not tasks:
-        return iter(())
-    if backend == "ray":
-        return _run_ray(spec, tasks, workers, ray_address)
-    if workers == 1:
-        return _run_in_process(spec, tasks)
-    return _run_pool(spec, tasks, workers)
+def recording_job(spec: tuple) -> Job:
+    """The recording as a job of the engine: ``spec`` is (policy, AgentConfig, EnvConfig,
+    MixConfig, out, dataset config, min free bytes). Workers ignore Ctrl-C (the caller
+    stops the pool: the episodes in flight are finished and written), render on one
+    llvmpipe thread, and outlive a killed parent only to finish the write they are in."""
+    return Job(
+        f"generate {spec[2].split}",
+        _recorder,
+        spec,
+        sink=_writer,
+        env=(("LP_NUM_THREADS", "1"),),
+        ignore_sigint=True,
+        watch_period=0.5,
+    )
 
 
 # ---------------------------------------------------------------------------- directory
@@ -424,45 +329,35 @@ def dataset_config(
     )
 
 
-def _check_out(out: Path, config: dict) -> dict | None:
-    """The saved config of ``out`` (None for a new dataset); raises if ``out`` cannot be
-    resumed with ``config``. Reads only."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a directory")
-    fresh = f"use a new --out, or delete {out} to start fresh"
-    cfg_path = out / CONFIG_FILE
-    if not cfg_path.exists():
-        if shards.shard_paths(out) or (out / JOURNAL_FILE).exists():
-            raise ValueError(
-                f"{out} holds shards or {JOURNAL_FILE} but no {CONFIG_FILE}, so it cannot be "
-                f"resumed safely; {fresh}"
-            )
-        return None
-    try:
-        saved = json.loads(cfg_path.read_text())
-    except ValueError as e:
-        raise ValueError(f"{cfg_path} is not valid JSON ({e}); {fresh}") from e
-    if not isinstance(saved, dict) or saved.get("format") != shards.FORMAT:
-        raise ValueError(f"{cfg_path} does not describe a vreact throw dataset; {fresh}")
+def _check_format(saved: dict) -> None:
+    fresh = "use a new --out, or delete it to start fresh"
+    if saved.get("format") != shards.FORMAT:
+        raise ValueError(f"its config.json does not describe a vreact throw dataset; {fresh}")
     if saved.get("format_version") != shards.FORMAT_VERSION:
         raise ValueError(
-            f"{out} holds a dataset of format version {saved.get('format_version')!r}; this "
+            f"it holds a dataset of format version {saved.get('format_version')!r}; this "
             f"vreact writes version {shards.FORMAT_VERSION}: {fresh}"
         )
-    diff = config_diff(saved, config)
-    if diff:
-        shown = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, (a, b) in diff.items())
-        raise ValueError(
-            f"{out} holds a dataset with a different config, differing in {', '.join(diff)} "
-            f"({shown}); adding to it would mix datasets: {fresh}"
-        )
-    return saved
 
 
-def _dir_lock(out: Path):
-    return exclusive_lock(
-        out / LOCK_FILE,
-        f"another `vreact generate` is writing to {out}; wait for it or use another --out",
+def run_dir(out: str | Path, config: dict) -> RunDir:
+    """The run directory of a dataset (:class:`vreact.jobs.RunDir`)."""
+    out = Path(out)
+
+    def validate(saved: dict) -> None:
+        try:
+            _check_format(saved)
+        except ValueError as e:
+            raise ValueError(f"{out}: {e}") from None
+
+    return RunDir(
+        out,
+        config,
+        job="vreact generate",
+        what="a dataset",
+        journal=JOURNAL_FILE,
+        validate=validate,
+        owned=lambda d: bool(shards.shard_paths(d)),
     )
 
 
@@ -478,12 +373,6 @@ def read_journal(out: Path) -> list[dict]:
             if isinstance(rec, dict) and isinstance(rec.get("episode"), int):
                 recs.append(rec)
     return recs
-
-
-def _write_journal(out: Path, records: list[dict]) -> None:
-    tmp = out / (JOURNAL_FILE + ".tmp")
-    tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
-    os.replace(tmp, out / JOURNAL_FILE)
 
 
 def write_index(out: Path, records: list[dict], config: dict) -> Path:
@@ -630,10 +519,7 @@ def generate(
     episodes = check_int("episodes", episodes, 1)
     workers = check_int("workers", workers, 1)
     seed = check_int("seed", seed, 0)
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-    if ray_address is not None and backend != "ray":
-        raise ValueError("a Ray address needs the ray backend (--backend ray)")
+    check_backend(backend, ray_address)
     if not (isinstance(min_free_mb, int | float) and min_free_mb >= 0):
         raise ValueError(f"min_free_mb must be a number >= 0, got {min_free_mb!r}")
     if backend == "ray":
@@ -667,16 +553,13 @@ def generate(
         split, policy, seed, env_config, agent_config, mix, table_info, categories
     )
     out = Path(out)
-    saved = _check_out(out, config)
-    version = code_version()
+    run = run_dir(out, config)
+    run.check()
     min_free = int(min_free_mb * 2**20)
 
-    out.mkdir(parents=True, exist_ok=True)
     records: list[dict] = []
     new = 0
-    with _dir_lock(out):
-        if saved is None:
-            write_json(out / CONFIG_FILE, {**config, "code_version": version})
+    with run.open():
         expected = {k: int(ids[k]) for k in range(episodes)}
         records, problems, notes = scan_dataset(
             out, config, writable=True, deep=verify, repair=repair, expected_throws=expected
@@ -685,35 +568,23 @@ def generate(
             warnings.warn(f"{out}: {note}", stacklevel=2)
         if problems:
             raise _problem_error(out, problems)
-        _write_journal(out, sorted(records, key=lambda r: r["episode"]))
+        run.rewrite_journal(sorted(records, key=lambda r: r["episode"]))
         done = {r["episode"] for r in records}
         todo = [k for k in range(episodes) if k not in done]
-        if (
-            todo
-            and saved is not None
-            and version_key(saved.get("code_version")) != version_key(version)
-        ):
-            warnings.warn(
-                f"{out} was started with code version {saved.get('code_version')}, resumed "
-                f"with {version}: its episodes will mix code versions",
-                stacklevel=2,
-            )
         if todo:
+            run.warn_if_mixed("episodes")
             check_free(out, min_free)
         throws = {k: t.throw(int(ids[k])).to_dict() for k in todo}
         tasks = make_tasks(seed, todo, throws)
-        spec = (policy, agent_config, env_config, mix, out, config, min_free)
+        job = recording_job((policy, agent_config, env_config, mix, out, config, min_free))
         t0 = time.perf_counter()
         try:
             with contextlib.ExitStack() as stack:
-                stream = run_tasks(spec, tasks, workers, backend, ray_address)
-                if hasattr(stream, "close"):
-                    stack.callback(stream.close)
-                journal = stack.enter_context(open(out / JOURNAL_FILE, "ab"))
+                stream = run_tasks(job, tasks, workers, backend, ray_address)
+                stack.callback(stream.close)
                 bar = stack.enter_context(progress_bar(len(tasks), f"generate {split}", progress))
                 for rec in stream:
-                    journal.write((json.dumps(rec) + "\n").encode())
-                    journal.flush()
+                    run.append(rec)
                     records.append(rec)
                     new += 1
                     bar.update(1)

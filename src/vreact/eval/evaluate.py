@@ -20,7 +20,9 @@ refused before anything is written.
 building one env and one agent in its initializer (each owns an EGL renderer); one worker
 runs in-process. ``ray``: the same episode function as Ray tasks, at most ``workers`` in
 flight, on ``ray.init(address=ray_address)`` or a local Ray; Ray is optional (``pip install
-ray``) and every node needs vreact installed.
+'vreact[ray]'``) and every node needs vreact installed. Output,
+resume and refusal are the run directory's (:class:`vreact.jobs.RunDir`); the backends
+are the job engine's (:mod:`vreact.jobs.engine`).
 """
 
 from __future__ import annotations
@@ -28,38 +30,36 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
-import multiprocessing
-import multiprocessing.util
-import os
-import subprocess
-import warnings
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import vreact
 from vreact.agents import AGENT_NAMES, AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.eval.stats import summarize
 from vreact.jobs import (
-    BACKENDS,
+    ForeignRecordError,
+    Job,
+    RunDir,
+    check_backend,
     check_int,
-    exclusive_lock,
+    code_version,
+    config_diff,
+    episode_seeds,
     import_ray,
     jsonable,
-    one_torch_thread,
-    run_pool,
-    take,
-    version_key,
-    watch_parent,
+    run_tasks,
     write_json,
 )
 from vreact.jobs import progress as progress_bar
 from vreact.task.rules import MAX_STEPS
 from vreact.task.throws import sample_throw
+
+__all__ = ["code_version", "config_diff", "episode_seeds", "evaluate", "main"]
 
 PROTOCOL = 1  # version of the throw/seed derivation above (part of the config)
 CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE = "config.json", "episodes.jsonl", "summary.json"
@@ -83,12 +83,6 @@ class EpisodeTask:
     throw: dict
     env_seed: int
     agent_seed: int
-
-
-def episode_seeds(seed: int, repeat: int, episode: int) -> tuple[int, int]:
-    """(env reset seed, agent reset seed) of repeat ``repeat``, episode ``episode``."""
-    s = np.random.SeedSequence([seed, repeat, episode]).generate_state(2)
-    return int(s[0]), int(s[1])
 
 
 def episode_throw(seed: int, episode: int, split: str, categories=None) -> dict:
@@ -179,86 +173,21 @@ class EpisodeRunner:
             self.env.close()
 
 
-# Worker-process state: one runner per process, built from a spec (agent, agent cfg, env cfg).
-_SPEC: tuple | None = None
-_RUNNER: EpisodeRunner | None = None
-_RUNNER_SPEC: tuple | None = None
+def _runner(spec: tuple) -> EpisodeRunner:
+    """The engine's worker factory: ``spec`` is (agent name, AgentConfig, EnvConfig)."""
+    return EpisodeRunner(*spec)
 
 
-def _worker_runner(spec: tuple) -> EpisodeRunner:
-    global _RUNNER, _RUNNER_SPEC
-    if _RUNNER is None or _RUNNER_SPEC != spec:
-        if _RUNNER is not None:
-            _RUNNER.close()
-            _RUNNER = None
-        _RUNNER = EpisodeRunner(*spec)
-        _RUNNER_SPEC = spec
-        multiprocessing.util.Finalize(_RUNNER, _RUNNER.close, exitpriority=10)
-    return _RUNNER
+def episode_job(agent_name: str, agent_config: AgentConfig, env_config: EnvConfig) -> Job:
+    """The evaluation as a job of the engine (:mod:`vreact.jobs.engine`): one runner per
+    worker; a Ray task asks for a GPU when the planner runs on CUDA."""
+    gpu = 1.0 if str(agent_config.device).startswith("cuda") else 0.0
+    return Job(
+        f"evaluate {agent_name}", _runner, (agent_name, agent_config, env_config), num_gpus=gpu
+    )
 
 
-def _init_worker(spec: tuple, parent_pid: int) -> None:
-    """Pool initializer: build this worker's env and agent. A failure here is not raised
-    (it would only break the pool without the reason); the first task retries and raises
-    it. The worker also exits by itself if the parent dies (e.g. ``kill -9``), which the
-    pool cannot notice."""
-    global _SPEC
-    _SPEC = spec
-    # one torch thread per worker: W workers x N threads oversubscribe the cores, and
-    # torch's spinning threads then slow everything down by 10-100x
-    import torch
-
-    torch.set_num_threads(1)
-    watch_parent(parent_pid, period=1.0)
-    with contextlib.suppress(Exception):
-        _worker_runner(spec)
-
-
-def _pool_task(task: EpisodeTask) -> dict:
-    return _worker_runner(_SPEC).run(task)
-
-
-def _ray_task(spec: tuple, task: EpisodeTask) -> dict:
-    return _worker_runner(spec).run(task)
-
-
-def _run_in_process(spec: tuple, tasks: list[EpisodeTask], agent) -> Iterator[dict]:
-    runner = EpisodeRunner(*spec, agent=agent)
-    try:
-        with one_torch_thread():  # as in a worker: the same episodes for any --workers
-            for task in tasks:
-                yield runner.run(task)
-    finally:
-        runner.close()
-
-
-def _run_pool(spec: tuple, tasks: list[EpisodeTask], workers: int) -> Iterator[dict]:
-    return run_pool(tasks, workers, _pool_task, _init_worker, (spec, os.getpid()))
-
-
-def _run_ray(spec: tuple, tasks: list[EpisodeTask], workers: int, address: str | None):
-    ray = import_ray()
-    started = not ray.is_initialized()
-    if started and address:
-        ray.init(address=address)
-    elif started:
-        ray.init()
-    try:
-        remote = ray.remote(num_cpus=1)(_ray_task)
-        spec_ref = ray.put(spec)
-        todo = iter(tasks)
-        pending = [remote.remote(spec_ref, t) for t in take(todo, workers)]
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for ref in done:
-                yield ray.get(ref)
-            pending += [remote.remote(spec_ref, t) for t in take(todo, len(done))]
-    finally:
-        if started:
-            ray.shutdown()
-
-
-def run_tasks(
+def run_episodes(
     agent_name: str,
     agent_config: AgentConfig,
     env_config: EnvConfig,
@@ -270,45 +199,17 @@ def run_tasks(
 ) -> Iterator[dict]:
     """Episode records of ``tasks``, in completion order (``agent``: a prebuilt agent for
     the in-process case; it is closed at the end)."""
-    spec = (agent_name, agent_config, env_config)
-    if not tasks:
-        if agent is not None:
-            agent.close()
-        return iter(())
-    if backend == "ray":
-        if agent is not None:
-            agent.close()
-        return _run_ray(spec, tasks, workers, ray_address)
-    if workers == 1:
-        return _run_in_process(spec, tasks, agent)
+    job = episode_job(agent_name, agent_config, env_config)
+    prebuilt = None
     if agent is not None:
-        agent.close()
-    return _run_pool(spec, tasks, workers)
+        if backend == "process" and min(workers, len(tasks)) == 1:
+            prebuilt = EpisodeRunner(*job.spec, agent=agent)
+        else:
+            agent.close()
+    return run_tasks(job, tasks, workers, backend, ray_address, prebuilt)
 
 
 # ---------------------------------------------------------------------------- config & files
-def code_version() -> dict:
-    """``vreact.__version__`` plus the git commit (and whether tracked files differ from it)
-    when the package is a git checkout; git fields are None otherwise."""
-    pkg = Path(vreact.__file__).resolve().parent
-    commit = dirty = None
-
-    def git(*args):
-        return subprocess.run(
-            ["git", "-C", str(pkg), *args], capture_output=True, text=True, timeout=20
-        )
-
-    try:
-        if git("ls-files", "--error-unmatch", "__init__.py").returncode == 0:
-            r = git("rev-parse", "HEAD")
-            commit = r.stdout.strip() if r.returncode == 0 else None
-            r = git("status", "--porcelain", "--untracked-files=no")
-            dirty = bool(r.stdout.strip()) if r.returncode == 0 else None
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return {"vreact": vreact.__version__, "git_commit": commit, "git_dirty": dirty}
-
-
 def run_config(
     agent: str,
     agent_config: AgentConfig,
@@ -332,132 +233,22 @@ def run_config(
     )
 
 
-def _flatten(d: dict, prefix: str = "") -> dict:
-    out = {}
-    for k, v in d.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
-_MISSING = "<missing>"
-
-
-def config_diff(a: dict, b: dict, ignore: tuple[str, ...] = ("code_version",)) -> dict:
-    """{dotted key: (value in a, value in b)} where two configs differ."""
-    fa = _flatten({k: v for k, v in a.items() if k not in ignore})
-    fb = _flatten({k: v for k, v in b.items() if k not in ignore})
-    return {
-        k: (fa.get(k, _MISSING), fb.get(k, _MISSING))
-        for k in sorted(set(fa) | set(fb))
-        if fa.get(k, _MISSING) != fb.get(k, _MISSING)
-    }
-
-
-def _check_existing(out: Path, config: dict) -> dict | None:
-    """The saved config.json of ``out`` (None if there is none yet); raises if ``out``
-    cannot be resumed with ``config``."""
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a directory")
-    cfg_path, ep_path = out / CONFIG_FILE, out / EPISODES_FILE
-    fresh = f"use a new --out, or delete {out} to start fresh"
-    if not cfg_path.exists():
-        if ep_path.exists():
-            raise ValueError(
-                f"{out} holds {EPISODES_FILE} but no {CONFIG_FILE}, so it cannot be resumed "
-                f"safely; {fresh}"
-            )
-        return None
-    try:
-        saved = json.loads(cfg_path.read_text())
-    except ValueError as e:
-        raise ValueError(f"{cfg_path} is not valid JSON ({e}); {fresh}") from e
-    if not isinstance(saved, dict):
-        raise ValueError(f"{cfg_path} does not hold a config mapping; {fresh}")
-    diff = config_diff(saved, config)
-    if diff:
-        shown = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, (a, b) in diff.items())
-        raise ValueError(
-            f"{out} holds an evaluation with a different config, differing in "
-            f"{', '.join(diff)} ({shown}); resuming would mix results: {fresh}"
-        )
-    return saved
-
-
-def _parse_record(line: bytes) -> dict:
-    rec = json.loads(line)
-    if not (
-        isinstance(rec, dict)
-        and all(isinstance(rec.get(k), int) for k in ("repeat", "episode"))
-        and "caught" in rec
-    ):
+def _record_key(episodes: int, repeats: int, rec: dict) -> tuple[int, int]:
+    """(repeat, episode) of a journal line; raises for a line of no or another run."""
+    if not (all(isinstance(rec.get(k), int) for k in ("repeat", "episode")) and "caught" in rec):
         raise ValueError("not an episode record")
-    return rec
-
-
-def load_records(f, path: Path, episodes: int, repeats: int) -> list[dict]:
-    """Records in the open episodes file ``f`` (binary, read/append). A last line cut short
-    is dropped with a warning and the file truncated to its last whole line; damage before
-    the last line, records out of range and duplicates raise or warn."""
-    f.seek(0)
-    data = f.read()
-    chunks = data.split(b"\n")
-    records: list[dict] = []
-    seen: set[tuple[int, int]] = set()
-    valid_end = offset = 0
-    dropped = None
-    for n, chunk in enumerate(chunks):
-        start, offset = offset, offset + len(chunk) + 1
-        if not chunk.strip():
-            continue
-        try:
-            rec = _parse_record(chunk)
-        except (ValueError, UnicodeDecodeError) as e:
-            if any(c.strip() for c in chunks[n + 1 :]):
-                raise ValueError(
-                    f"{path}: line {n + 1} is not a valid episode record ({e}) and is not the "
-                    "last line, so the file is damaged (not just cut short); fix or delete it"
-                ) from e
-            dropped = n + 1
-            break
-        key = (rec["repeat"], rec["episode"])
-        if not (0 <= key[0] < repeats and 0 <= key[1] < episodes):
-            raise ValueError(
-                f"{path}: line {n + 1} is (repeat, episode) {key}, outside the configured "
-                f"{repeats} repeats x {episodes} episodes; the file does not belong to this run"
-            )
-        if key in seen:
-            warnings.warn(
-                f"{path}: line {n + 1} repeats (repeat, episode) {key}; keeping the first",
-                stacklevel=3,
-            )
-        else:
-            seen.add(key)
-            records.append(rec)
-        valid_end = start + len(chunk)
-    tail = data[valid_end:]
-    if dropped is not None:
-        warnings.warn(
-            f"{path}: the last line ({dropped}) is cut short (the run was interrupted while "
-            "writing it); dropped it, that episode will be run again",
-            stacklevel=3,
+    key = (rec["repeat"], rec["episode"])
+    if not (0 <= key[0] < repeats and 0 <= key[1] < episodes):
+        raise ForeignRecordError(
+            f"is (repeat, episode) {key}, outside the configured {repeats} repeats x "
+            f"{episodes} episodes; the file does not belong to this run"
         )
-    if dropped is not None or (valid_end and not tail.startswith(b"\n")) or tail.strip():
-        f.truncate(valid_end)
-        if valid_end:
-            f.write(b"\n")
-        f.flush()
-    return records
+    return key
 
 
-def _locked(path: Path):
-    """``path`` opened for read + append, under an exclusive lock where the OS has one."""
-    return exclusive_lock(
-        path,
-        f"another `vreact evaluate` is writing to {path.parent}; wait for it or use another --out",
-    )
+def run_dir(out: str | Path, config: dict) -> RunDir:
+    """The run directory of an evaluation (:class:`vreact.jobs.RunDir`)."""
+    return RunDir(out, config, job="vreact evaluate", what="an evaluation")
 
 
 # ---------------------------------------------------------------------------- entry points
@@ -481,10 +272,7 @@ def evaluate(
     repeats = check_int("repeats", repeats, 1)
     workers = check_int("workers", workers, 1)
     seed = check_int("seed", seed, 0)
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
-    if ray_address is not None and backend != "ray":
-        raise ValueError("a Ray address needs the ray backend (--backend ray)")
+    check_backend(backend, ray_address)
     agent_config = agent_config if agent_config is not None else AgentConfig(seed=seed)
     env_config = env_config if env_config is not None else EnvConfig(split="test")
     if not isinstance(agent_config, AgentConfig) or not isinstance(env_config, EnvConfig):
@@ -496,50 +284,36 @@ def evaluate(
         if backend == "ray":
             import_ray()
         config = run_config(agent, agent_config, env_config, episodes, repeats, seed)
-        version = code_version()
-        saved = _check_existing(Path(out), config) if out is not None else None
+        run = run_dir(out, config) if out is not None else None
+        if run is not None:
+            run.check()
     except BaseException:
         prebuilt.close()
         raise
 
-    meta: dict[str, Any] = {"config": config, "code_version": version}
-    if saved is not None:
-        meta["code_version"] = saved.get("code_version")
+    meta: dict[str, Any] = {
+        "config": config,
+        "code_version": run.saved_version if run is not None else code_version(),
+    }
     records: list[dict] = []
     try:
         with contextlib.ExitStack() as stack:
-            f = None
-            if out is not None:
-                out = Path(out)
-                out.mkdir(parents=True, exist_ok=True)
-                if saved is None:
-                    write_json(out / CONFIG_FILE, {**config, "code_version": version})
-                f = stack.enter_context(_locked(out / EPISODES_FILE))
-                records = load_records(f, out / EPISODES_FILE, episodes, repeats)
+            if run is not None:
+                stack.enter_context(run.open())
+                records = run.load_journal(partial(_record_key, episodes, repeats))
             done = {(r["repeat"], r["episode"]) for r in records}
             tasks = make_tasks(seed, episodes, repeats, env_config, skip=done)
-            if (
-                tasks
-                and saved is not None
-                and version_key(saved.get("code_version")) != (version_key(version))
-            ):
-                meta["code_version_resumed"] = version
-                warnings.warn(
-                    f"{out} was started with code version {saved.get('code_version')}, resumed "
-                    f"with {version}: its records will mix code versions",
-                    stacklevel=2,
-                )
-            stream = run_tasks(
+            if tasks and run is not None and run.warn_if_mixed():
+                meta["code_version_resumed"] = run.version
+            stream = run_episodes(
                 agent, agent_config, env_config, tasks, workers, backend, ray_address, prebuilt
             )
-            prebuilt = None  # run_tasks owns (and closes) it now
-            if hasattr(stream, "close"):  # stop the workers if anything below fails
-                stack.callback(stream.close)
+            prebuilt = None  # run_episodes owns (and closes) it now
+            stack.callback(stream.close)  # stop the workers if anything below fails
             bar = stack.enter_context(progress_bar(len(tasks), f"evaluate {agent}", progress))
             for rec in stream:
-                if f is not None:
-                    f.write((json.dumps(rec) + "\n").encode())
-                    f.flush()
+                if run is not None:
+                    run.append(rec)
                 records.append(rec)
                 bar.update(1)
     finally:

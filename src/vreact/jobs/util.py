@@ -1,62 +1,19 @@
-"""Plumbing shared by the parallel jobs (evaluation, episode recording): worker pools,
-the optional Ray backend, a parent-death watchdog, progress bars and small JSON helpers."""
+"""Small helpers of the job engine and its jobs: a parent-death watchdog, progress bars,
+JSON helpers, input checks, a one-thread torch block and a non-blocking file lock."""
 
 from __future__ import annotations
 
 import contextlib
 import json
 import math
-import multiprocessing
 import os
 import threading
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-BACKENDS = ("process", "ray")
-
-
-class MissingDependencyError(ImportError, ValueError):
-    """An optional dependency is missing (also a ValueError, so the CLI reports it cleanly)."""
-
-
-def import_ray():
-    try:
-        import ray
-    except ImportError as e:
-        raise MissingDependencyError(
-            "the ray backend needs Ray, which is not installed: pip install ray "
-            "(or use --backend process)"
-        ) from e
-    return ray
-
-
-def run_pool(
-    tasks: list, workers: int, task_fn: Callable, initializer: Callable, initargs: tuple
-) -> Iterator:
-    """Run ``task_fn`` over ``tasks`` in ``min(workers, len(tasks))`` spawned processes,
-    yielding results as they complete.
-
-    ProcessPoolExecutor (not multiprocessing.Pool): a worker that dies (killed, crashed
-    renderer) breaks the pool with an error instead of hanging it. On an error or an
-    interrupt the queued tasks are dropped and the running ones finish.
-    """
-    pool = ProcessPoolExecutor(
-        max_workers=min(workers, len(tasks)),
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=initializer,
-        initargs=initargs,
-    )
-    try:
-        futures = [pool.submit(task_fn, task) for task in tasks]
-        for future in as_completed(futures):
-            yield future.result()
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def watch_parent(parent_pid: int, period: float, lock: threading.Lock | None = None) -> None:
@@ -112,11 +69,6 @@ def check_int(name: str, value: Any, lo: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < lo:
         raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
     return int(value)
-
-
-def version_key(v: Any) -> tuple:
-    v = v if isinstance(v, dict) else {}
-    return v.get("vreact"), v.get("git_commit")
 
 
 @contextlib.contextmanager
