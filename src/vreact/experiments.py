@@ -907,7 +907,7 @@ def main(cfg: dict) -> dict:
     if not cfg.get("out"):
         raise ValueError("experiment needs --out DIR")
     backend = cfg.get("backend", "process")
-    check_backend(backend, cfg.get("ray_address"))
+    check_backend(backend, cfg.get("ray_address"), connect=True)
     workers = int(cfg.get("workers", 1))
     out = Path(cfg["out"])
     settings = resolve_settings(preset, cfg)

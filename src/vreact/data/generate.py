@@ -69,7 +69,6 @@ from vreact.jobs import (
     check_int,
     config_diff,
     episode_seeds,
-    import_ray,
     jsonable,
     run_tasks,
 )
@@ -522,8 +521,7 @@ def generate(
     check_backend(backend, ray_address)
     if not (isinstance(min_free_mb, int | float) and min_free_mb >= 0):
         raise ValueError(f"min_free_mb must be a number >= 0, got {min_free_mb!r}")
-    if backend == "ray":
-        import_ray()
+    check_backend(backend, ray_address, connect=True)
     mix = mix or MixConfig()
     if camera_offset_deg is not None:
         if policy != "mixed":

@@ -50,7 +50,6 @@ from vreact.jobs import (
     code_version,
     config_diff,
     episode_seeds,
-    import_ray,
     jsonable,
     run_tasks,
     write_json,
@@ -281,8 +280,7 @@ def evaluate(
         raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
     try:
-        if backend == "ray":
-            import_ray()
+        check_backend(backend, ray_address, connect=True)
         config = run_config(agent, agent_config, env_config, episodes, repeats, seed)
         run = run_dir(out, config) if out is not None else None
         if run is not None:

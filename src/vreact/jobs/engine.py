@@ -71,12 +71,18 @@ class Job:
     watch_period: float = 1.0
 
 
-def check_backend(backend: str, ray_address: str | None) -> None:
-    """Refuse an unknown backend, or a Ray address without the ray backend."""
+def check_backend(backend: str, ray_address: str | None, connect: bool = False) -> None:
+    """Refuse an unknown backend, or a Ray address without the ray backend; with
+    ``connect``, also a missing Ray or an address nobody listens on (call it before the
+    job writes anything)."""
     if backend not in BACKENDS:
         raise UsageError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
         raise UsageError("a Ray address needs the ray backend (--backend ray)")
+    if connect and backend == "ray":
+        from vreact.jobs import ray_backend
+
+        ray_backend.preflight(ray_address)
 
 
 # ---------------------------------------------------------------------------- worker side

@@ -1,7 +1,7 @@
 """The Ray side of the job engine: the optional import, one session per process, and Ray's
 failures turned into one-line errors.
 
-**Session.** :func:`session` starts a local Ray (all this machine's CPUs) or connects to
+**Session.** :func:`session` starts a new local Ray (all this machine's CPUs) or joins
 ``address`` (``host:port`` of a head node started with ``ray start --head``, ``auto``, or
 ``ray://host:port``), once per process: the next job reuses it (an experiment's cells,
 the sampler's updates), one asking for another address reconnects. A session the caller
@@ -65,6 +65,13 @@ def check_reachable(address: str) -> None:
         ) from e
 
 
+def preflight(address: str | None) -> None:
+    """Before a job writes anything: Ray is installed and ``address`` is reachable."""
+    import_ray()
+    if address:
+        check_reachable(address)
+
+
 def session(address: str | None):
     """The ``ray`` module with a session up (see the module docstring)."""
     from vreact.jobs.engine import JobError
@@ -81,7 +88,8 @@ def session(address: str | None):
         if address:
             ray.init(address=address, logging_level=logging.WARNING)
         else:
-            ray.init(include_dashboard=False, logging_level=logging.WARNING)
+            # "local": a new instance, even where `ray start` left a cluster record
+            ray.init(address="local", include_dashboard=False, logging_level=logging.WARNING)
     except (ConnectionError, TimeoutError, RuntimeError) as e:
         raise JobError(
             f"cannot start or join Ray{f' at {address}' if address else ''}: "
