@@ -207,6 +207,8 @@ def _add_train_sampler(tsub) -> None:
     s.add_argument("--updates", type=int, default=None)
     s.add_argument("--episodes-per-update", dest="episodes_per_update", type=int, default=None)
     s.add_argument("--workers", type=int, default=None, help="rollout worker processes")
+    s.add_argument("--backend", default=None, choices=["process", "ray"], help="rollouts on")
+    s.add_argument("--ray-address", dest="ray_address", default=None)
     s.add_argument("--n-samples", dest="n_samples", type=int, default=None, help="N in training")
     s.add_argument("--horizon", type=int, default=None)
     s.add_argument("--lr", type=float, default=None)
@@ -302,7 +304,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--throws", type=int, default=1000)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--launch-tau", dest="launch_tau", type=float, default=None)
-    s.add_argument("--out", default=None, help="directory for calibration.json")
+    s.add_argument("--out", default=None, help="directory for calibration.json (resumable)")
+    s.add_argument("--workers", type=int, default=1, help="parallel throws (1: in-process)")
+    s.add_argument("--backend", default="process", choices=["process", "ray"])
+    s.add_argument("--ray-address", dest="ray_address", default=None)
     s.set_defaults(fn=_calibrate)
     s = sub.add_parser(
         "demo",

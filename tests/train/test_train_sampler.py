@@ -139,8 +139,14 @@ def test_train_writes_checkpoints_and_resumes(forecaster_run, tmp_path):
     train(_cfg(forecaster_run, run, updates=3), progress=False)
     log = [json.loads(x) for x in (run / "log.jsonl").read_text().splitlines()]
     assert [r["update"] for r in log] == [1, 2, 3]
-    with pytest.raises(ValueError, match="another config"):
+    with pytest.raises(ValueError, match="different config, differing in lr"):
         train(_cfg(forecaster_run, run, lr=0.5), progress=False)
+    # moved, with another worker count: the same run (nothing left to train)
+    moved = tmp_path / "moved"
+    run.rename(moved)
+    train(_cfg(forecaster_run, moved, updates=3, workers=2), progress=False)
+    log = [json.loads(x) for x in (moved / "log.jsonl").read_text().splitlines()]
+    assert [r["update"] for r in log] == [1, 2, 3]
 
 
 def test_bad_input_is_refused(tmp_path):
@@ -229,3 +235,16 @@ def test_a_run_from_before_an_option_existed_resumes(tmp_path):
     _check_existing(tmp_path, cfg)  # the missing options had their defaults: same run
     with pytest.raises(ValueError, match="movement_noise"):
         _check_existing(tmp_path, dataclasses.replace(cfg, movement_noise=0.1))
+
+
+def test_in_process_and_pooled_rollouts_train_the_same_sampler(forecaster_run, tmp_path):
+    from safetensors.torch import load_file
+
+    one = tmp_path / "one"
+    two = tmp_path / "two"
+    train(_cfg(forecaster_run, one, updates=1, val_every=1), progress=False)
+    train(_cfg(forecaster_run, two, updates=1, val_every=1, workers=2), progress=False)
+    a, b = load_file(one / "last.safetensors"), load_file(two / "last.safetensors")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    la, lb = ((p / "log.jsonl").read_text() for p in (one, two))
+    assert la == lb

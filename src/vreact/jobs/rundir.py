@@ -46,7 +46,8 @@ class RunDir:
     ``ignore``: further keys of the saved file that are no part of the identity (e.g. a
     status the job keeps there); ``validate(saved)``: raises when a saved config is not of
     this job at all; ``owned(path)``: whether ``path`` (a directory without a config file)
-    holds this job's outputs, so that it is not silently adopted.
+    holds this job's outputs, so that it is not silently adopted; ``defaults``: the values
+    of options added since a run started (a saved config without them had these).
     """
 
     def __init__(
@@ -62,6 +63,7 @@ class RunDir:
         strict_version: bool = False,
         validate: Callable[[dict], None] | None = None,
         owned: Callable[[Path], bool] | None = None,
+        defaults: dict | None = None,
     ):
         self.path = Path(path)
         self.config = config
@@ -71,6 +73,7 @@ class RunDir:
         self.ignore = tuple(NOT_CONFIG) + tuple(ignore)
         self.strict_version = strict_version
         self.validate, self.owned = validate, owned
+        self.defaults = dict(defaults or {})
         self.version = code_version()
         self.saved: dict | None = None
         self._journal = None
@@ -104,6 +107,7 @@ class RunDir:
             raise UsageError(f"{self.config_path} does not hold a config mapping; {self.fresh}")
         if self.validate is not None:
             self.validate(saved)
+        saved = {**{k: v for k, v in self.defaults.items() if k not in saved}, **saved}
         if self.strict_version and version_key(saved.get("code_version")) != version_key(
             self.version
         ):

@@ -4,25 +4,42 @@ Runs throws on the physics alone (no rendering), with the same rules as the envi
 and reports (a) the share of throws with 0 / 1 / >1 collisions before the episode ends,
 (b) the share of trajectories that pass within reach of the drone (given its acceleration
 limit and the 3 passive frames), and flight statistics per category.
+
+Throw ``i`` is the ``i``-th draw of ``np.random.default_rng(seed)`` (drawn in order here),
+so the outcomes do not depend on how the throws are run: in this process, on ``workers``
+processes or as Ray tasks (the job engine, :mod:`vreact.jobs.engine`). With ``out``, the
+run directory (:class:`vreact.jobs.RunDir`) keeps one line per finished throw in
+``throws.jsonl``; a rerun resumes there.
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
 from collections import Counter, defaultdict
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
+from vreact.jobs import (
+    ForeignRecordError,
+    Job,
+    RunDir,
+    check_backend,
+    jsonable,
+    run_tasks,
+    write_json,
+)
+from vreact.jobs import progress as progress_bar
 from vreact.task import rules
 from vreact.task.throws import sample_throw
 from vreact.world.drone import BASKET_HEIGHT, DRONE_HALF, MAX_ACCELERATION
+from vreact.world.launcher import LAUNCH_IMPULSE_DURATION
 from vreact.world.mujoco_world import MujocoWorld
 
 # Height of the basket's centre above the drone's centre (m): where the object must be.
 BASKET_CENTRE = DRONE_HALF[2] + BASKET_HEIGHT / 2
+JOURNAL = "throws.jsonl"  # one line per finished throw (in the run directory)
 
 
 @dataclass
@@ -84,20 +101,74 @@ def run_throw(
     )
 
 
+class Thrower:
+    """The calibration's worker: one physics-only world (``spec``: its launch tau)."""
+
+    def __init__(self, launch_tau: float | None):
+        self.world = MujocoWorld(launch_tau=launch_tau)
+
+    def run(self, task: tuple) -> dict:
+        i, throw = task
+        return {"throw": i, **jsonable(asdict(run_throw(self.world, throw)))}
+
+    def close(self) -> None:
+        self.world.close()
+
+
 def calibrate(
     split: str = "test",
     throws: int = 1000,
     seed: int = 0,
     launch_tau: float | None = None,
     progress: bool = True,
+    *,
+    workers: int = 1,
+    backend: str = "process",
+    ray_address: str | None = None,
+    out: str | Path | None = None,
 ) -> dict:
+    """The calibration summary of ``throws`` throws of ``split`` (see the module
+    docstring); with ``out``, resumable there."""
+    check_backend(backend, ray_address, connect=True)
+    tau = LAUNCH_IMPULSE_DURATION if launch_tau is None else launch_tau
     rng = np.random.default_rng(seed)
-    world = MujocoWorld(launch_tau=launch_tau)
-    outcomes = []
-    for _ in tqdm(range(throws), disable=not progress, desc=f"calibrate {split}", unit="throw"):
-        outcomes.append(run_throw(world, sample_throw(rng, split)))
-    world.close()
-    return summarize(outcomes, split=split, seed=seed, launch_tau=world.launch_tau)
+    todo = [(i, sample_throw(rng, split)) for i in range(throws)]
+    records: dict[int, dict] = {}
+    run = None
+    if out is not None:
+        config = {"split": split, "throws": throws, "seed": seed, "launch_tau": tau}
+        run = RunDir(out, config, job="vreact calibrate", what="a calibration", journal=JOURNAL)
+        run.check()
+    with run.open() if run is not None else contextlib.nullcontext():
+        if run is not None:
+            records = {r["throw"]: r for r in run.load_journal(_throw_key(throws))}
+        tasks = [t for t in todo if t[0] not in records]
+        job = Job(f"calibrate {split}", Thrower, launch_tau)
+        with progress_bar(len(tasks), f"calibrate {split}", progress) as bar:
+            for rec in run_tasks(job, tasks, workers, backend, ray_address):
+                if run is not None:
+                    run.append(rec)
+                records[rec["throw"]] = rec
+                bar.update(1)
+    outcomes = [
+        ThrowOutcome(**{k: v for k, v in records[i].items() if k != "throw"}) for i in range(throws)
+    ]
+    s = summarize(outcomes, split=split, seed=seed, launch_tau=tau)
+    if out is not None:
+        write_json(Path(out) / "calibration.json", s)
+    return s
+
+
+def _throw_key(throws: int):
+    def key(rec: dict) -> int:
+        i = rec["throw"]
+        if not isinstance(i, int) or not set(ThrowOutcome.__dataclass_fields__) <= set(rec):
+            raise ValueError("not a throw record")
+        if not 0 <= i < throws:
+            raise ForeignRecordError(f"is throw {i}, outside the configured {throws} throws")
+        return i
+
+    return key
 
 
 def summarize(outcomes: list[ThrowOutcome], **meta) -> dict:
@@ -149,17 +220,19 @@ def format_report(s: dict) -> str:
 
 
 def main(cfg: dict) -> dict:
-    """``vreact calibrate``: cfg keys split, throws, seed, launch_tau, out."""
+    """``vreact calibrate``: cfg keys split, throws, seed, launch_tau, out, workers,
+    backend, ray_address."""
     s = calibrate(
         cfg.get("split", "test"),
         int(cfg.get("throws", 1000)),
         int(cfg.get("seed", 0)),
         cfg.get("launch_tau"),
+        workers=int(cfg.get("workers") or 1),
+        backend=cfg.get("backend") or "process",
+        ray_address=cfg.get("ray_address"),
+        out=cfg.get("out"),
     )
     print(format_report(s))
     if cfg.get("out"):
-        out = Path(cfg["out"])
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "calibration.json").write_text(json.dumps(s, indent=2))
-        print(f"wrote {out / 'calibration.json'}")
+        print(f"wrote {Path(cfg['out']) / 'calibration.json'}")
     return s

@@ -23,17 +23,14 @@ from __future__ import annotations
 
 import contextlib
 import json
-import multiprocessing
-import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import MISSING, asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from vreact.jobs import one_torch_thread, watch_parent, write_json
+from vreact.jobs import Job, Pool, RunDir, check_backend, jsonable, one_torch_thread, write_json
 
 PRESETS = {
     # the paper / release: Adam 1e-4, gamma 0.99, entropy 0.5, value 0.5, clip 0.5
@@ -140,43 +137,59 @@ class SamplerTrainConfig:
 
 
 # ---------------------------------------------------------------------------- rollouts
-_WORKER: dict = {}
+class Rollouts:
+    """The rollout worker of the job engine (:mod:`vreact.jobs.engine`): per split an env,
+    an ``ours-full`` agent and a teacher planner, built on first use; :meth:`run` plays
+    one episode. Built without touching the caller's torch RNG (an in-process worker must
+    leave the trainer's random stream as a worker process would)."""
+
+    def __init__(self, cfg_dict: dict):
+        self.cfg = SamplerTrainConfig(**cfg_dict)
+        self._state: dict = {}
+
+    def state(self, split: str):
+        if split not in self._state:
+            with torch.random.fork_rng():
+                self._state[split] = _build_state(self.cfg, split)
+        return self._state[split]
+
+    def run(self, task: tuple) -> dict:
+        return _rollout(self, task)
+
+    def close(self) -> None:
+        for env, *_ in self._state.values():
+            env.close()
+        self._state.clear()
 
 
-def _init_worker(cfg_dict: dict, parent_pid: int) -> None:
-    torch.set_num_threads(1)
-    watch_parent(parent_pid, period=1.0)
-    _WORKER["cfg"] = SamplerTrainConfig(**cfg_dict)
+def rollout_job(cfg: SamplerTrainConfig) -> Job:
+    return Job("sampler rollouts", Rollouts, asdict(cfg))
 
 
-def _worker_state(split: str):
-    """This process's env, agent and teacher for ``split`` (built once, cached)."""
-    key = ("runner", split)
-    if key not in _WORKER:
-        from vreact.agents.base import AgentConfig
-        from vreact.agents.learned import OursFullAgent
-        from vreact.env import DroneCatchEnv
-        from vreact.forecast.checkpoint import load_forecaster
-        from vreact.plan.learned_sampler import SamplerPolicy
-        from vreact.plan.mpc import MPC
-        from vreact.plan.samplers import UniformSampler
+def _build_state(cfg: SamplerTrainConfig, split: str):
+    """An env, agent and teacher for ``split``."""
+    from vreact.agents.base import AgentConfig
+    from vreact.agents.learned import OursFullAgent
+    from vreact.env import DroneCatchEnv
+    from vreact.forecast.checkpoint import load_forecaster
+    from vreact.plan.learned_sampler import SamplerPolicy
+    from vreact.plan.mpc import MPC
+    from vreact.plan.samplers import UniformSampler
 
-        cfg: SamplerTrainConfig = _WORKER["cfg"]
-        env_cfg = cfg.env_config(split)
-        net = load_forecaster(cfg.forecaster)
-        policy = SamplerPolicy(_sampler_config(cfg, net))
-        agent_cfg = AgentConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
-        agent = OursFullAgent(agent_cfg, env_cfg, net, policy)
-        teacher = MPC(
-            agent.model,
-            UniformSampler(agent.model.max_acceleration, cfg.seed),
-            cfg.teacher_samples,
-            cfg.horizon,
-            agent_cfg.cost,
-            agent_cfg.height_offset,
-        )
-        _WORKER[key] = (DroneCatchEnv(config=env_cfg), agent, teacher)
-    return _WORKER[key]
+    env_cfg = cfg.env_config(split)
+    net = load_forecaster(cfg.forecaster)
+    policy = SamplerPolicy(_sampler_config(cfg, net))
+    agent_cfg = AgentConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
+    agent = OursFullAgent(agent_cfg, env_cfg, net, policy)
+    teacher = MPC(
+        agent.model,
+        UniformSampler(agent.model.max_acceleration, cfg.seed),
+        cfg.teacher_samples,
+        cfg.horizon,
+        agent_cfg.cost,
+        agent_cfg.height_offset,
+    )
+    return DroneCatchEnv(config=env_cfg), agent, teacher
 
 
 def _sampler_config(cfg: SamplerTrainConfig, net):
@@ -192,10 +205,10 @@ def _sampler_config(cfg: SamplerTrainConfig, net):
     )
 
 
-def _rollout(task: tuple) -> dict:
+def _rollout(worker: Rollouts, task: tuple) -> dict:
     """One episode with the given weights: the per-step inputs, actions, rewards."""
     weights, split, throw, env_seed, agent_seed, teach = task
-    env, agent, teacher = _worker_state(split)
+    env, agent, teacher = worker.state(split)
     agent.sampler.policy.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
     obs, info = env.reset(seed=env_seed, options={"throw": throw})
     agent.reset(obs, info, seed=agent_seed)
@@ -301,27 +314,36 @@ def _update_step(policy, optimizer, episodes: list[dict], cfg: SamplerTrainConfi
     }
 
 
-def _check_existing(out: Path, cfg: SamplerTrainConfig) -> None:
-    path = out / "train_config.json"
-    if not path.is_file():
-        return
-    old = json.loads(path.read_text())
-    new = json.loads(json.dumps(asdict(cfg)))
+def run_dir(out: Path, cfg: SamplerTrainConfig) -> RunDir:
+    """The run directory (:class:`vreact.jobs.RunDir`): ``train_config.json`` holds the
+    config; ``updates`` may grow (a resume trains on), and options added since a run
+    started take their defaults."""
     fields = SamplerTrainConfig.__dataclass_fields__
-    for k, f in fields.items():  # options added since the run started: their defaults
-        if k not in old and not isinstance(f.default, type(MISSING)):
-            old[k] = f.default
-    diff = sorted(
-        k for k in set(old) | set(new) if k not in ("updates",) and old.get(k) != new.get(k)
+    defaults = {k: f.default for k, f in fields.items() if not isinstance(f.default, type(MISSING))}
+    return RunDir(
+        out,
+        jsonable(asdict(cfg)),
+        job="vreact train sampler",
+        what="a sampler run",
+        config_file="train_config.json",
+        journal="log.jsonl",
+        ignore=("updates",),
+        defaults=jsonable(defaults),
     )
-    if diff:
-        raise ValueError(
-            f"{out} holds a sampler run with another config (differs in {', '.join(diff)}); "
-            "pass a new --out, or delete the directory to start fresh"
-        )
 
 
-def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
+def _check_existing(out: Path, cfg: SamplerTrainConfig) -> None:
+    run_dir(out, cfg).check()
+
+
+def train(
+    cfg: SamplerTrainConfig,
+    progress: bool = True,
+    backend: str = "process",
+    ray_address: str | None = None,
+) -> dict:
+    """Train (or resume) the sampler in ``cfg.out``; the rollouts run on ``cfg.workers``
+    workers of the job engine's ``backend``."""
     from torch.utils.tensorboard import SummaryWriter
     from tqdm import tqdm
 
@@ -332,10 +354,10 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
         save_sampler,
     )
 
+    check_backend(backend, ray_address, connect=True)
     out = Path(cfg.out)
-    _check_existing(out, cfg)
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "train_config.json", asdict(cfg))
+    run = run_dir(out, cfg)
+    run.check()
     torch.manual_seed(cfg.seed)
     net = load_forecaster(cfg.forecaster)  # also checks that it exists
     policy = SamplerPolicy(_sampler_config(cfg, net))
@@ -348,12 +370,12 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
         optimizer.load_state_dict(torch.load(state_path, map_location="cpu", weights_only=True))
         start, best = int(prog["update"]), float(prog["best_val_success"])
     extra = {"forecaster": str(cfg.forecaster), "train_config": asdict(cfg)}
+    stack = contextlib.ExitStack()
+    stack.enter_context(run.open())
+    run.save()  # the latest config (``updates`` may have grown)
     tb = SummaryWriter(str(out / "tb"))
     log = (out / "log.jsonl").open("a")
-    ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(
-        cfg.workers, mp_context=ctx, initializer=_init_worker, initargs=(asdict(cfg), os.getpid())
-    )
+    pool = stack.enter_context(Pool(rollout_job(cfg), cfg.workers, backend, ray_address))
     t0 = time.time()
     bar = tqdm(total=cfg.updates, initial=start, desc="train sampler", disable=not progress)
     metrics: dict = {}
@@ -361,7 +383,7 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
         for u in range(start, cfg.updates):
             ids = list(range(u * cfg.episodes_per_update, (u + 1) * cfg.episodes_per_update))
             tasks = _episode_tasks(cfg, _weights(policy), "train", ids, 0, cfg.imitation_weight > 0)
-            episodes = list(pool.map(_rollout, tasks))
+            episodes = pool.map(tasks)
             terms = update(policy, optimizer, episodes, cfg)
             success = float(np.mean([e["caught"] for e in episodes]))
             reward = float(np.mean([e["rewards"].sum() for e in episodes]))
@@ -370,7 +392,7 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
                 val_tasks = _episode_tasks(
                     cfg, _weights(policy), "val", list(range(cfg.val_episodes)), 1, False
                 )
-                val = float(np.mean([e["caught"] for e in pool.map(_rollout, val_tasks)]))
+                val = float(np.mean([e["caught"] for e in pool.map(val_tasks)]))
                 metrics["val_success"] = val
                 tb.add_scalar("val/success", val, u + 1)
                 if val > best:
@@ -392,10 +414,9 @@ def train(cfg: SamplerTrainConfig, progress: bool = True) -> dict:
             bar.set_postfix(success=f"{success:.2f}", std=f"{terms['std']:.2f}")
     finally:
         bar.close()
-        with contextlib.suppress(Exception):
-            pool.shutdown(wait=True, cancel_futures=True)
         tb.close()
         log.close()
+        stack.close()  # the rollout workers, the directory's lock
     summary = {
         "updates": cfg.updates,
         "best_val_success": best,
@@ -410,12 +431,14 @@ def main(cfg: dict) -> dict:
     """``vreact train sampler``; cfg keys as :class:`SamplerTrainConfig` fields."""
     cfg = dict(cfg)
     preset = cfg.pop("preset", "cpu") or "cpu"
+    backend = cfg.pop("backend", None) or "process"  # how to run, not part of the config
+    ray_address = cfg.pop("ray_address", None)
     known = set(SamplerTrainConfig.__dataclass_fields__)
     unknown = set(cfg) - known
     if unknown:
         raise ValueError(f"unknown sampler options {sorted(unknown)}; allowed: {sorted(known)}")
     if not cfg.get("forecaster"):
         raise ValueError("--forecaster RUN is required (a trained forecaster run directory)")
-    summary = train(SamplerTrainConfig.for_preset(preset, **cfg))
+    summary = train(SamplerTrainConfig.for_preset(preset, **cfg), True, backend, ray_address)
     print(json.dumps(summary))
     return summary
