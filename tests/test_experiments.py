@@ -443,3 +443,30 @@ def test_cli_parser_builds_the_cfg(tmp_path):
     assert cfg["episodes"] == 9 and args.fn is E._cli
     with pytest.raises(SystemExit):
         p.parse_args(["experiment", "nope", "--out", "D"])
+
+
+def test_the_retrain_plan_orders_steps_and_asks_ray_for_cpus_and_a_gpu(tmp_path):
+    settings = E.resolve_settings("cpu", {})
+    out = tmp_path / "exp"
+    cs = E.build_cells("mobility", "cpu", settings, E.default_models("cpu"), retrain=True, out=out)
+    cs = E.select_cells(cs, ["ours-full_N1000_mob0.6_retrained"])
+    plan = E.experiment_plan(out, cs, None, {}, {"backend": "ray"}, device="cuda")
+    root = str((out / "models" / "default").resolve())
+    keys = [s.key for s in plan]
+    assert keys == [
+        f"{root}/data-train",
+        f"{root}/data-val",
+        f"{root}/forecaster",
+        f"{root}/sampler-mob0.6",
+        "ours-full_N1000_mob0.6_retrained",
+    ]
+    deps = {s.key: set(s.deps) for s in plan}
+    assert deps[f"{root}/forecaster"] == {f"{root}/data-train", f"{root}/data-val"}
+    assert deps[f"{root}/sampler-mob0.6"] == {f"{root}/forecaster"}
+    assert deps["ours-full_N1000_mob0.6_retrained"] == set(keys[:4])
+    gpus = {s.key: s.num_gpus for s in plan}
+    assert gpus[f"{root}/data-train"] == 0 and gpus[f"{root}/forecaster"] == 1
+    assert gpus[f"{root}/sampler-mob0.6"] == 1 and gpus["ours-full_N1000_mob0.6_retrained"] == 1
+    assert {s.num_cpus for s in plan} == {1, E.STEP_CPUS["forecaster"]}
+    cpu_plan = E.experiment_plan(out, cs, None, {}, {"backend": "ray"}, device=None)
+    assert {s.num_gpus for s in cpu_plan} == {0}
