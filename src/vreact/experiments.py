@@ -48,8 +48,8 @@ ours-uniform only (a learned sampler reads forecasts of the H it was trained for
 ``forecast-error``: ``vreact evaluate-forecaster`` of the forecaster and the CPP on
 recordings (``--data``; default ``runs/data/val2`` for the cpu preset, else a small test
 recording made into ``OUT/data/forecast-test``); the others: ours-uniform and ours-full.
-``--workers`` also sets the recorder's workers of a retrain plan; the sampler trainer uses
-its preset's rollout workers.
+``--workers`` also sets the recorder's workers of a retrain plan and, above 1, the
+sampler trainer's rollout workers (else its preset's); neither changes a record.
 
 **Presets.** ``cpu``: 500 test episodes per cell (3 repeats for ``main``, 1 elsewhere),
 N = 1000 where N is not varied, 64 px, the shipped ``checkpoints/*_cpu`` models. ``paper``:
@@ -953,6 +953,8 @@ def main(cfg: dict) -> dict:
     if cfg.get("device"):
         run_opts["device"] = cfg["device"]
     runtime = {"backend": backend, "ray_address": cfg.get("ray_address")}
+    if workers > 1:  # the sampler's rollout workers too (the records do not change)
+        runtime["workers"] = workers
     with run.open():
         record = (run.read_saved() if saved else None) or {
             "format": FORMAT,

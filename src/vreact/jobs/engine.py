@@ -150,11 +150,29 @@ def _pool_task(task: Any) -> Any:
     return _run_one(_state(_STATE["job"], with_sink=True), task)
 
 
+_RAY_WORKERS: list = []  # [(job, worker)], most recently used last (specs need not hash)
+RAY_WORKERS_KEPT = 4  # a Ray worker process serves several jobs (concurrent cells) in turn
+
+
 def _ray_task(job: Job, task: Any) -> Any:
+    """A Ray task: the worker of ``job`` in this Ray worker process, built on first use and
+    kept for the next tasks (of up to :data:`RAY_WORKERS_KEPT` jobs, least recently used
+    closed first)."""
     if "ray_setup" not in _STATE:
         _setup_process(job)
         _STATE["ray_setup"] = True
-    return _state(job, with_sink=False)["worker"].run(task)
+    hit = next((i for i, (j, _) in enumerate(_RAY_WORKERS) if j == job), None)
+    if hit is None:
+        worker = job.worker(job.spec)
+    else:
+        worker = _RAY_WORKERS.pop(hit)[1]
+    _RAY_WORKERS.append((job, worker))
+    while len(_RAY_WORKERS) > RAY_WORKERS_KEPT:
+        old = _RAY_WORKERS.pop(0)[1]
+        if hasattr(old, "close"):
+            with contextlib.suppress(Exception):
+                old.close()
+    return worker.run(task)
 
 
 # ---------------------------------------------------------------------------- caller side
