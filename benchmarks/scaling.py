@@ -8,6 +8,8 @@ the wall time includes starting its workers (spawned processes, or Ray workers o
 session that is started once, before, and timed apart as ``ray_start_s``). Per
 configuration it reports episodes/s, env steps/s and the CPU-seconds per step
 (wall x workers / steps), and checks that every configuration wrote the same records.
+The 1-minute load average before and after is printed too: on a shared machine other
+jobs take the second core.
 Prints a table, then one JSON line (last line). docs/scaling.md turns these figures into
 the time of the full reproduction on a 64-core Ray cluster.
 """
@@ -62,6 +64,7 @@ def main() -> None:
     p.add_argument("--image-size", type=int, default=64)
     a = p.parse_args()
     rows, records = [], {}
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         for workers in (1, 2):
@@ -93,6 +96,8 @@ def main() -> None:
         "image_size": a.image_size,
         "episodes": a.episodes,
         "cpus": os.cpu_count(),
+        # other jobs on the machine make 2 workers look worse than they are
+        "load_avg_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "ray_start_s": round(ray_start, 2),
         "same_records": same,
         "rows": rows,

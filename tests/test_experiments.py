@@ -466,7 +466,8 @@ def test_the_retrain_plan_orders_steps_and_asks_ray_for_cpus_and_a_gpu(tmp_path)
     assert deps["ours-full_N1000_mob0.6_retrained"] == set(keys[:4])
     gpus = {s.key: s.num_gpus for s in plan}
     assert gpus[f"{root}/data-train"] == 0 and gpus[f"{root}/forecaster"] == 1
-    assert gpus[f"{root}/sampler-mob0.6"] == 1 and gpus["ours-full_N1000_mob0.6_retrained"] == 1
+    assert gpus[f"{root}/sampler-mob0.6"] == 1
+    assert gpus["ours-full_N1000_mob0.6_retrained"] == 0  # its episode tasks ask instead
     assert {s.num_cpus for s in plan} == {1, E.STEP_CPUS["forecaster"]}
     cpu_plan = E.experiment_plan(out, cs, None, {}, {"backend": "ray"}, device=None)
     assert {s.num_gpus for s in cpu_plan} == {0}

@@ -25,7 +25,8 @@ time never oversubscribes the cores). ``--only CELL ...`` (names or shell patter
 subset. With ``--backend ray [--ray-address ADDR]`` every retrain step and every cell is a
 Ray task (:mod:`vreact.jobs.graph`) that starts when the steps it reads are done, so
 independent conditions and cells run side by side on the cluster, each fanning its
-episodes out as Ray tasks; a training step asks for a GPU under ``--device cuda``. On a
+episodes out as Ray tasks; a training step and every episode task ask for a GPU under
+``--device cuda``. On a
 cluster of several machines ``--out`` must be on a file system all nodes share.
 
 **--retrain** (``mobility``, ``noise``, ``unseen``): the paper retrained its models under
@@ -840,7 +841,9 @@ def _steps_of(cells: list[Cell]) -> list[Step]:
 # episodes out as Ray tasks of their own (one CPU each) and only coordinate; forecaster
 # training runs torch on the task's CPUs (capped at the largest node's).
 STEP_CPUS = {"generate": 1, "forecaster": 4, "sampler": 1, "evaluate": 1}
-GPU_STEPS = ("forecaster", "sampler", "evaluate")  # ask for a GPU under --device cuda
+# Ask for a GPU under --device cuda. Not a cell: it only coordinates, and its episode tasks
+# ask for one each (a blocked task lends its CPU, not its GPU: the cell would starve them).
+GPU_STEPS = ("forecaster", "sampler")
 
 
 def experiment_plan(
