@@ -93,7 +93,7 @@ def test_cpp_heads_and_config_refusal(data, tmp_path):
     run = tmp_path / "cpp"
     train(_cfg(data, run, iterations=10, heads="position"))
     assert load_forecaster(run).cfg.heads == ("position",)
-    with pytest.raises(ValueError, match="another config"):
+    with pytest.raises(ValueError, match="different config, differing in heads, lr"):
         train(_cfg(data, run, iterations=10, lr=0.5))
 
 

@@ -174,7 +174,8 @@ def test_resume_continues_from_the_saved_step_count(run64, tmp_path):
 def test_a_changed_config_is_refused(run64, tmp_path):
     run = tmp_path / "run"
     shutil.copytree(run64[0], run)
-    with pytest.raises(ValueError, match=r"differs in \['learning_rate'\].*start fresh"):
+    msg = r"differing in learning_rate \(learning_rate: 0.0007 there, 0.001 now.*start fresh"
+    with pytest.raises(ValueError, match=msg):
         main(_cfg(run, learning_rate=1e-3))
 
 

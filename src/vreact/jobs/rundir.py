@@ -47,7 +47,8 @@ class RunDir:
     status the job keeps there); ``validate(saved)``: raises when a saved config is not of
     this job at all; ``owned(path)``: whether ``path`` (a directory without a config file)
     holds this job's outputs, so that it is not silently adopted; ``defaults``: the values
-    of options added since a run started (a saved config without them had these).
+    of options added since a run started (a saved config without them had these);
+    ``keep``: keys of :data:`NOT_CONFIG` that do change this job's results.
     """
 
     def __init__(
@@ -64,13 +65,14 @@ class RunDir:
         validate: Callable[[dict], None] | None = None,
         owned: Callable[[Path], bool] | None = None,
         defaults: dict | None = None,
+        keep: Iterable[str] = (),
     ):
         self.path = Path(path)
         self.config = config
         self.job, self.what = job, what
         self.config_path = self.path / config_file
         self.journal_path = self.path / journal
-        self.ignore = tuple(NOT_CONFIG) + tuple(ignore)
+        self.ignore = tuple(k for k in NOT_CONFIG if k not in keep) + tuple(ignore)
         self.strict_version = strict_version
         self.validate, self.owned = validate, owned
         self.defaults = dict(defaults or {})

@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from vreact.forecast.checkpoint import load_training_state, save_forecaster
 from vreact.forecast.model import Forecaster, ForecasterConfig
+from vreact.jobs import RunDir
 
 HEADS_ALL = ("position", "velocity", "acceleration")
 
@@ -193,19 +194,20 @@ def _loop(loader):
 
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     out = Path(cfg.out)
+    # the run directory's refusal (vreact.jobs.RunDir); iterations may grow, and the
+    # DataLoader workers count (each seeds its own augmentation)
+    RunDir(
+        out,
+        json.loads(json.dumps(asdict(cfg))),
+        job="vreact train forecaster",
+        what="a forecaster run",
+        config_file="train_config.json",
+        journal="log.jsonl",
+        ignore=("iterations",),
+        keep=("workers",),
+    ).check()
     out.mkdir(parents=True, exist_ok=True)
     cfg_file = out / "train_config.json"
-    if cfg_file.exists():
-        old = json.loads(cfg_file.read_text())
-        mine = json.loads(json.dumps(asdict(cfg)))
-        diff = sorted(
-            k for k in set(old) | set(mine) if old.get(k) != mine.get(k) and k != "iterations"
-        )
-        if diff:
-            raise ValueError(
-                f"{out} holds a training run with another config (differs in {diff}); "
-                "use a new --out or delete the directory"
-            )
     cfg_file.write_text(json.dumps(asdict(cfg), indent=2))
     torch.manual_seed(cfg.seed)
     train_set, val_set = _datasets(cfg)

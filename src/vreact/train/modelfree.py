@@ -65,6 +65,7 @@ from torch import nn
 from tqdm import tqdm
 
 from vreact.config import EnvConfig
+from vreact.jobs import RunDir
 
 ALGOS = ("a2c", "ppo")
 PRESETS = ("cpu", "paper")
@@ -422,25 +423,17 @@ def restore_checkpoint(model, run: Path) -> dict:
 
 
 def _check_config(run: Path, cfg: ModelFreeConfig) -> None:
-    path = run / CONFIG
-    if not path.exists():
-        return
-    try:
-        old = json.loads(path.read_text())
-    except json.JSONDecodeError as e:
-        raise ValueError(f"corrupt {path}: {e}; delete {run} or use another --out") from e
-    mine = json.loads(json.dumps(cfg.to_dict()))
-    diff = sorted(
-        k
-        for k in set(old) | set(mine)
-        if k not in RESUMABLE_KEYS and old.get(k, "<missing>") != mine.get(k, "<missing>")
-    )
-    if diff:
-        details = ", ".join(f"{k}: {old.get(k)!r} -> {mine.get(k)!r}" for k in diff)
-        raise ValueError(
-            f"{run} holds a model-free run with another config (differs in {diff}: {details}); "
-            f"use a new --out or delete {run} to start fresh"
-        )
+    """The run directory's refusal (:class:`vreact.jobs.RunDir`) of another config;
+    :data:`RESUMABLE_KEYS` may change on resume."""
+    RunDir(
+        run,
+        json.loads(json.dumps(cfg.to_dict())),
+        job="vreact train modelfree",
+        what="a model-free run",
+        config_file=CONFIG,
+        journal=CURVE,
+        ignore=RESUMABLE_KEYS,
+    ).check()
 
 
 def _read_curve(run: Path) -> list[dict]:
