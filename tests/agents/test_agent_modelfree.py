@@ -76,5 +76,5 @@ def test_an_untrained_run_is_a_loadable_placeholder(tmp_path):
     agent = ModelFreeAgent(AgentConfig(), EnvConfig(image_size=16), run)
     a = agent.act({"frames": np.full((9, 16, 16), 128, dtype=np.uint8)})
     assert a.shape == (5,) and np.all(np.abs(a) <= 1.0)
-    with pytest.raises(ValueError, match="another config"):
+    with pytest.raises(ValueError, match="different config, differing in image_size"):
         init_run(ModelFreeConfig(out=str(run), image_size=32))
