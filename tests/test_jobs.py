@@ -50,7 +50,7 @@ def test_every_backend_size_gives_the_tasks_results_in_task_order_by_map():
 
 def test_a_killed_worker_is_a_one_line_error_that_says_to_resume():
     job = Job("double", Doubler, 2)
-    with pytest.raises(JobError, match="worker process died.*finished work is kept: rerun"):
+    with pytest.raises(JobError, match="worker process of `double` died.*work is kept: rerun"):
         list(run_tasks(job, [1, -1, 2, 3], workers=2))
     assert issubclass(JobError, UsageError)  # the CLI prints it on one line, exit 2
 

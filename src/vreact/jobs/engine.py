@@ -247,7 +247,7 @@ class Pool:
                 done += 1
         except BrokenProcessPool as e:
             raise JobError(
-                f"a {self.job.name} worker process died (killed, or out of memory) after "
+                f"a worker process of `{self.job.name}` died (killed, or out of memory) after "
                 f"{done} of {len(futures)} tasks; {RESUME}"
             ) from e
         finally:

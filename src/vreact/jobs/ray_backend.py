@@ -131,6 +131,6 @@ def get(ref, job: str, done: int, total: int) -> Any:
     ) as e:
         first = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise JobError(
-            f"a {job} Ray task was lost ({type(e).__name__}: {first}) after {done} of "
+            f"a Ray task of `{job}` was lost ({type(e).__name__}: {first}) after {done} of "
             f"{total} tasks; {RESUME}"
         ) from e
