@@ -147,6 +147,16 @@ def test_two_workers_give_the_same_episodes(reference, tmp_path):
     assert s["complete"] and s["episodes_new"] == EPISODES
     assert [p.name for p in shards.shard_paths(out)] == ["shard_0.h5", "shard_1.h5"]
     assert_same_content(reference, out)
+    # the training windows come in the same order, whichever shard holds an episode (so a
+    # forecaster trained on either dataset is the same)
+    from vreact.data.dataset import ThrowWindows
+
+    a, b = ThrowWindows(reference), ThrowWindows(out)
+    assert len(a) == len(b) > 0
+    assert [a.locate(i)[1:] for i in range(len(a))] == [b.locate(i)[1:] for i in range(len(b))]
+    assert any(b.locate(i)[0] != b.locate(0)[0] for i in range(len(b)))  # two shards used
+    a.close()
+    b.close()
 
 
 # ---------------------------------------------------------------------------- resume

@@ -93,7 +93,9 @@ class ThrowWindows(Dataset):
                 ep_index.append(k)
                 ep_len.append(int(rec["num_samples"]))
                 records.append(rec)
-        order = np.lexsort((np.asarray(ep_index), np.asarray(ep_shard))) if ep_index else []
+        # by episode, not by shard: which shard a recorder wrote an episode to depends on
+        # timing (workers, backend), the order of the windows must not
+        order = np.argsort(np.asarray(ep_index), kind="stable") if ep_index else []
         self.records = [records[i] for i in order]
         self._ep_shard = np.asarray(ep_shard, dtype=np.int32)[order]
         self._ep_index = np.asarray(ep_index, dtype=np.int64)[order]

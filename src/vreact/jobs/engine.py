@@ -158,9 +158,8 @@ def _ray_task(job: Job, task: Any) -> Any:
     """A Ray task: the worker of ``job`` in this Ray worker process, built on first use and
     kept for the next tasks (of up to :data:`RAY_WORKERS_KEPT` jobs, least recently used
     closed first)."""
-    if "ray_setup" not in _STATE:
-        _setup_process(job)
-        _STATE["ray_setup"] = True
+    # every task: the Ray worker process may have run a step on more threads just before
+    _setup_process(job)
     hit = next((i for i, (j, _) in enumerate(_RAY_WORKERS) if j == job), None)
     if hit is None:
         worker = job.worker(job.spec)

@@ -32,8 +32,13 @@ class Step:
     num_gpus: float = 0.0
 
 
-def _call(fn: Callable, args: tuple, *_deps: Any) -> Any:
-    """A Ray task's body: the dependencies' results only order it."""
+def _call(fn: Callable, args: tuple, threads: int, *_deps: Any) -> Any:
+    """A Ray task's body: torch on the task's CPUs (a reused Ray worker process may have
+    been left on one thread by an episode task); the dependencies' results only order
+    it."""
+    import torch
+
+    torch.set_num_threads(max(1, int(threads)))
     return fn(*args)
 
 
@@ -74,7 +79,8 @@ def run_steps(
         opts = {"num_cpus": min(s.num_cpus, most_cpus)}
         if s.num_gpus:
             opts["num_gpus"] = s.num_gpus
-        ref = remote.options(**opts).remote(s.fn, s.args, *[refs[d] for d in s.deps])
+        deps = [refs[d] for d in s.deps]
+        ref = remote.options(**opts).remote(s.fn, s.args, opts["num_cpus"], *deps)
         refs[s.key] = ref
         by_ref[ref] = s
         if on_start:

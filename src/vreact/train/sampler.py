@@ -209,7 +209,8 @@ def _rollout(worker: Rollouts, task: tuple) -> dict:
     """One episode with the given weights: the per-step inputs, actions, rewards."""
     weights, split, throw, env_seed, agent_seed, teach = task
     env, agent, teacher = worker.state(split)
-    agent.sampler.policy.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
+    # a copy: Ray hands the weights over as read-only arrays
+    agent.sampler.policy.load_state_dict({k: torch.tensor(v) for k, v in weights.items()})
     obs, info = env.reset(seed=env_seed, options={"throw": throw})
     agent.reset(obs, info, seed=agent_seed)
     teacher.sampler.seed(agent_seed + 1)
