@@ -265,7 +265,7 @@ def test_experiments_share_a_directory_and_its_cells(fakes, tmp_path):
 def test_directory_of_another_preset_or_code_version_is_refused(fakes, tmp_path, monkeypatch):
     models = fake_models(tmp_path / "m")
     run(tmp_path, models, name="horizon", only=["ours-uniform_N1000_H1"])
-    with pytest.raises(ValueError, match="cpu preset, not paper.*delete"):
+    with pytest.raises(ValueError, match="preset: 'cpu' there, 'paper' now.*delete"):
         run(tmp_path, models, name="horizon", preset="paper")
     monkeypatch.setattr(E, "current_code_version", lambda: {**VERSION, "git_commit": "def"})
     with pytest.raises(ValueError, match="code version.*new --out"):
@@ -276,17 +276,17 @@ def test_directory_of_another_preset_or_code_version_is_refused(fakes, tmp_path,
 def test_other_settings_or_models_are_refused(fakes, tmp_path):
     models = fake_models(tmp_path / "m")
     run(tmp_path, models, name="horizon", only=["ours-uniform_N1000_H1"])
-    with pytest.raises(ValueError, match="other settings.*episodes"):
+    with pytest.raises(ValueError, match="different config.*settings.episodes"):
         run(tmp_path, models, name="horizon", episodes=7)
     other = fake_models(tmp_path / "m2")
-    with pytest.raises(ValueError, match="other models"):
+    with pytest.raises(ValueError, match=r"different config.*models\."):
         run(tmp_path, other, name="horizon")
 
 
 def test_non_experiment_directory_is_refused(fakes, tmp_path):
     (tmp_path / "exp").mkdir()
     (tmp_path / "exp" / "something").write_text("x")
-    with pytest.raises(ValueError, match="not an experiment directory"):
+    with pytest.raises(ValueError, match="not empty but holds no experiment.json"):
         run(tmp_path, fake_models(tmp_path / "m"), name="category")
 
 
@@ -443,3 +443,31 @@ def test_cli_parser_builds_the_cfg(tmp_path):
     assert cfg["episodes"] == 9 and args.fn is E._cli
     with pytest.raises(SystemExit):
         p.parse_args(["experiment", "nope", "--out", "D"])
+
+
+def test_the_retrain_plan_orders_steps_and_asks_ray_for_cpus_and_a_gpu(tmp_path):
+    settings = E.resolve_settings("cpu", {})
+    out = tmp_path / "exp"
+    cs = E.build_cells("mobility", "cpu", settings, E.default_models("cpu"), retrain=True, out=out)
+    cs = E.select_cells(cs, ["ours-full_N1000_mob0.6_retrained"])
+    plan = E.experiment_plan(out, cs, None, {}, {"backend": "ray"}, device="cuda")
+    root = str((out / "models" / "default").resolve())
+    keys = [s.key for s in plan]
+    assert keys == [
+        f"{root}/data-train",
+        f"{root}/data-val",
+        f"{root}/forecaster",
+        f"{root}/sampler-mob0.6",
+        "ours-full_N1000_mob0.6_retrained",
+    ]
+    deps = {s.key: set(s.deps) for s in plan}
+    assert deps[f"{root}/forecaster"] == {f"{root}/data-train", f"{root}/data-val"}
+    assert deps[f"{root}/sampler-mob0.6"] == {f"{root}/forecaster"}
+    assert deps["ours-full_N1000_mob0.6_retrained"] == set(keys[:4])
+    gpus = {s.key: s.num_gpus for s in plan}
+    assert gpus[f"{root}/data-train"] == 0 and gpus[f"{root}/forecaster"] == 1
+    assert gpus[f"{root}/sampler-mob0.6"] == 1
+    assert gpus["ours-full_N1000_mob0.6_retrained"] == 0  # its episode tasks ask instead
+    assert {s.num_cpus for s in plan} == {1, E.STEP_CPUS["forecaster"]}
+    cpu_plan = E.experiment_plan(out, cs, None, {}, {"backend": "ray"}, device=None)
+    assert {s.num_gpus for s in cpu_plan} == {0}

@@ -32,8 +32,8 @@ from tqdm import tqdm
 from vreact.errors import UsageError
 from vreact.forecast.checkpoint import save_forecaster
 from vreact.forecast.model import Forecaster, ForecasterConfig
-from vreact.jobs import write_json
-from vreact.train.state import read_json, read_state, write_rows, write_state
+from vreact.jobs import RunDir, write_json
+from vreact.train.state import read_state, write_rows, write_state
 
 STATE_KEYS = ("model", "optimizer", "scheduler", "iteration", "best", "torch_rng")
 
@@ -233,20 +233,19 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     out = checks.out_dir(cfg.out)
     cfg_file = out / "train_config.json"
     state_file = out / "state.pt"
-    if cfg_file.exists():
-        old = read_json(cfg_file, f"delete {out} or use a new --out")
-        mine = json.loads(json.dumps(asdict(cfg)))
-        # 'out' may differ: a moved run directory resumes; 'iterations' may grow
-        diff = sorted(
-            k
-            for k in set(old) | set(mine)
-            if old.get(k) != mine.get(k) and k not in ("iterations", "out")
-        )
-        if diff:
-            raise ValueError(
-                f"{out} holds a training run with another config (differs in {diff}); "
-                "use a new --out or delete the directory"
-            )
+    # the run directory's refusal (vreact.jobs.RunDir): 'out' may differ (a moved run
+    # directory resumes), iterations may grow; the DataLoader workers count (each seeds its
+    # own augmentation)
+    RunDir(
+        out,
+        json.loads(json.dumps(asdict(cfg))),
+        job="vreact train forecaster",
+        what="a forecaster run",
+        config_file="train_config.json",
+        journal="log.jsonl",
+        ignore=("iterations",),
+        keep=("workers",),
+    ).check()
     st = read_state(state_file, STATE_KEYS) if state_file.exists() else None
     start_net = None
     if cfg.init:

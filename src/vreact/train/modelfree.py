@@ -71,6 +71,7 @@ from tqdm import tqdm
 from vreact.checks import HASH_KEY, check_hash, record_hash
 from vreact.config import EnvConfig
 from vreact.errors import UsageError
+from vreact.jobs import RunDir
 from vreact.train.state import STATE, read_state, write_rows, write_state
 
 ALGOS = ("a2c", "ppo")
@@ -475,26 +476,18 @@ def _fresh_start(model, seed: int) -> None:
 
 
 def _check_config(run: Path, cfg: ModelFreeConfig) -> None:
-    path = run / CONFIG
-    if not path.exists():
-        return
-    try:
-        old = json.loads(path.read_text())
-    except json.JSONDecodeError as e:
-        raise ValueError(f"corrupt {path}: {e}; delete {run} or use another --out") from e
-    mine = json.loads(json.dumps(cfg.to_dict()))
-    old.pop(HASH_KEY, None)
-    diff = sorted(
-        k
-        for k in set(old) | set(mine)
-        if k not in RESUMABLE_KEYS and old.get(k, "<missing>") != mine.get(k, "<missing>")
-    )
-    if diff:
-        details = ", ".join(f"{k}: {old.get(k)!r} -> {mine.get(k)!r}" for k in diff)
-        raise ValueError(
-            f"{run} holds a model-free run with another config (differs in {diff}: {details}); "
-            f"use a new --out or delete {run} to start fresh"
-        )
+    """The run directory's refusal (:class:`vreact.jobs.RunDir`) of another config;
+    :data:`RESUMABLE_KEYS` may change on resume; the weights' hash is no
+    part of the config."""
+    RunDir(
+        run,
+        json.loads(json.dumps(cfg.to_dict())),
+        job="vreact train modelfree",
+        what="a model-free run",
+        config_file=CONFIG,
+        journal=CURVE,
+        ignore=(*RESUMABLE_KEYS, HASH_KEY),
+    ).check()
 
 
 def _read_curve(run: Path) -> list[dict]:
