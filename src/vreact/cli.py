@@ -354,8 +354,27 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--agent", required=True, help="oracle, still, random, ...")
     s.add_argument("--split", default="test", choices=["val", "test"])
     s.add_argument("--episodes", type=int, default=100, help="K throws (the same every repeat)")
-    s.add_argument("--n-samples", dest="n_samples", type=int, default=1000, help="N")
-    s.add_argument("--horizon", type=int, default=3, help="H")
+    s.add_argument(
+        "--n-samples",
+        dest="n_samples",
+        type=int,
+        default=None,
+        help="N (default: the agent's, 1000)",
+    )
+    s.add_argument("--horizon", type=int, default=None, help="H (default: the agent's, 3)")
+    s.add_argument(
+        "--iterations",
+        type=int,
+        default=None,
+        help="CEM iterations of the long-horizon agents (oracle-long, ours-long)",
+    )
+    s.add_argument(
+        "--time-weight",
+        dest="time_weight",
+        type=float,
+        default=None,
+        help="long-horizon agents: cost per second until the catch (prefers early catches)",
+    )
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")
     s.add_argument("--workers", type=int, default=1, help="parallel episodes (1: in-process)")
@@ -369,7 +388,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--image-size", dest="image_size", type=int, default=64)
     s.add_argument("--categories", default=None, help="comma list, or seen / unseen")
-    s.add_argument("--cost", default="l1", choices=["l1", "l2"])
+    s.add_argument(
+        "--cost",
+        default=None,
+        choices=["l1", "l2", "catch", "min", "sum", "terminal"],
+        help="l1 (default) / l2: the paper's MPC; catch (their default) / min / sum / "
+        "terminal: the long-horizon agents",
+    )
     s.add_argument("--sampler", default="uniform", choices=["uniform", "discrete"])
     s.add_argument("--device", default="cpu", help="planner device (cpu, cuda)")
     s.add_argument(

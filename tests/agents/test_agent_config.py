@@ -56,18 +56,18 @@ def test_make_agent_unknown_name_lists_the_allowed():
 
 @pytest.mark.parametrize("name", AGENT_NAMES)
 def test_make_agent_builds_each_named_agent(name, tmp_path):
-    from vreact.agents import LEARNED
+    from vreact.agents import LEARNED, default_config
     from vreact.forecast.checkpoint import save_forecaster
     from vreact.forecast.model import Forecaster, ForecasterConfig
 
-    cfg = AgentConfig()
+    cfg = default_config(name)  # AgentConfig() but for the long agents' own defaults
     if name in LEARNED:  # a freshly initialised forecaster of the right kind
         heads = (
             ("position",) if LEARNED[name] == "cpp" else ("position", "velocity", "acceleration")
         )
         net = Forecaster(ForecasterConfig(image_size=64, heads=heads))
         save_forecaster(net, tmp_path)
-        cfg = AgentConfig(forecaster=str(tmp_path))
+        cfg = cfg.replace(forecaster=str(tmp_path))
         if name == "ours-full":  # and a fresh sampler trained "against" it
             from vreact.plan.learned_sampler import (
                 SamplerConfig,

@@ -18,6 +18,8 @@ AGENT_NAMES: tuple[str, ...] = (
     "me-uniform",
     "ours-full",
     "modelfree",
+    "oracle-long",
+    "ours-long",
 )
 LEARNED = {
     "ours-uniform": "forecaster",
@@ -25,6 +27,7 @@ LEARNED = {
     "me-uniform": "forecaster",
     "cpp": "cpp",
     "cpp-kf": "cpp",
+    "ours-long": "forecaster",
 }
 
 
@@ -47,12 +50,31 @@ DEFAULT_RUNS = {
 }
 
 
+def default_config(name: str, **overrides) -> AgentConfig:
+    """Agent ``name``'s AgentConfig: AgentConfig's defaults (the paper's planner), except for
+    the long-horizon agents, whose val-chosen planner settings come from
+    ``vreact.agents.long.LONG_DEFAULTS``; ``overrides`` (AgentConfig fields) win."""
+    from vreact.agents.long import LONG_DEFAULTS
+
+    return AgentConfig(**{**LONG_DEFAULTS.get(name, {}), **overrides})
+
+
 def make_agent(
     name: str, agent_cfg: AgentConfig | None = None, env_cfg: EnvConfig | None = None
 ) -> Agent:
     """Build agent ``name`` for an env configured by ``env_cfg``."""
-    agent_cfg = agent_cfg or AgentConfig()
+    agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
+    for key in ("iterations", "time_weight"):
+        if getattr(agent_cfg, key) is not None and name not in ("oracle-long", "ours-long"):
+            raise ValueError(
+                f"{key} applies to the long-horizon agents (oracle-long, ours-long), not "
+                f"{name}; drop --{key.replace('_', '-')}"
+            )
+    if name == "oracle-long":
+        from vreact.agents.long import OracleLongAgent
+
+        return OracleLongAgent(agent_cfg, env_cfg)
     if name == "still":
         from vreact.agents.simple import StillAgent
 
@@ -92,6 +114,10 @@ def make_agent(
             return learned.OursFullAgent(
                 agent_cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun)
             )
+        if name == "ours-long":
+            from vreact.agents.long import OursLongAgent
+
+            return OursLongAgent(agent_cfg, env_cfg, net)
         cls = {
             "ours-uniform": learned.OursUniformAgent,
             "me-uniform": learned.MEUniformAgent,
@@ -114,4 +140,4 @@ def make_agent(
     raise ValueError(f"unknown agent {name!r}; allowed: {', '.join(AGENT_NAMES)}")
 
 
-__all__ = ["AGENT_NAMES", "Agent", "AgentConfig", "make_agent"]
+__all__ = ["AGENT_NAMES", "Agent", "AgentConfig", "default_config", "make_agent"]

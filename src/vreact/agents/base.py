@@ -8,9 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-COSTS = ("l1", "l2")
+COSTS = ("l1", "l2")  # the paper's MPC
+LONG_COSTS = ("catch", "min", "sum", "terminal")  # the long-horizon planner (plan/long_horizon.py)
 SAMPLERS = ("uniform", "discrete")
 POSITION_MODELS = ("exact", "euler")
+LONG_ONLY = ("iterations", "time_weight")  # fields only the long-horizon agents read
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,11 @@ class AgentConfig:
     ``policy_samples`` (ours-full): at most this many of the N sequences come from the
     learned sampler's policy, the rest uniform; None: the N it was trained with (its
     ``sampler.json``); 0: all N (the paper's release).
+    ``iterations``: CEM iterations of the long-horizon agents (``oracle-long``,
+    ``ours-long``; None: theirs by default); their ``cost`` is one of ``LONG_COSTS`` and N is
+    the samples per iteration; ``time_weight``: their cost per second of the best step
+    (prefers early catches). ``vreact.agents.default_config(name)`` gives any agent's
+    defaults.
     """
 
     n_samples: int = 1000
@@ -40,6 +47,8 @@ class AgentConfig:
     sampler_run: str | None = None  # run directory of a trained action sampler (ours-full)
     model: str | None = None  # run directory of a trained model-free policy (modelfree)
     policy_samples: int | None = None  # ours-full: cap on the policy's share of N (0: none)
+    iterations: int | None = None  # long-horizon agents: CEM iterations (None: their default)
+    time_weight: float | None = None  # long-horizon agents: cost per s until the catch
 
     def __post_init__(self) -> None:
         if (
@@ -50,8 +59,11 @@ class AgentConfig:
             raise ValueError(f"n_samples (N) must be an integer >= 1, got {self.n_samples!r}")
         if isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1:
             raise ValueError(f"horizon (H) must be an integer >= 1, got {self.horizon!r}")
-        if self.cost not in COSTS:
-            raise ValueError(f"unknown cost {self.cost!r}; allowed: {', '.join(COSTS)}")
+        if self.cost not in COSTS + LONG_COSTS:
+            raise ValueError(
+                f"unknown cost {self.cost!r}; allowed: {', '.join(COSTS)} (the paper's MPC), "
+                f"{', '.join(LONG_COSTS)} (the long-horizon agents)"
+            )
         if self.sampler not in SAMPLERS:
             raise ValueError(f"unknown sampler {self.sampler!r}; allowed: {', '.join(SAMPLERS)}")
         if self.position_model not in POSITION_MODELS:
@@ -68,8 +80,26 @@ class AgentConfig:
                 "policy_samples must be an integer >= 0 (0: all N from the policy) or None "
                 f"(the N the sampler was trained with), got {self.policy_samples!r}"
             )
+        if self.iterations is not None and (
+            isinstance(self.iterations, bool)
+            or not isinstance(self.iterations, int)
+            or self.iterations < 0
+        ):
+            raise ValueError(f"iterations must be an integer >= 0 or None, got {self.iterations!r}")
+        if self.time_weight is not None and not (
+            np.isfinite(self.time_weight) and self.time_weight >= 0
+        ):
+            raise ValueError(
+                f"time_weight must be a finite number >= 0 or None, got {self.time_weight!r}"
+            )
         if not np.isfinite(self.height_offset):
             raise ValueError(f"height_offset must be finite (m), got {self.height_offset!r}")
+
+    def record(self) -> dict:
+        """The fields as a dict for a run's config.json, without the long-horizon agents'
+        fields while they are None, so runs recorded before those fields existed resume."""
+        d = dataclasses.asdict(self)
+        return {k: v for k, v in d.items() if k not in LONG_ONLY or v is not None}
 
     def replace(self, **kw) -> AgentConfig:
         return dataclasses.replace(self, **kw)

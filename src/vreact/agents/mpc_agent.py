@@ -28,18 +28,17 @@ class ForecastingAgent(Agent):
         self.sampler = sampler or make_sampler(
             agent_cfg.sampler, self.model.max_acceleration, agent_cfg.seed, agent_cfg.device
         )
-        self.mpc = MPC(
-            self.model,
-            self.sampler,
-            agent_cfg.n_samples,
-            agent_cfg.horizon,
-            agent_cfg.cost,
-            agent_cfg.height_offset,
-        )
+        self.mpc = self.make_planner()
         self.dr = DeadReckoning(self.model)
         self.step_index = 0
         self.last_plan: Plan | None = None
         self.last_forecast: np.ndarray | None = None
+
+    def make_planner(self):
+        """The planner :meth:`act` calls (``plan(pos, vel, forecast, extras) -> Plan``):
+        the paper's MPC; the long-horizon agents (agents/long.py) plan with their own."""
+        c = self.cfg
+        return MPC(self.model, self.sampler, c.n_samples, c.horizon, c.cost, c.height_offset)
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         if seed is not None:

@@ -21,6 +21,12 @@ from vreact.world.scene import KIND_BASKET, KIND_DRONE
 def free_trajectory(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> np.ndarray:
     """Object positions (drone-start frame) at control steps 0..steps with no drone in the
     room, ``(steps + 1, 3)``."""
+    return free_flight(world, throw, steps)[0]
+
+
+def free_flight(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> tuple[np.ndarray, int]:
+    """:func:`free_trajectory` and the control step in which the object first touches the
+    floor (``steps + 1`` if it does not within ``steps``)."""
     world.reset(throw)
     m, sm = world.model, world.scene
     drone_geoms = np.flatnonzero((sm.geom_kind == KIND_DRONE) | (sm.geom_kind == KIND_BASKET))
@@ -28,10 +34,12 @@ def free_trajectory(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) ->
     m.geom_conaffinity[drone_geoms] = 0
     world.displace_drone(np.array([0.0, 0.0, -50.0]))  # and far below: no catch volume either
     traj = [world.object_position()]
-    for _ in range(steps):
-        world.step(np.zeros(3))
+    landing = steps + 1
+    for i in range(1, steps + 1):
+        if world.step(np.zeros(3)).touched_floor:
+            landing = min(landing, i)
         traj.append(world.object_position())
-    return np.array(traj)
+    return np.array(traj), landing
 
 
 class OracleAgent(ForecastingAgent):

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 import vreact
-from vreact.agents import AGENT_NAMES, AgentConfig, make_agent
+from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
 from vreact.config import EnvConfig
 from vreact.eval.stats import summarize
 from vreact.jobs import (
@@ -68,6 +68,7 @@ EVAL_KEYS = ("agent", "split", "episodes", "repeats", "seed", "workers", "out", 
 EVAL_KEYS += ("ray_address", "progress")
 AGENT_KEYS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
 AGENT_KEYS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
+AGENT_KEYS += ("iterations", "time_weight")
 ENV_KEYS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
 ENV_KEYS += ("proprioception", "launch_tau")
 IGNORED_KEYS = ("command", "fn")  # argparse bookkeeping from the CLI
@@ -321,7 +322,7 @@ def run_config(
     return jsonable(
         {
             "agent": agent,
-            "agent_config": dataclasses.asdict(agent_config),
+            "agent_config": agent_config.record(),
             "env_config": dataclasses.asdict(env_config),
             "split": env_config.split,
             "episodes": episodes,
@@ -485,12 +486,12 @@ def evaluate(
         raise ValueError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
         raise ValueError("a Ray address needs the ray backend (--backend ray)")
-    agent_config = agent_config if agent_config is not None else AgentConfig(seed=seed)
+    if not isinstance(agent, str):
+        raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
+    agent_config = agent_config if agent_config is not None else default_config(agent, seed=seed)
     env_config = env_config if env_config is not None else EnvConfig(split="test")
     if not isinstance(agent_config, AgentConfig) or not isinstance(env_config, EnvConfig):
         raise ValueError("agent_config must be an AgentConfig and env_config an EnvConfig")
-    if not isinstance(agent, str):
-        raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
     try:
         if backend == "ray":
@@ -592,7 +593,9 @@ def main(cfg: dict) -> dict:
         if key not in cfg:
             raise ValueError(f"evaluate needs {key!r}")
     seed = check_int("seed", cfg.get("seed", 0), 0)
-    agent_config = AgentConfig(**{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed)
+    agent_config = default_config(
+        cfg["agent"], **{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed
+    )
     env_config = EnvConfig(
         split=cfg.get("split", "test"), **{k: cfg[k] for k in ENV_KEYS if k in cfg}
     )
