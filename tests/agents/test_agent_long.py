@@ -1,0 +1,123 @@
+"""The long-horizon agents: their defaults come from one place, and oracle-long catches."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
+from vreact.agents.long import LONG_AGENTS, LONG_DEFAULTS, OracleLongAgent
+from vreact.agents.oracle import free_flight, free_trajectory
+from vreact.cli import main as cli_main
+from vreact.config import EnvConfig
+from vreact.env import DroneCatchEnv
+from vreact.task.rules import MAX_STEPS
+from vreact.world.launcher import Throw
+from vreact.world.mujoco_world import MujocoWorld
+
+SIZE = 16
+
+
+def test_long_agents_are_registered_and_defaults_come_from_one_place():
+    assert set(LONG_AGENTS) <= set(AGENT_NAMES) and set(LONG_DEFAULTS) == set(LONG_AGENTS)
+    for name in AGENT_NAMES:
+        expected = AgentConfig(**LONG_DEFAULTS.get(name, {}))
+        assert default_config(name) == expected
+    assert default_config("oracle") == AgentConfig()  # the paper's agents are unchanged
+    cfg = default_config("oracle-long", iterations=1, seed=5)  # overrides win
+    assert cfg.iterations == 1 and cfg.seed == 5
+    assert cfg.horizon == LONG_DEFAULTS["oracle-long"]["horizon"]
+
+
+def test_the_agent_plans_with_its_defaults():
+    agent = make_agent("oracle-long", env_cfg=EnvConfig(image_size=SIZE))
+    try:
+        pc, d = agent.mpc.cfg, LONG_DEFAULTS["oracle-long"]
+        assert (pc.horizon, pc.n_samples, pc.iterations, pc.cost, pc.time_weight) == (
+            d["horizon"],
+            d["n_samples"],
+            d["iterations"],
+            d["cost"],
+            d["time_weight"],
+        )
+    finally:
+        agent.close()
+
+
+def test_paper_costs_and_long_only_flags_are_refused_with_the_fix():
+    with pytest.raises(ValueError, match="default_config"):
+        make_agent("oracle-long", AgentConfig(), EnvConfig(image_size=SIZE))
+    with pytest.raises(ValueError, match="drop --iterations"):
+        make_agent("oracle", AgentConfig(iterations=2), EnvConfig(image_size=SIZE))
+
+
+def test_evaluate_cli_needs_no_planner_flags(tmp_path, capsys):
+    out = tmp_path / "long"
+    common = ["--split", "val", "--episodes", "1", "--image-size", str(SIZE), "--no-progress"]
+    assert cli_main(["evaluate", "--agent", "oracle-long", "--out", str(out), *common]) == 0
+    rec = json.loads((out / "config.json").read_text())["agent_config"]
+    for key, value in LONG_DEFAULTS["oracle-long"].items():
+        assert rec[key] == value
+    paper = tmp_path / "paper"
+    assert cli_main(["evaluate", "--agent", "oracle", "--out", str(paper), *common]) == 0
+    rec = json.loads((paper / "config.json").read_text())["agent_config"]
+    assert (rec["horizon"], rec["n_samples"], rec["cost"]) == (3, 1000, "l1")
+    assert "iterations" not in rec and "time_weight" not in rec  # old runs still resume
+    capsys.readouterr()
+    assert (
+        cli_main(
+            [
+                "evaluate",
+                "--agent",
+                "oracle",
+                "--iterations",
+                "2",
+                "--out",
+                str(tmp_path / "x"),
+                *common,
+            ]
+        )
+        == 2
+    )
+    assert "drop --iterations" in capsys.readouterr().err
+
+
+def test_free_flight_is_the_oracles_trajectory_with_its_landing():
+    env = DroneCatchEnv(config=EnvConfig(split="test", image_size=SIZE))
+    world = MujocoWorld()
+    try:
+        _, info = env.reset(seed=3)
+        throw = Throw.from_dict(info["throw"])
+        traj, landing = free_flight(world, throw)
+        np.testing.assert_array_equal(traj, free_trajectory(world, throw))
+        assert 1 <= landing <= MAX_STEPS + 1
+        if landing <= MAX_STEPS:  # the object is near the floor (1.5 m below the start)
+            assert traj[landing, 2] < -1.5 + 0.3
+    finally:
+        world.close()
+        env.close()
+
+
+def test_oracle_long_catches_test_throws():
+    env_cfg = EnvConfig(split="test", image_size=SIZE)
+    env = DroneCatchEnv(config=env_cfg)
+    agent = make_agent("oracle-long", env_cfg=env_cfg)
+    assert isinstance(agent, OracleLongAgent)
+    caught = 0
+    try:
+        for seed in range(3):
+            obs, info = env.reset(seed=seed)
+            agent.reset(obs, info, seed=seed)
+            for _ in range(MAX_STEPS):
+                action = agent.act(obs)
+                assert action.shape == (5,) and np.all(np.abs(action) <= 1.0)
+                obs, _, term, trunc, info = env.step(action)
+                if term or trunc:
+                    break
+            caught += bool(info["caught"])
+    finally:
+        agent.close()
+        env.close()
+    assert caught == 3  # about 99 % on val (docs/models.md)
