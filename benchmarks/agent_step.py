@@ -1,10 +1,13 @@
 """Median time of one full agent step (forecaster forward on 3 frames + MPC) on this CPU,
 for each backbone and output frame (``ray``: the cpu preset's heatmap heads; ``world``: the
-paper's regression), at N = 1000 and N = 100000 (H = 3).
+paper's regression), at N = 1000 and N = 100000 (H = 3); then the long-horizon agents
+(``oracle-long``, ``ours-long`` with the shipped forecaster) at their defaults, timed over
+every decision of a few real val episodes (the planner's work depends on the state).
 
-Usage: python benchmarks/agent_step.py [--repeats 50] [--image-size 64]
-Prints a table, then one JSON line (last line). Target (issue 5): < 10 ms for the cpu
-preset (small CNN, ray heads, 64 px) at N = 1000, so the agent runs faster than the 50 Hz control.
+Usage: python benchmarks/agent_step.py [--repeats 50] [--image-size 64] [--long-episodes 10]
+Prints a table, then one JSON line (last line). Targets: < 10 ms for the cpu preset (small
+CNN, ray heads, 64 px) at N = 1000 (issue 5), and < 10 ms for one decision of each long
+agent at its defaults (issue 18), so the agent runs faster than the 50 Hz control.
 """
 
 from __future__ import annotations
@@ -39,10 +42,47 @@ def bench(backbone: str, frame: str, size: int, n: int, repeats: int) -> float:
     return statistics.median(times) * 1e3
 
 
+def bench_long(name: str, size: int, episodes: int) -> dict:
+    """Median and 90th percentile (ms) of one ``act`` of long agent ``name`` at its defaults
+    over every decision of ``episodes`` val episodes (shipped checkpoints)."""
+    from vreact.agents import make_agent
+    from vreact.env import DroneCatchEnv
+
+    env_cfg = EnvConfig(split="val", image_size=size)
+    env, agent = DroneCatchEnv(config=env_cfg), make_agent(name, env_cfg=env_cfg)
+    times = []
+    try:
+        for ep in range(episodes + 1):  # the first episode warms up
+            obs, info = env.reset(seed=ep)
+            agent.reset(obs, info, seed=ep)
+            for _ in range(60):
+                t0 = time.perf_counter()
+                action = agent.act(obs)
+                if ep:
+                    times.append(time.perf_counter() - t0)
+                obs, _, term, trunc, _ = env.step(action)
+                if term or trunc:
+                    break
+    finally:
+        agent.close()
+        env.close()
+    cfg = agent.mpc.cfg
+    return {
+        "agent": name,
+        "horizon": cfg.horizon,
+        "n_samples": cfg.n_samples,
+        "iterations": cfg.iterations,
+        "decisions": len(times),
+        "ms": statistics.median(times) * 1e3,
+        "p90_ms": float(np.percentile(times, 90)) * 1e3,
+    }
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=50)
     ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--long-episodes", type=int, default=10)
     a = ap.parse_args()
     rows = [
         {"backbone": b, "frame": f, "n_samples": n, "ms": bench(b, f, a.image_size, n, a.repeats)}
@@ -53,6 +93,12 @@ def main() -> None:
     print(f"torch threads: {torch.get_num_threads()}, image {a.image_size} px")
     for r in rows:
         print(f"{r['backbone']:>14} {r['frame']:>5} N={r['n_samples']:>6}: {r['ms']:7.2f} ms")
+    long_rows = [bench_long(n, a.image_size, a.long_episodes) for n in ("oracle-long", "ours-long")]
+    for r in long_rows:
+        print(
+            f"{r['agent']:>14} H={r['horizon']} N={r['n_samples']} x{r['iterations'] + 1}: "
+            f"{r['ms']:7.2f} ms (p90 {r['p90_ms']:.2f}, {r['decisions']} decisions)"
+        )
     cpu = next(
         r
         for r in rows
@@ -68,6 +114,8 @@ def main() -> None:
                 "cpu_preset_ms": cpu["ms"],
                 "target_ms": 10.0,
                 "meets_target": cpu["ms"] < 10.0,
+                "long": long_rows,
+                "long_meets_target": all(r["ms"] < 10.0 for r in long_rows),
             }
         )
     )
