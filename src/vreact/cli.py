@@ -336,15 +336,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(fn=_calibrate)
     s = sub.add_parser(
         "demo",
-        help="ours-full, ours-uniform, cpp-kf and the oracle on a few dozen test throws: "
+        help="ours-full, ours-uniform, cpp-kf, the oracle and the long-horizon agents "
+        "(ours-long, oracle-long) on a few dozen test throws: "
         "success table + videos of a catch and a miss",
     )
     s.add_argument("--out", default="runs/demo")
     s.add_argument("--throws", type=int, default=24)
     s.add_argument(
         "--agents",
-        default="ours-full,ours-uniform,cpp-kf,oracle",
-        help="comma-separated agent names",
+        default="ours-full,ours-uniform,cpp-kf,oracle,ours-long,oracle-long",
+        help="comma-separated agent names (the long-horizon agents use their own N and H)",
     )
     s.add_argument("--n-samples", dest="n_samples", type=int, default=1000)
     s.add_argument("--seed", type=int, default=0)
@@ -374,6 +375,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="long-horizon agents: cost per second until the catch (prefers early catches)",
+    )
+    s.add_argument(
+        "--fit-window",
+        dest="fit_window",
+        type=int,
+        default=None,
+        help="ours-long: past position estimates in its ballistic fit (0: none)",
     )
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vreact.agents import AgentConfig, make_agent
+from vreact.agents import AgentConfig, default_config, make_agent
+from vreact.agents.long import LONG_AGENTS
 from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
 from vreact.jobs import one_torch_thread
@@ -70,7 +71,7 @@ def run_episode(
     return rec
 
 
-DEFAULT_AGENTS = "ours-full,ours-uniform,cpp-kf,oracle"
+DEFAULT_AGENTS = "ours-full,ours-uniform,cpp-kf,oracle,ours-long,oracle-long"
 
 
 def main(cfg: dict) -> list[dict]:
@@ -89,7 +90,11 @@ def main(cfg: dict) -> list[dict]:
     records = []
     with one_torch_thread():  # as `vreact evaluate`'s workers: the same episodes anywhere
         for name in agents:
-            agent = make_agent(name, agent_cfg, env_cfg)
+            # the long-horizon agents plan with their own defaults (not the paper's N, H)
+            long = name in LONG_AGENTS
+            agent = make_agent(
+                name, default_config(name, seed=seed) if long else agent_cfg, env_cfg
+            )
             mine = []
             for i, throw in tasks:
                 rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, None)}

@@ -121,3 +121,22 @@ def test_oracle_long_catches_test_throws():
         agent.close()
         env.close()
     assert caught == 3  # about 99 % on val (docs/models.md)
+
+
+def test_ballistic_fit_recovers_a_throw_from_noisy_estimates():
+    from vreact.agents.long import fit_ballistic
+
+    rng = np.random.default_rng(0)
+    dt, g = 0.02, np.array([0.0, 0.0, -9.81])
+    p_now, v_now = np.array([1.0, 0.2, 0.3]), np.array([-3.0, 0.5, 1.0])
+    steps = np.arange(11, 21)  # estimates of steps 11..20, "now" is 20
+    t = (steps - 20)[:, None] * dt
+    truth = p_now + v_now * t + 0.5 * g * t**2
+    p, v = fit_ballistic(steps, truth, np.ones(10), 20, np.zeros(3), g, velocity_weight=0.0)
+    np.testing.assert_allclose(p, p_now, atol=1e-9)
+    np.testing.assert_allclose(v, v_now, atol=1e-7)
+    noisy = truth + rng.normal(0, 0.05, truth.shape)
+    p, v = fit_ballistic(steps, noisy, np.ones(10), 20, v_now + 2.0, g)
+    raw_v = np.linalg.norm(np.diff(noisy, axis=0) / dt, axis=1).std()
+    assert np.linalg.norm(v - v_now) < 1.0 < raw_v  # far better than differencing
+    assert np.linalg.norm(p - p_now) < 0.06

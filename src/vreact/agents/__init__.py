@@ -65,10 +65,11 @@ def make_agent(
     """Build agent ``name`` for an env configured by ``env_cfg``."""
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
-    for key in ("iterations", "time_weight"):
-        if getattr(agent_cfg, key) is not None and name not in ("oracle-long", "ours-long"):
+    for key in ("iterations", "time_weight", "fit_window"):
+        owners = ("ours-long",) if key == "fit_window" else ("oracle-long", "ours-long")
+        if getattr(agent_cfg, key) is not None and name not in owners:
             raise ValueError(
-                f"{key} applies to the long-horizon agents (oracle-long, ours-long), not "
+                f"{key} applies to {' and '.join(owners)} only, not "
                 f"{name}; drop --{key.replace('_', '-')}"
             )
     if name == "oracle-long":

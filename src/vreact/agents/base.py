@@ -12,7 +12,7 @@ COSTS = ("l1", "l2")  # the paper's MPC
 LONG_COSTS = ("catch", "min", "sum", "terminal")  # the long-horizon planner (plan/long_horizon.py)
 SAMPLERS = ("uniform", "discrete")
 POSITION_MODELS = ("exact", "euler")
-LONG_ONLY = ("iterations", "time_weight")  # fields only the long-horizon agents read
+LONG_ONLY = ("iterations", "time_weight", "fit_window")  # fields only the long-horizon agents read
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,8 @@ class AgentConfig:
     ``iterations``: CEM iterations of the long-horizon agents (``oracle-long``,
     ``ours-long``; None: theirs by default); their ``cost`` is one of ``LONG_COSTS`` and N is
     the samples per iteration; ``time_weight``: their cost per second of the best step
-    (prefers early catches). ``vreact.agents.default_config(name)`` gives any agent's
+    (prefers early catches); ``fit_window`` (ours-long): how many past position estimates
+    its ballistic least-squares fit uses. ``vreact.agents.default_config(name)`` gives any agent's
     defaults.
     """
 
@@ -49,6 +50,7 @@ class AgentConfig:
     policy_samples: int | None = None  # ours-full: cap on the policy's share of N (0: none)
     iterations: int | None = None  # long-horizon agents: CEM iterations (None: their default)
     time_weight: float | None = None  # long-horizon agents: cost per s until the catch
+    fit_window: int | None = None  # ours-long: estimates in its ballistic fit (0/1: none)
 
     def __post_init__(self) -> None:
         if (
@@ -86,6 +88,12 @@ class AgentConfig:
             or self.iterations < 0
         ):
             raise ValueError(f"iterations must be an integer >= 0 or None, got {self.iterations!r}")
+        if self.fit_window is not None and (
+            isinstance(self.fit_window, bool)
+            or not isinstance(self.fit_window, int)
+            or self.fit_window < 0
+        ):
+            raise ValueError(f"fit_window must be an integer >= 0 or None, got {self.fit_window!r}")
         if self.time_weight is not None and not (
             np.isfinite(self.time_weight) and self.time_weight >= 0
         ):

@@ -18,16 +18,18 @@ from __future__ import annotations
 import numpy as np
 
 from vreact.agents.base import AgentConfig
-from vreact.agents.learned import OursUniformAgent
+from vreact.agents.learned import OursUniformAgent, _rollout
 from vreact.agents.oracle import OracleAgent, free_flight
 from vreact.errors import UsageError
 from vreact.plan.long_horizon import LONG_COSTS, LongHorizonPlanner, LongPlanConfig, catchable_steps
 from vreact.task.rules import MAX_STEPS
 from vreact.world.launcher import Throw
+from vreact.world.scene import CONTROL_TIMESTEP
 
 LONG_AGENTS = ("oracle-long", "ours-long")
+VELOCITY_PRIOR = 0.01  # s^2: weight of the forecaster's velocity in the ballistic fit
 # AgentConfig fields: horizon H (steps), n_samples per CEM iteration, CEM iterations, cost,
-# time_weight (cost per s until the catch)
+# time_weight (cost per s until the catch); ours-long: fit_window (estimates in the fit)
 LONG_DEFAULTS: dict[str, dict] = {
     "oracle-long": {
         "horizon": 48,
@@ -114,13 +116,65 @@ class OracleLongAgent(_LongMixin, OracleAgent):
         return super().forecast(obs)
 
 
+def fit_ballistic(
+    steps: np.ndarray,
+    positions: np.ndarray,
+    weights: np.ndarray,
+    now: int,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    velocity_weight: float = VELOCITY_PRIOR,
+    dt: float = CONTROL_TIMESTEP,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(position, velocity) at step ``now`` of the constant-acceleration path that best fits
+    the position estimates ``positions`` ``(W, 3)`` of steps ``steps`` (weighted least
+    squares, ``weights`` ``(W,)``), with the forecaster's ``velocity`` as a prior of weight
+    ``velocity_weight`` (s^2) and its ``acceleration`` held fixed. Units: m, m/s, s."""
+    t = (np.asarray(steps, dtype=np.float64) - now) * dt  # <= 0
+    w = np.asarray(weights, dtype=np.float64)
+    z = np.asarray(positions) - 0.5 * t[:, None] ** 2 * np.asarray(acceleration)[None]
+    a11, a12, a22 = w.sum(), (w * t).sum(), (w * t * t).sum() + velocity_weight
+    b1 = (w[:, None] * z).sum(axis=0)
+    b2 = (w[:, None] * t[:, None] * z).sum(axis=0) + velocity_weight * np.asarray(velocity)
+    det = a11 * a22 - a12 * a12
+    if a11 <= 0 or det <= 1e-12:
+        return np.asarray(positions)[-1], np.asarray(velocity)
+    return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+
+
 class OursLongAgent(_LongMixin, OursUniformAgent):
+    """``fit_window`` W > 1: the object state is the ballistic least-squares fit over the
+    last W position estimates (weighted by the forecaster's visibility, a floor of 0.05),
+    rolled out with the forecaster's acceleration; W <= 1: the forecaster's own state."""
+
     name = "ours-long"
 
     def __init__(self, agent_cfg: AgentConfig, env_cfg, forecaster):
         super().__init__(agent_cfg, env_cfg, forecaster)
+        w = agent_cfg.fit_window
+        self.fit_window = int(LONG_DEFAULTS[self.name]["fit_window"] if w is None else w)
+        self._history: list[tuple[int, np.ndarray, float]] = []
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        self._history = []
 
     def forecast(self, obs: dict) -> np.ndarray:
-        fc = super().forecast(obs)
+        est = self.estimate(obs)
+        self._log(est["position"])
+        if self.fit_window > 1:
+            vis = 1.0 / (1.0 + np.exp(-float(est.get("visible_logit", 0.0))))
+            self._history.append((self.step_index, est["position"], max(vis, 0.05)))
+            hist = self._history[-self.fit_window :]
+            pos, vel = fit_ballistic(
+                np.array([h[0] for h in hist]),
+                np.array([h[1] for h in hist]),
+                np.array([h[2] for h in hist]),
+                self.step_index,
+                est["velocity"],
+                est["acceleration"],
+            )
+            est = {**est, "position": pos, "velocity": vel}
+        fc = _rollout(est, self.cfg.horizon)
         self._catchable = min(catchable_steps(fc), self.remaining_steps())
         return fc
