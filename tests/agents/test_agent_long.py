@@ -31,10 +31,13 @@ def test_long_agents_are_registered_and_defaults_come_from_one_place():
     assert cfg.horizon == LONG_DEFAULTS["oracle-long"]["horizon"]
 
 
-def test_the_agent_plans_with_its_defaults():
-    agent = make_agent("oracle-long", env_cfg=EnvConfig(image_size=SIZE))
+@pytest.mark.parametrize("name", LONG_AGENTS)
+def test_the_agent_plans_with_its_defaults(name):
+    agent = make_agent(name, env_cfg=EnvConfig(image_size=64))  # the shipped forecaster's
     try:
-        pc, d = agent.mpc.cfg, LONG_DEFAULTS["oracle-long"]
+        if name == "ours-long":
+            assert agent.fit_window == LONG_DEFAULTS[name]["fit_window"]
+        pc, d = agent.mpc.cfg, LONG_DEFAULTS[name]
         assert (pc.horizon, pc.n_samples, pc.iterations, pc.cost, pc.time_weight) == (
             d["horizon"],
             d["n_samples"],

@@ -44,6 +44,7 @@ LONG_DEFAULTS: dict[str, dict] = {
         "iterations": 3,
         "cost": "catch",
         "time_weight": 1.0,
+        "fit_window": 0,
     },
 }
 
