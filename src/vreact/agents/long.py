@@ -43,7 +43,7 @@ LONG_DEFAULTS: dict[str, dict] = {
         "n_samples": 256,
         "iterations": 3,
         "cost": "catch",
-        "time_weight": 1.0,
+        "time_weight": 30.0,  # val: 1 -> 74 %, 10 -> 77 %, 30 -> 79 %, 100 -> 39.5 %
         "fit_window": 0,
     },
 }
