@@ -143,3 +143,14 @@ def test_ballistic_fit_recovers_a_throw_from_noisy_estimates():
     raw_v = np.linalg.norm(np.diff(noisy, axis=0) / dt, axis=1).std()
     assert np.linalg.norm(v - v_now) < 1.0 < raw_v  # far better than differencing
     assert np.linalg.norm(p - p_now) < 0.06
+
+
+def test_the_cost_names_agree_across_layers():
+    from vreact.agents import base
+    from vreact.cli import build_parser
+    from vreact.plan import long_horizon
+
+    assert base.LONG_COSTS == long_horizon.LONG_COSTS
+    ev = build_parser()._subparsers._group_actions[0].choices["evaluate"]
+    cost = next(a for a in ev._actions if a.dest == "cost")
+    assert set(cost.choices) == set(base.COSTS + base.LONG_COSTS)
