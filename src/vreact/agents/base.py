@@ -8,9 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-COSTS = ("l1", "l2")
+COSTS = ("l1", "l2")  # the paper's MPC
+LONG_COSTS = ("catch", "min", "sum", "terminal")  # the long-horizon planner (plan/long_horizon.py)
 SAMPLERS = ("uniform", "discrete")
 POSITION_MODELS = ("exact", "euler")
+LONG_ONLY = ("iterations", "time_weight", "fit_window")  # fields only the long-horizon agents read
 
 
 @dataclass(frozen=True)
@@ -26,6 +28,12 @@ class AgentConfig:
     ``policy_samples`` (ours-full): at most this many of the N sequences come from the
     learned sampler's policy, the rest uniform; None: the N it was trained with (its
     ``sampler.json``); 0: all N (the paper's release).
+    ``iterations``: CEM iterations of the long-horizon agents (``oracle-long``,
+    ``ours-long``; None: theirs by default); their ``cost`` is one of ``LONG_COSTS`` and N is
+    the samples per iteration; ``time_weight``: their cost per second of the best step
+    (prefers early catches); ``fit_window`` (ours-long): how many past position estimates
+    its ballistic least-squares fit uses. ``vreact.agents.default_config(name)`` gives any agent's
+    defaults.
     """
 
     n_samples: int = 1000
@@ -40,6 +48,9 @@ class AgentConfig:
     sampler_run: str | None = None  # run directory of a trained action sampler (ours-full)
     model: str | None = None  # run directory of a trained model-free policy (modelfree)
     policy_samples: int | None = None  # ours-full: cap on the policy's share of N (0: none)
+    iterations: int | None = None  # long-horizon agents: CEM iterations (None: their default)
+    time_weight: float | None = None  # long-horizon agents: cost per s until the catch
+    fit_window: int | None = None  # ours-long: estimates in its ballistic fit (0/1: none)
 
     def __post_init__(self) -> None:
         from vreact import checks
@@ -48,8 +59,11 @@ class AgentConfig:
         checks.horizon(self.horizon, "horizon")
         checks.planner_memory(self.n_samples, self.horizon, "n_samples")
         checks.device(self.device, "--device")
-        if self.cost not in COSTS:
-            raise ValueError(f"unknown cost {self.cost!r}; allowed: {', '.join(COSTS)}")
+        if self.cost not in COSTS + LONG_COSTS:
+            raise ValueError(
+                f"unknown cost {self.cost!r}; allowed: {', '.join(COSTS)} (the paper's MPC), "
+                f"{', '.join(LONG_COSTS)} (the long-horizon agents)"
+            )
         if self.sampler not in SAMPLERS:
             raise ValueError(f"unknown sampler {self.sampler!r}; allowed: {', '.join(SAMPLERS)}")
         if self.position_model not in POSITION_MODELS:
@@ -66,7 +80,31 @@ class AgentConfig:
                 "policy_samples must be an integer >= 0 (0: all N from the policy) or None "
                 f"(the N the sampler was trained with), got {self.policy_samples!r}"
             )
+        if self.iterations is not None and (
+            isinstance(self.iterations, bool)
+            or not isinstance(self.iterations, int)
+            or self.iterations < 0
+        ):
+            raise ValueError(f"iterations must be an integer >= 0 or None, got {self.iterations!r}")
+        if self.fit_window is not None and (
+            isinstance(self.fit_window, bool)
+            or not isinstance(self.fit_window, int)
+            or self.fit_window < 0
+        ):
+            raise ValueError(f"fit_window must be an integer >= 0 or None, got {self.fit_window!r}")
+        if self.time_weight is not None and not (
+            np.isfinite(self.time_weight) and self.time_weight >= 0
+        ):
+            raise ValueError(
+                f"time_weight must be a finite number >= 0 or None, got {self.time_weight!r}"
+            )
         checks.number(self.height_offset, "height_offset", unit="m")
+
+    def record(self) -> dict:
+        """The fields as a dict for a run's config.json, without the long-horizon agents'
+        fields while they are None, so runs recorded before those fields existed resume."""
+        d = dataclasses.asdict(self)
+        return {k: v for k, v in d.items() if k not in LONG_ONLY or v is not None}
 
     def replace(self, **kw) -> AgentConfig:
         return dataclasses.replace(self, **kw)

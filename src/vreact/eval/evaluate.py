@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from vreact import checks
-from vreact.agents import AGENT_NAMES, AgentConfig, make_agent
+from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
 from vreact.config import EnvConfig
 from vreact.eval.stats import summarize
 from vreact.jobs import (
@@ -67,6 +67,7 @@ EVAL_KEYS = ("agent", "split", "episodes", "repeats", "seed", "workers", "out", 
 EVAL_KEYS += ("ray_address", "progress")
 AGENT_KEYS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
 AGENT_KEYS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
+AGENT_KEYS += ("iterations", "time_weight", "fit_window")
 ENV_KEYS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
 ENV_KEYS += ("proprioception", "launch_tau")
 IGNORED_KEYS = ("command", "fn")  # argparse bookkeeping from the CLI
@@ -221,7 +222,7 @@ def run_config(
     return jsonable(
         {
             "agent": agent,
-            "agent_config": dataclasses.asdict(agent_config),
+            "agent_config": agent_config.record(),
             "env_config": dataclasses.asdict(env_config),
             "split": env_config.split,
             "episodes": episodes,
@@ -270,12 +271,12 @@ def evaluate(
     split = env_config.split if isinstance(env_config, EnvConfig) else "test"
     episodes, repeats, workers, seed = checks.run_counts(split, episodes, repeats, workers, seed)
     check_backend(backend, ray_address)
-    agent_config = agent_config if agent_config is not None else AgentConfig(seed=seed)
+    if not isinstance(agent, str):
+        raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
+    agent_config = agent_config if agent_config is not None else default_config(agent, seed=seed)
     env_config = env_config if env_config is not None else EnvConfig(split="test")
     if not isinstance(agent_config, AgentConfig) or not isinstance(env_config, EnvConfig):
         raise ValueError("agent_config must be an AgentConfig and env_config an EnvConfig")
-    if not isinstance(agent, str):
-        raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
     try:
         check_backend(backend, ray_address, connect=True)
@@ -364,7 +365,9 @@ def main(cfg: dict) -> dict:
     seed = checks.count(cfg.get("seed", 0), "--seed", 0)
     checks.run_counts(cfg.get("split", "test"), cfg.get("episodes", 100), cfg.get("repeats", 1))
     checks.out_dir(cfg["out"], create=False)
-    agent_config = AgentConfig(**{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed)
+    agent_config = default_config(
+        cfg["agent"], **{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed
+    )
     env_config = EnvConfig(
         split=cfg.get("split", "test"), **{k: cfg[k] for k in ENV_KEYS if k in cfg}
     )

@@ -1,0 +1,181 @@
+"""Agents that plan all the way to the catch (beyond the paper; issue 18).
+
+- ``oracle-long``: the oracle's perfect forecast (the throw's free flight, as
+  :mod:`vreact.agents.oracle`) for the whole remaining flight, with the long-horizon
+  planner (:mod:`vreact.plan.long_horizon`); the steps after the object first touches the
+  floor are not catchable.
+- ``ours-long``: pixels only: the shipped forecaster, its NME rollout over the long
+  horizon (ballistic; the steps below the floor are not catchable), the same planner.
+
+Their defaults (:data:`LONG_DEFAULTS`, chosen on the val split: docs/models.md, "Long-horizon
+planning") are the one place the long agents' settings come from:
+:func:`vreact.agents.default_config` applies them, and every other AgentConfig field keeps
+its meaning (seed, device, position_model, forecaster, ...).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vreact.agents.base import AgentConfig
+from vreact.agents.learned import OursUniformAgent, _rollout
+from vreact.agents.oracle import OracleAgent, free_flight
+from vreact.errors import UsageError
+from vreact.plan.long_horizon import LONG_COSTS, LongHorizonPlanner, LongPlanConfig, catchable_steps
+from vreact.task.rules import MAX_STEPS
+from vreact.world.launcher import Throw
+from vreact.world.scene import CONTROL_TIMESTEP
+
+LONG_AGENTS = ("oracle-long", "ours-long")
+VELOCITY_PRIOR = 0.01  # s^2: weight of the forecaster's velocity in the ballistic fit
+# AgentConfig fields: horizon H (steps), n_samples per CEM iteration, CEM iterations, cost,
+# time_weight (cost per s until the catch); ours-long: fit_window (estimates in the fit)
+LONG_DEFAULTS: dict[str, dict] = {
+    "oracle-long": {
+        "horizon": 48,
+        "n_samples": 256,
+        "iterations": 3,
+        "cost": "catch",
+        "time_weight": 1.0,
+    },
+    "ours-long": {
+        "horizon": 48,
+        "n_samples": 256,
+        "iterations": 3,
+        "cost": "catch",
+        "time_weight": 30.0,  # val: 1 -> 74 %, 10 -> 77 %, 30 -> 79 %, 100 -> 39.5 %
+        "fit_window": 0,
+    },
+}
+
+
+def plan_config(name: str, agent_cfg: AgentConfig) -> LongPlanConfig:
+    """The planner settings of long agent ``name`` from ``agent_cfg`` (``iterations`` None:
+    the agent's default)."""
+    if agent_cfg.cost not in LONG_COSTS:
+        raise UsageError(
+            f"{name} plans to the catch with cost {' / '.join(LONG_COSTS)}, not "
+            f"{agent_cfg.cost!r} (the paper's MPC costs); pass --cost catch or build its "
+            f"config with vreact.agents.default_config({name!r})"
+        )
+    d = LONG_DEFAULTS[name]
+    iters = d["iterations"] if agent_cfg.iterations is None else agent_cfg.iterations
+    tw = d["time_weight"] if agent_cfg.time_weight is None else agent_cfg.time_weight
+    n = agent_cfg.n_samples
+    return LongPlanConfig(
+        horizon=agent_cfg.horizon,
+        n_samples=n,
+        iterations=iters,
+        cost=agent_cfg.cost,
+        time_weight=float(tw),
+        n_elites=max(4, min(16, n // 8)),
+        n_uniform=max(1, min(32, n // 8)),
+    )
+
+
+class _LongMixin:
+    """Swaps the paper's MPC for the long-horizon planner (a ForecastingAgent mixin)."""
+
+    _catchable: int | None = None
+
+    def make_planner(self) -> LongHorizonPlanner:
+        cfg = plan_config(self.name, self.cfg)
+        return LongHorizonPlanner(self.model, cfg, self.cfg.seed, self.cfg.device)
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        self.mpc.reset(self.cfg.seed if seed is None else seed)
+
+    def remaining_steps(self) -> int:
+        return max(MAX_STEPS - self.step_index, 1)
+
+    def plan_extras(self) -> dict:
+        return {"catchable": self._catchable}
+
+
+class OracleLongAgent(_LongMixin, OracleAgent):
+    name = "oracle-long"
+
+    def __init__(self, agent_cfg: AgentConfig, env_cfg):
+        super().__init__(agent_cfg, env_cfg)
+        self._landing: dict[Throw, int] = {}
+        self.landing = MAX_STEPS + 1
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        throw = Throw.from_dict(info["throw"])
+        if throw not in self._cache:
+            if len(self._cache) > 256:
+                self._cache.clear()
+                self._landing.clear()
+            self._cache[throw], self._landing[throw] = free_flight(self._world, throw)
+        self.landing = self._landing.get(throw, MAX_STEPS + 1)
+        super().reset(obs, info, seed)
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        k = self.step_index
+        self._catchable = min(self.landing, MAX_STEPS) - k
+        return super().forecast(obs)
+
+
+def fit_ballistic(
+    steps: np.ndarray,
+    positions: np.ndarray,
+    weights: np.ndarray,
+    now: int,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    velocity_weight: float = VELOCITY_PRIOR,
+    dt: float = CONTROL_TIMESTEP,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(position, velocity) at step ``now`` of the constant-acceleration path that best fits
+    the position estimates ``positions`` ``(W, 3)`` of steps ``steps`` (weighted least
+    squares, ``weights`` ``(W,)``), with the forecaster's ``velocity`` as a prior of weight
+    ``velocity_weight`` (s^2) and its ``acceleration`` held fixed. Units: m, m/s, s."""
+    t = (np.asarray(steps, dtype=np.float64) - now) * dt  # <= 0
+    w = np.asarray(weights, dtype=np.float64)
+    z = np.asarray(positions) - 0.5 * t[:, None] ** 2 * np.asarray(acceleration)[None]
+    a11, a12, a22 = w.sum(), (w * t).sum(), (w * t * t).sum() + velocity_weight
+    b1 = (w[:, None] * z).sum(axis=0)
+    b2 = (w[:, None] * t[:, None] * z).sum(axis=0) + velocity_weight * np.asarray(velocity)
+    det = a11 * a22 - a12 * a12
+    if a11 <= 0 or det <= 1e-12:
+        return np.asarray(positions)[-1], np.asarray(velocity)
+    return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+
+
+class OursLongAgent(_LongMixin, OursUniformAgent):
+    """``fit_window`` W > 1: the object state is the ballistic least-squares fit over the
+    last W position estimates (weighted by the forecaster's visibility, a floor of 0.05),
+    rolled out with the forecaster's acceleration; W <= 1: the forecaster's own state."""
+
+    name = "ours-long"
+
+    def __init__(self, agent_cfg: AgentConfig, env_cfg, forecaster):
+        super().__init__(agent_cfg, env_cfg, forecaster)
+        w = agent_cfg.fit_window
+        self.fit_window = int(LONG_DEFAULTS[self.name]["fit_window"] if w is None else w)
+        self._history: list[tuple[int, np.ndarray, float]] = []
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        self._history = []
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        est = self.estimate(obs)
+        self._log(est["position"])
+        if self.fit_window > 1:
+            vis = 1.0 / (1.0 + np.exp(-float(est.get("visible_logit", 0.0))))
+            self._history.append((self.step_index, est["position"], max(vis, 0.05)))
+            hist = self._history[-self.fit_window :]
+            pos, vel = fit_ballistic(
+                np.array([h[0] for h in hist]),
+                np.array([h[1] for h in hist]),
+                np.array([h[2] for h in hist]),
+                self.step_index,
+                est["velocity"],
+                est["acceleration"],
+            )
+            est = {**est, "position": pos, "velocity": vel}
+        fc = _rollout(est, self.cfg.horizon)
+        self._catchable = min(catchable_steps(fc), self.remaining_steps())
+        return fc
