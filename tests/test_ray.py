@@ -115,6 +115,66 @@ def test_an_unreachable_cluster_is_a_fast_clear_error(tmp_path, capsys):
     assert not out.exists()
 
 
+# ---------------------------------------------------------------------------- training
+def _weights(path: Path) -> dict:
+    from safetensors.torch import load_file
+
+    return {k: v.numpy().tobytes() for k, v in load_file(path).items()}
+
+
+@pytest.fixture(scope="module")
+def train_data(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("data")
+    kw = dict(image_size=16, n_samples=32, progress=False)
+    assert gen.generate("train", 4, "mixed", out=out, **kw)["complete"]
+    return out
+
+
+def test_forecaster_on_ray_trains_and_resumes_to_the_same_weights(
+    local_ray, train_data, tmp_path, monkeypatch, capsys
+):
+    monkeypatch.chdir(tmp_path)  # relative --out: the task trains in this directory
+    argv = ["train", "forecaster", "--data", str(train_data), "--image-size", "16"]
+    argv += ["--batch-size", "16", "--val-every", "5", "--seed", "3"]
+    for out, backend in (("proc", "process"), ("ray", "ray")):
+        for iterations in ("5", "10"):  # the second resumes from iteration 5
+            run = [*argv, "--out", out, "--backend", backend, "--iterations", iterations]
+            assert cli_main(run) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])  # printed here
+    assert summary["iterations"] == 10
+    log = [json.loads(x) for x in Path("ray/log.jsonl").read_text().splitlines()]
+    assert [r["iteration"] for r in log] == [5, 10]
+    ref = json.loads(Path("proc/summary.json").read_text())
+    assert summary["torch_threads"] == ref["torch_threads"]
+    assert summary["best_val_l2_position"] == ref["best_val_l2_position"]
+    assert _weights(Path("proc/last.safetensors")) == _weights(Path("ray/last.safetensors"))
+
+
+def test_modelfree_on_ray_gives_the_same_weights(local_ray, tmp_path):
+    argv = ["train", "modelfree", "--image-size", "16", "--n-envs", "1", "--n-steps", "8"]
+    argv += ["--total-timesteps", "16", "--checkpoint-every", "16", "--no-progress"]
+    assert cli_main([*argv, "--out", str(tmp_path / "proc")]) == 0
+    assert cli_main([*argv, "--out", str(tmp_path / "ray"), "--backend", "ray"]) == 0
+    a, b = (json.loads((tmp_path / r / "summary.json").read_text()) for r in ("proc", "ray"))
+    assert a["num_timesteps"] == b["num_timesteps"] == 16
+    w = [_weights(tmp_path / r / "policy.safetensors") for r in ("proc", "ray")]
+    assert w[0] == w[1]
+
+
+@pytest.mark.parametrize("what", ["forecaster", "modelfree"])
+def test_training_against_an_unreachable_cluster_is_a_clear_error(
+    what, train_data, tmp_path, capsys
+):
+    address = f"127.0.0.1:{_free_port()}"  # nobody listens there
+    out = tmp_path / "never"
+    argv = ["train", what, "--out", str(out), "--backend", "ray", "--ray-address", address]
+    assert cli_main([*argv, *(["--data", str(train_data)] if what == "forecaster" else [])]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    assert err.startswith(f"vreact train {what}: error: cannot reach a Ray cluster at")
+    assert not out.exists()
+
+
 # ---------------------------------------------------------------------------- cluster
 def _free_port() -> int:
     s = socket.socket()

@@ -191,6 +191,19 @@ def _evaluate_forecaster(args) -> None:
     evaluate.main(vars(args))
 
 
+def _add_train_backend(s) -> None:
+    """``--backend`` / ``--ray-address`` of ``train forecaster`` and ``train modelfree``."""
+    s.add_argument(
+        "--backend",
+        default=None,
+        choices=["process", "ray"],
+        help="ray: the whole training runs as one Ray task (a CPU per torch thread and "
+        "process, for modelfree a GPU under --device cuda) on this process's torch threads (the "
+        "same weights); on a cluster, --out and the data must be on a path every node mounts",
+    )
+    s.add_argument("--ray-address", dest="ray_address", default=None, help="HOST:PORT")
+
+
 def _add_train_forecaster(tsub) -> None:
     s = tsub.add_parser("forecaster", help="the forecaster (or the CPP baseline)")
     s.add_argument("--data", required=True, help="training recordings (vreact generate)")
@@ -226,6 +239,7 @@ def _add_train_forecaster(tsub) -> None:
     s.add_argument(
         "--backbone", default=None, choices=["small_cnn", "keypoint_cnn", "mobilenet_v2"]
     )
+    _add_train_backend(s)
     s.set_defaults(fn=_train, train_fn=_train_forecaster)
 
 
@@ -301,6 +315,7 @@ def _add_train_modelfree(tsub) -> None:
     s.add_argument("--device", default=None, help="policy device (auto, cpu, cuda)")
     s.add_argument("--seed", type=int, default=None)
     s.add_argument("--no-progress", dest="progress", action="store_false", default=None)
+    _add_train_backend(s)
     s.set_defaults(fn=_train, train_fn=_train_modelfree)
 
 

@@ -33,6 +33,7 @@ from vreact.errors import UsageError
 from vreact.forecast.checkpoint import save_forecaster
 from vreact.forecast.model import Forecaster, ForecasterConfig
 from vreact.jobs import RunDir, write_json
+from vreact.train.remote import run_training
 from vreact.train.state import read_state, write_rows, write_state
 
 STATE_KEYS = ("model", "optimizer", "scheduler", "iteration", "best", "torch_rng")
@@ -387,6 +388,8 @@ def main(cfg: dict) -> dict:
     """``vreact train forecaster``; cfg keys as :class:`TrainConfig` fields plus ``preset``."""
     cfg = dict(cfg)
     preset = cfg.pop("preset", "cpu") or "cpu"
+    backend = cfg.pop("backend", None) or "process"  # where to run, not part of the config
+    ray_address = cfg.pop("ray_address", None)
     if cfg.get("heads") and isinstance(cfg["heads"], str):
         cfg["heads"] = tuple(h for h in cfg["heads"].split(",") if h)
     known = set(TrainConfig.__dataclass_fields__)
@@ -401,6 +404,7 @@ def main(cfg: dict) -> dict:
             f"no dataset directory at {', '.join(missing) or repr(cfg.get('data'))}; record "
             "one with `vreact generate --split train --episodes 2000 --out DIR`"
         )
-    summary = train(TrainConfig.for_preset(preset, **cfg))
+    tcfg = TrainConfig.for_preset(preset, **cfg)
+    summary = run_training(train, (tcfg,), backend, ray_address, procs=tcfg.workers)
     print(json.dumps(summary))
     return summary

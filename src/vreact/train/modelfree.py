@@ -72,6 +72,7 @@ from vreact.checks import HASH_KEY, check_hash, record_hash
 from vreact.config import EnvConfig
 from vreact.errors import UsageError
 from vreact.jobs import RunDir
+from vreact.train.remote import run_training
 from vreact.train.state import STATE, read_state, write_rows, write_state
 
 ALGOS = ("a2c", "ppo")
@@ -753,6 +754,8 @@ def main(cfg: dict) -> dict:
     cfg = {k: v for k, v in dict(cfg).items() if v is not None}
     preset = cfg.pop("preset", "cpu") or "cpu"
     show = bool(cfg.pop("progress", True))
+    backend = cfg.pop("backend", "process")  # where to run, not part of the config
+    ray_address = cfg.pop("ray_address", None)
     known = {f.name for f in dataclasses.fields(ModelFreeConfig)} - {"preset"}
     unknown = set(cfg) - known
     if unknown:
@@ -761,6 +764,8 @@ def main(cfg: dict) -> dict:
         )
     if not cfg.get("out"):
         raise ValueError("train modelfree needs --out (the run directory)")
-    summary = train(ModelFreeConfig.for_preset(preset, **cfg), progress=show)
+    mcfg = ModelFreeConfig.for_preset(preset, **cfg)
+    procs = mcfg.n_envs if mcfg.n_envs > 1 else 0  # SubprocVecEnv's env processes
+    summary = run_training(train, (mcfg, show), backend, ray_address, procs, mcfg.device)
     print(json.dumps(summary))
     return summary
