@@ -8,17 +8,45 @@ relative paths mean the same; on a cluster of several machines the run directory
 data must be on a file system every node mounts at the same path) and on this process's
 torch thread count (``OMP_NUM_THREADS`` sets it), since the weights depend on it: the same
 seed and thread count give the same weights on both backends. The trainer's own checkpoint
-and resume logic is unchanged; its progress bar and warnings come back through Ray's log
-forwarding, and the caller prints the returned summary.
+and resume logic is unchanged; its warnings and its progress bar (a line every
+:data:`BAR_EVERY_S`: Ray forwards a task's output line by line) come back to this
+terminal, and the caller prints the returned summary.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
+import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
 from vreact.jobs import check_backend
+
+BAR_EVERY_S = 5.0  # s between the progress lines of a training on Ray
+
+
+class _BarLines(io.TextIOBase):
+    """The task's stderr: tqdm's carriage-return redraws become a line at most every
+    :data:`BAR_EVERY_S` (and the bar's last state when it closes); the rest passes."""
+
+    def __init__(self, stream) -> None:
+        self.stream, self.bar, self.last = stream, "", 0.0
+
+    def write(self, s: str) -> int:
+        if "\r" not in s and not (self.bar and s == "\n"):
+            return self.stream.write(s)
+        self.bar = s.rsplit("\r", 1)[-1].rstrip() or self.bar
+        if s == "\n" or time.monotonic() - self.last >= BAR_EVERY_S:
+            self.stream.write(self.bar + "\n")
+            self.stream.flush()
+            self.bar, self.last = "", time.monotonic()
+        return len(s)
+
+    def flush(self) -> None:
+        self.stream.flush()
 
 
 def _pinned(fn: Callable, args: tuple, threads: int, cwd: str) -> Any:
@@ -34,7 +62,8 @@ def _pinned(fn: Callable, args: tuple, threads: int, cwd: str) -> Any:
     os.chdir(cwd)
     torch.set_num_threads(threads)
     try:
-        return fn(*args)
+        with contextlib.redirect_stderr(_BarLines(sys.stderr)):
+            return fn(*args)
     finally:
         os.chdir(before)
 
