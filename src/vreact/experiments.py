@@ -955,8 +955,8 @@ def main(cfg: dict) -> dict:
     )
     selected = select_cells(cells, cfg.get("only"))
     check_models(selected, models, preset, settings["image_size"])
-    for role, run in models.items():  # the weights are the ones their JSON records
-        checks.verify_weights(run, role)
+    for role, model_run in models.items():  # the weights are the ones their JSON records
+        checks.verify_weights(model_run, role)
     for c in selected:
         _check_cell_dir(out, c)
 
