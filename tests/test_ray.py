@@ -136,10 +136,11 @@ def test_forecaster_on_ray_trains_and_resumes_to_the_same_weights(
     monkeypatch.chdir(tmp_path)  # relative --out: the task trains in this directory
     argv = ["train", "forecaster", "--data", str(train_data), "--image-size", "16"]
     argv += ["--batch-size", "16", "--val-every", "5", "--seed", "3"]
-    for out, backend in (("proc", "process"), ("ray", "ray")):
-        for iterations in ("5", "10"):  # the second resumes from iteration 5
+    runs = {"proc": ("process", "process"), "mixed": ("process", "ray"), "ray": ("ray", "ray")}
+    for out, backends in runs.items():
+        for iterations, backend in zip(("5", "10"), backends, strict=True):
             run = [*argv, "--out", out, "--backend", backend, "--iterations", iterations]
-            assert cli_main(run) == 0
+            assert cli_main(run) == 0  # the second resumes from iteration 5
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])  # printed here
     assert summary["iterations"] == 10
     log = [json.loads(x) for x in Path("ray/log.jsonl").read_text().splitlines()]
@@ -147,7 +148,9 @@ def test_forecaster_on_ray_trains_and_resumes_to_the_same_weights(
     ref = json.loads(Path("proc/summary.json").read_text())
     assert summary["torch_threads"] == ref["torch_threads"]
     assert summary["best_val_l2_position"] == ref["best_val_l2_position"]
-    assert _weights(Path("proc/last.safetensors")) == _weights(Path("ray/last.safetensors"))
+    ref_weights = _weights(Path("proc/last.safetensors"))
+    assert _weights(Path("ray/last.safetensors")) == ref_weights
+    assert _weights(Path("mixed/last.safetensors")) == ref_weights  # resumed on the other
 
 
 def test_modelfree_on_ray_gives_the_same_weights(local_ray, tmp_path):
