@@ -78,7 +78,9 @@ def check_backend(backend: str, ray_address: str | None, connect: bool = False) 
     if backend not in BACKENDS:
         raise UsageError(f"unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}")
     if ray_address is not None and backend != "ray":
-        raise UsageError("a Ray address needs the ray backend (--backend ray)")
+        raise UsageError(
+            "--ray-address needs the ray backend: add --backend ray, or drop the address"
+        )
     if connect and backend == "ray":
         from vreact.jobs import ray_backend
 
