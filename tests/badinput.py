@@ -342,6 +342,7 @@ CASES += [
     (TF + ["--val-data", "{missing}"], ["{missing}"]),
     (TF + ["--init", "{missing}"], ["{missing}"]),
     (TF + ["--init", "{fc_json}"], ["forecaster.json"]),
+    (TF + ["--ray-address", "localhost:1"], [flag("--ray-address")]),
     (TF + ["--init", "{fc_nan}"], ["NaN", "forecaster.safetensors"]),
     (
         ["train", "forecaster", "--data", "{ds}", "--out", "{run_cfg}"],
@@ -397,6 +398,7 @@ CASES += _count_cases(
     },
 )
 CASES += _out_cases(["train", "modelfree", "--no-progress"])
+CASES += [(TM + ["--ray-address", "localhost:1"], [flag("--ray-address")])]
 # ------------------------------------------------------------------ evaluate-forecaster
 CASES += _count_cases(EF, {"--max-samples": ["0", "-1"]})
 CASES += [
