@@ -1,0 +1,257 @@
+"""Steady-state env steps/s of ``vreact evaluate`` (the real episode loop: run_episodes on one
+in-process worker, torch on one thread as in a worker) for oracle, ours-uniform and ours-full
+at N = 1000 and N = 100000 (H = 3, shipped checkpoints), and of the env alone with the
+``still`` agent (zero actions), in the same run, with the ratio of each to the env alone.
+Worker start-up (building the agent and the env) is timed separately, not in steps/s.
+
+``--profile``: instead, a cProfile of ``ours-full`` at N = 1000 and ``ours-uniform`` at
+N = 100000 (1 worker, ``--profile-episodes`` episodes), broken down in ms per env step into
+render, physics, forecaster forward, MPC, sampler, Python overhead (env, agent, harness),
+IPC (pickling a task and its record, as a process worker does) and worker start-up (a fresh
+interpreter that imports vreact and builds the env and the agent, as a spawned worker does,
+amortised over one worker's share of a default 100-episode, 2-worker evaluate).
+
+Usage: python benchmarks/eval_throughput.py [--episodes 24] [--warmup 2] [--image-size 64]
+       python benchmarks/eval_throughput.py --profile [--profile-episodes 20]
+Prints a table, then one JSON line (last line). Target (issue 16): ours-full at N = 1000
+>= 0.6 of the env-alone steps/s in the same run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import pickle
+import pstats
+import subprocess
+import sys
+import time
+
+os.environ.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread, as in env_throughput
+
+import torch  # noqa: E402
+
+from vreact.agents import default_config, make_agent  # noqa: E402
+from vreact.config import EnvConfig  # noqa: E402
+from vreact.eval.evaluate import make_tasks, run_episodes  # noqa: E402
+from vreact.task.rules import N_PASSIVE_FRAMES  # noqa: E402
+
+TARGET_RATIO = 0.6
+CELLS = [("oracle", 1000), ("oracle", 100000), ("ours-uniform", 1000)]
+CELLS += [("ours-uniform", 100000), ("ours-full", 1000), ("ours-full", 100000)]
+PROFILE_CELLS = [("ours-full", 1000), ("ours-uniform", 100000)]
+
+
+def env_steps(rec: dict) -> int:
+    """Env steps (agent decisions) of an episode record: its step count less the passive
+    frames rendered at reset."""
+    return int(rec["steps"]) - (N_PASSIVE_FRAMES - 1)
+
+
+def start(agent: str, n: int, size: int, seed: int, episodes: int):
+    """Build ``agent`` and the in-process runner of ``episodes`` test episodes, as
+    ``evaluate(..., workers=1)`` does; returns (stream, start-up seconds)."""
+    env_cfg = EnvConfig(split="test", image_size=size)
+    agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
+    t0 = time.perf_counter()
+    prebuilt = make_agent(agent, agent_cfg, env_cfg)
+    tasks = make_tasks(seed, episodes, 1, env_cfg)
+    stream = run_episodes(agent, agent_cfg, env_cfg, tasks, 1, "process", None, prebuilt)
+    return stream, time.perf_counter() - t0
+
+
+def measure(agent: str, n: int, size: int, seed: int, episodes: int, warmup: int) -> dict:
+    """Steady-state steps/s over ``episodes`` episodes after ``warmup`` discarded ones."""
+    if warmup < 1:
+        raise SystemExit("--warmup must be >= 1 (the first episode pays one-off costs)")
+    stream, startup = start(agent, n, size, seed, warmup + episodes)
+    steps, threads, t0 = 0, None, None
+    try:
+        for i, rec in enumerate(stream):
+            threads = torch.get_num_threads()  # inside the worker's one-thread context
+            if i >= warmup:
+                steps += env_steps(rec)
+            elif i == warmup - 1:
+                t0 = time.perf_counter()  # the clock starts when the warm-up ends
+    finally:
+        stream.close()
+    elapsed = time.perf_counter() - t0
+    return {
+        "agent": agent,
+        "n_samples": n,
+        "episodes": episodes,
+        "steps": steps,
+        "steps_per_s": steps / elapsed,
+        "startup_s": startup,
+        "torch_threads": threads,
+    }
+
+
+# ---------------------------------------------------------------------------- profile
+# (file name, function name) of the parts of one step, cumulative time (cProfile)
+PARTS = {
+    "render": [("mujoco_world.py", "render_ego")],
+    "physics": [("mujoco_world.py", "step")],
+    "forecaster": [("learned.py", "estimate")],
+    "sampler": [("learned_sampler.py", "sample"), ("samplers.py", "sample")],
+    "mpc_total": [("mpc.py", "plan")],
+    "env_total": [("env.py", "step"), ("env.py", "reset")],
+    "env_reset": [("env.py", "reset")],
+    "agent_total": [("mpc_agent.py", "act"), ("learned.py", "act")],
+    "run_total": [("evaluate.py", "run")],
+}
+
+
+def _cum(stats: pstats.Stats, keys: list[tuple[str, str]]) -> tuple[float, dict]:
+    """Summed cumulative seconds of the functions ``keys`` (for an ``act`` that calls its
+    parent's ``act``, the outer one only), and the top callees by own time."""
+    found = {}
+    for (path, _, name), (_, _, _, ct, _) in stats.stats.items():
+        for file, fn in keys:
+            if name == fn and os.path.basename(path) == file:
+                found[(file, fn)] = found.get((file, fn), 0.0) + ct
+    if keys == PARTS["agent_total"]:  # learned.act wraps mpc_agent.act
+        return max(found.values(), default=0.0), found
+    return sum(found.values()), found
+
+
+def worker_startup_s(agent: str, n: int, size: int) -> float:
+    """Wall seconds of a fresh interpreter importing vreact and building the env and the
+    agent (what a spawned worker does before its first task)."""
+    code = (
+        "from vreact.agents import default_config\n"
+        "from vreact.config import EnvConfig\n"
+        "from vreact.eval.evaluate import EpisodeRunner\n"
+        f"e = EnvConfig(split='test', image_size={size})\n"
+        f"r = EpisodeRunner({agent!r}, default_config({agent!r}, n_samples={n}, horizon=3), e)\n"
+        "r.close()\n"
+    )
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], check=True, env=os.environ.copy())
+    return time.perf_counter() - t0
+
+
+def ipc_s(rec: dict, task) -> float:
+    """Seconds to pickle and unpickle one task and its record (a process worker's IPC)."""
+    t0 = time.perf_counter()
+    for _ in range(200):
+        pickle.loads(pickle.dumps(task))
+        pickle.loads(pickle.dumps(rec))
+    return (time.perf_counter() - t0) / 200
+
+
+def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
+    stream, startup = start(agent, n, size, seed, episodes + 1)
+    first = next(stream)  # warm-up, not profiled
+    prof, recs = cProfile.Profile(), []
+    t0 = time.perf_counter()
+    prof.enable()
+    try:
+        for rec in stream:
+            recs.append(rec)
+    finally:
+        prof.disable()
+        stream.close()
+    wall = time.perf_counter() - t0
+    steps = sum(env_steps(r) for r in recs)
+    stats = pstats.Stats(prof)
+    sec = {k: _cum(stats, v)[0] for k, v in PARTS.items()}
+    ms = {k: v / steps * 1e3 for k, v in sec.items()}
+    mpc_own = ms["mpc_total"] - ms["sampler"]
+    env_py = ms["env_total"] - ms["render"] - ms["physics"]
+    agent_py = ms["agent_total"] - ms["forecaster"] - ms["mpc_total"]
+    harness_py = ms["run_total"] - ms["env_total"] - ms["agent_total"]
+    task = make_tasks(seed, 1, 1, EnvConfig(split="test", image_size=size))[0]
+    w_start = worker_startup_s(agent, n, size)
+    per_worker_steps = 50 * steps / len(recs)  # 100 episodes on 2 workers
+    breakdown = {
+        "render": ms["render"],
+        "physics": ms["physics"],
+        "forecaster_forward": ms["forecaster"],
+        "mpc": mpc_own,
+        "sampler": ms["sampler"],
+        "python_env": env_py,
+        "python_agent": agent_py,
+        "python_harness": harness_py + (wall * 1e3 / steps - ms["run_total"]),
+        "ipc": ipc_s(first, task) / (steps / len(recs)) * 1e3,
+        "worker_startup": w_start / per_worker_steps * 1e3,
+    }
+    top = sorted(stats.stats.items(), key=lambda kv: kv[1][2], reverse=True)[:12]
+    return {
+        "agent": agent,
+        "n_samples": n,
+        "episodes": len(recs),
+        "steps": steps,
+        "profiled_ms_per_step": wall / steps * 1e3,
+        "ms_per_step": breakdown,
+        # shares of the profiled steady-state step (IPC and start-up are outside it)
+        "share": {
+            k: v / (wall / steps * 1e3)
+            for k, v in breakdown.items()
+            if k not in ("ipc", "worker_startup")
+        },
+        "env_reset_ms_per_step": ms["env_reset"],
+        "startup_in_process_s": startup,
+        "worker_startup_s": w_start,
+        "top_own_time": [
+            {"fn": f"{os.path.basename(p)}:{line}:{fn}", "ms_per_step": tt / steps * 1e3}
+            for (p, line, fn), (_, _, tt, _, _) in top
+        ],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=24, help="timed episodes per cell")
+    ap.add_argument("--warmup", type=int, default=2, help="untimed episodes per cell first")
+    ap.add_argument("--image-size", type=int, default=64)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--profile", action="store_true", help="the per-step breakdown instead")
+    ap.add_argument("--profile-episodes", type=int, default=20)
+    a = ap.parse_args()
+    load_before = os.getloadavg()
+    if a.profile:
+        rows = [profile(g, n, a.image_size, a.seed, a.profile_episodes) for g, n in PROFILE_CELLS]
+        for r in rows:
+            print(f"{r['agent']} N={r['n_samples']}: {r['profiled_ms_per_step']:.2f} ms/step")
+            for k, v in r["ms_per_step"].items():
+                share = f" ({100 * r['share'][k]:4.1f}%)" if k in r["share"] else " (amortised)"
+                print(f"  {k:>18}: {v:7.3f} ms{share}")
+        out = {"benchmark": "eval_throughput_profile", "results": rows}
+    else:
+        env = measure("still", 1000, a.image_size, a.seed, a.episodes, a.warmup)
+        rows = [env] + [measure(g, n, a.image_size, a.seed, a.episodes, a.warmup) for g, n in CELLS]
+        for r in rows:
+            r["ratio_to_env"] = r["steps_per_s"] / env["steps_per_s"]
+        print(f"{'agent':>14}{'N':>8}{'steps/s':>10}{'ratio':>8}{'start-up s':>12}")
+        for r in rows:
+            n = "-" if r["agent"] == "still" else r["n_samples"]
+            print(
+                f"{r['agent']:>14}{n:>8}{r['steps_per_s']:>10.1f}{r['ratio_to_env']:>8.3f}"
+                f"{r['startup_s']:>12.2f}"
+            )
+        full = next(r for r in rows if r["agent"] == "ours-full" and r["n_samples"] == 1000)
+        out = {
+            "benchmark": "eval_throughput",
+            "results": rows,
+            "env_steps_per_s": env["steps_per_s"],
+            "ours_full_1000_ratio": full["ratio_to_env"],
+            "target_ratio": TARGET_RATIO,
+            "meets_target": full["ratio_to_env"] >= TARGET_RATIO,
+        }
+    out.update(
+        {
+            "image_size": a.image_size,
+            "horizon": 3,
+            "torch_threads": rows[0].get("torch_threads", 1),
+            "lp_num_threads": os.environ["LP_NUM_THREADS"],
+            "load_avg": {"before": list(load_before), "after": list(os.getloadavg())},
+        }
+    )
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
