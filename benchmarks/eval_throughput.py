@@ -2,7 +2,9 @@
 in-process worker, torch on one thread as in a worker) for oracle, ours-uniform and ours-full
 at N = 1000 and N = 100000 (H = 3, shipped checkpoints), and of the env alone with the
 ``still`` agent (zero actions), in the same run, with the ratio of each to the env alone.
-Worker start-up (building the agent and the env) is timed separately, not in steps/s.
+Worker start-up (building the agent and the env) is timed separately, not in steps/s. Each
+of ``--repeats`` repeats times the env alone, then every cell; a record gives the medians
+over the repeats of steps/s and of the within-repeat ratio, and the per-repeat values.
 
 ``--profile``: instead, a cProfile of ``ours-full`` at N = 1000 and ``ours-uniform`` at
 N = 100000 (1 worker, ``--profile-episodes`` episodes), broken down in ms per env step into
@@ -11,7 +13,8 @@ IPC (pickling a task and its record, as a process worker does) and worker start-
 interpreter that imports vreact and builds the env and the agent, as a spawned worker does,
 amortised over one worker's share of a default 100-episode, 2-worker evaluate).
 
-Usage: python benchmarks/eval_throughput.py [--episodes 24] [--warmup 2] [--image-size 64]
+Usage: python benchmarks/eval_throughput.py [--episodes 12] [--repeats 3] [--warmup 2]
+           [--image-size 64] [--agents oracle,ours-uniform,ours-full] [--n-samples 1000,100000]
        python benchmarks/eval_throughput.py --profile [--profile-episodes 20]
 Prints a table, then one JSON line (last line). Target (issue 16): ours-full at N = 1000
 >= 0.6 of the env-alone steps/s in the same run.
@@ -25,6 +28,7 @@ import json
 import os
 import pickle
 import pstats
+import statistics
 import subprocess
 import sys
 import time
@@ -39,8 +43,6 @@ from vreact.eval.evaluate import make_tasks, run_episodes  # noqa: E402
 from vreact.task.rules import N_PASSIVE_FRAMES  # noqa: E402
 
 TARGET_RATIO = 0.6
-CELLS = [("oracle", 1000), ("oracle", 100000), ("ours-uniform", 1000)]
-CELLS += [("ours-uniform", 100000), ("ours-full", 1000), ("ours-full", 100000)]
 PROFILE_CELLS = [("ours-full", 1000), ("ours-uniform", 100000)]
 
 
@@ -204,10 +206,13 @@ def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--episodes", type=int, default=24, help="timed episodes per cell")
+    ap.add_argument("--episodes", type=int, default=12, help="timed episodes per cell, repeat")
+    ap.add_argument("--repeats", type=int, default=3, help="runs of all cells; medians")
     ap.add_argument("--warmup", type=int, default=2, help="untimed episodes per cell first")
     ap.add_argument("--image-size", type=int, default=64)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--agents", default="oracle,ours-uniform,ours-full")
+    ap.add_argument("--n-samples", default="1000,100000", help="N of every agent's cells")
     ap.add_argument("--profile", action="store_true", help="the per-step breakdown instead")
     ap.add_argument("--profile-episodes", type=int, default=20)
     a = ap.parse_args()
@@ -221,10 +226,29 @@ def main() -> None:
                 print(f"  {k:>18}: {v:7.3f} ms{share}")
         out = {"benchmark": "eval_throughput_profile", "results": rows}
     else:
-        env = measure("still", 1000, a.image_size, a.seed, a.episodes, a.warmup)
-        rows = [env] + [measure(g, n, a.image_size, a.seed, a.episodes, a.warmup) for g, n in CELLS]
-        for r in rows:
-            r["ratio_to_env"] = r["steps_per_s"] / env["steps_per_s"]
+        cells = [(g, int(n)) for g in a.agents.split(",") for n in a.n_samples.split(",")]
+        # each repeat times the env alone and then every cell; the ratios are taken within a
+        # repeat and their median reported, so a load change between repeats cancels out
+        reps = []
+        for _ in range(a.repeats):
+            env = measure("still", 1000, a.image_size, a.seed, a.episodes, a.warmup)
+            rep = [env] + [
+                measure(g, n, a.image_size, a.seed, a.episodes, a.warmup) for g, n in cells
+            ]
+            for r in rep:
+                r["ratio_to_env"] = r["steps_per_s"] / env["steps_per_s"]
+            reps.append(rep)
+        rows = []
+        for cell in zip(*reps, strict=True):
+            row = dict(cell[0])
+            for key in ("steps_per_s", "ratio_to_env", "startup_s"):
+                row[key] = statistics.median(r[key] for r in cell)
+            row["steps"] = sum(r["steps"] for r in cell)
+            row["episodes"] = sum(r["episodes"] for r in cell)
+            row["ratio_per_repeat"] = [r["ratio_to_env"] for r in cell]
+            row["steps_per_s_per_repeat"] = [r["steps_per_s"] for r in cell]
+            rows.append(row)
+        env = rows[0]
         print(f"{'agent':>14}{'N':>8}{'steps/s':>10}{'ratio':>8}{'start-up s':>12}")
         for r in rows:
             n = "-" if r["agent"] == "still" else r["n_samples"]
@@ -232,14 +256,16 @@ def main() -> None:
                 f"{r['agent']:>14}{n:>8}{r['steps_per_s']:>10.1f}{r['ratio_to_env']:>8.3f}"
                 f"{r['startup_s']:>12.2f}"
             )
-        full = next(r for r in rows if r["agent"] == "ours-full" and r["n_samples"] == 1000)
+        full = [r for r in rows if r["agent"] == "ours-full" and r["n_samples"] == 1000]
+        ratio = full[0]["ratio_to_env"] if full else None  # None: the cell was not run
         out = {
             "benchmark": "eval_throughput",
             "results": rows,
+            "repeats": a.repeats,
             "env_steps_per_s": env["steps_per_s"],
-            "ours_full_1000_ratio": full["ratio_to_env"],
+            "ours_full_1000_ratio": ratio,
             "target_ratio": TARGET_RATIO,
-            "meets_target": full["ratio_to_env"] >= TARGET_RATIO,
+            "meets_target": None if ratio is None else ratio >= TARGET_RATIO,
         }
     out.update(
         {
