@@ -4,7 +4,9 @@ at N = 1000 and N = 100000 (H = 3, shipped checkpoints), and of the env alone wi
 ``still`` agent (zero actions), in the same run, with the ratio of each to the env alone.
 Worker start-up (building the agent and the env) is timed separately, not in steps/s. Each
 of ``--repeats`` repeats times the env alone, then every cell; a record gives the medians
-over the repeats of steps/s and of the within-repeat ratio, and the per-repeat values.
+over the repeats of steps/s and of the within-repeat ratio, and the per-repeat values; the
+``cpu_`` keys are the same per second of this process's CPU time, which other jobs sharing
+the cores disturb much less than wall time (the target is on the wall-time ratio).
 
 ``--profile``: instead, a cProfile of ``ours-full`` at N = 1000 and ``ours-uniform`` at
 N = 100000 (1 worker, ``--profile-episodes`` episodes), broken down in ms per env step into
@@ -77,15 +79,17 @@ def measure(agent: str, n: int, size: int, seed: int, episodes: int, warmup: int
                 steps += env_steps(rec)
             elif i == warmup - 1:
                 t0 = time.perf_counter()  # the clock starts when the warm-up ends
+                c0 = time.process_time()
+        elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         stream.close()
-    elapsed = time.perf_counter() - t0
     return {
         "agent": agent,
         "n_samples": n,
         "episodes": episodes,
         "steps": steps,
         "steps_per_s": steps / elapsed,
+        "cpu_steps_per_s": steps / cpu,  # per second of this process's CPU time
         "startup_s": startup,
         "torch_threads": threads,
     }
@@ -237,23 +241,29 @@ def main() -> None:
             ]
             for r in rep:
                 r["ratio_to_env"] = r["steps_per_s"] / env["steps_per_s"]
+                r["cpu_ratio_to_env"] = r["cpu_steps_per_s"] / env["cpu_steps_per_s"]
             reps.append(rep)
         rows = []
         for cell in zip(*reps, strict=True):
             row = dict(cell[0])
-            for key in ("steps_per_s", "ratio_to_env", "startup_s"):
+            for key in ("steps_per_s", "ratio_to_env", "cpu_steps_per_s", "cpu_ratio_to_env"):
                 row[key] = statistics.median(r[key] for r in cell)
             row["steps"] = sum(r["steps"] for r in cell)
             row["episodes"] = sum(r["episodes"] for r in cell)
             row["ratio_per_repeat"] = [r["ratio_to_env"] for r in cell]
             row["steps_per_s_per_repeat"] = [r["steps_per_s"] for r in cell]
+            row["cpu_ratio_per_repeat"] = [r["cpu_ratio_to_env"] for r in cell]
+            row["startup_s"] = statistics.median(r["startup_s"] for r in cell)
             rows.append(row)
         env = rows[0]
-        print(f"{'agent':>14}{'N':>8}{'steps/s':>10}{'ratio':>8}{'start-up s':>12}")
+        print(
+            f"{'agent':>14}{'N':>8}{'steps/s':>10}{'ratio':>8}{'cpu ratio':>10}{'start-up s':>12}"
+        )
         for r in rows:
             n = "-" if r["agent"] == "still" else r["n_samples"]
             print(
                 f"{r['agent']:>14}{n:>8}{r['steps_per_s']:>10.1f}{r['ratio_to_env']:>8.3f}"
+                f"{r['cpu_ratio_to_env']:>10.3f}"
                 f"{r['startup_s']:>12.2f}"
             )
         full = [r for r in rows if r["agent"] == "ours-full" and r["n_samples"] == 1000]
@@ -264,6 +274,7 @@ def main() -> None:
             "repeats": a.repeats,
             "env_steps_per_s": env["steps_per_s"],
             "ours_full_1000_ratio": ratio,
+            "ours_full_1000_cpu_ratio": full[0]["cpu_ratio_to_env"] if full else None,
             "target_ratio": TARGET_RATIO,
             "meets_target": None if ratio is None else ratio >= TARGET_RATIO,
         }

@@ -19,8 +19,15 @@ def test_eval_throughput_json_keys():
     assert [(r["agent"], r["n_samples"]) for r in rows[1:]] == [("oracle", 50), ("oracle", 200)]
     assert rows[0]["agent"] == "still" and rows[0]["ratio_per_repeat"] == [1.0, 1.0]
     for r in rows:
-        assert {"agent", "n_samples", "steps_per_s", "ratio_to_env", "startup_s"} <= set(r)
-        assert r["steps"] > 0 and r["steps_per_s"] > 0 and len(r["ratio_per_repeat"]) == 2
+        assert {
+            "agent",
+            "n_samples",
+            "steps_per_s",
+            "ratio_to_env",
+            "cpu_ratio_to_env",
+            "startup_s",
+        } <= set(r)
+        assert r["steps"] > 0 and r["cpu_steps_per_s"] > 0 and len(r["ratio_per_repeat"]) == 2
         assert r["ratio_to_env"] == statistics.median(r["ratio_per_repeat"])
     assert res["torch_threads"] == 1  # the evaluate worker's one torch thread
     assert len(res["load_avg"]["before"]) == len(res["load_avg"]["after"]) == 3
