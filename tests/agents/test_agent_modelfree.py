@@ -6,7 +6,7 @@ import pytest
 from vreact.agents.base import AgentConfig
 from vreact.agents.modelfree import ModelFreeAgent
 from vreact.config import EnvConfig
-from vreact.train.modelfree import load_policy
+from vreact.modelfree.policy import load_policy
 from vreact.train.modelfree import main as train
 
 S = 32  # px

@@ -10,15 +10,9 @@ import torch
 from torch import nn
 
 from vreact.config import EnvConfig
+from vreact.modelfree.policy import FramesExtractor, ModelFreeConfig, load_policy, policy_spaces
 from vreact.train import modelfree as mf
-from vreact.train.modelfree import (
-    FramesExtractor,
-    ModelFreeConfig,
-    load_policy,
-    main,
-    policy_spaces,
-    restore_checkpoint,
-)
+from vreact.train.modelfree import main, restore_checkpoint
 
 S = 32  # px
 

@@ -19,7 +19,7 @@ class ModelFreeAgent(Agent):
     name = "modelfree"
 
     def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig, run_dir: str | Path):
-        from vreact.train.modelfree import load_policy
+        from vreact.modelfree.policy import load_policy
 
         self.agent_cfg, self.env_cfg, self.run_dir = agent_cfg, env_cfg, Path(run_dir)
         # load_policy refuses a policy trained at another image size than the env's

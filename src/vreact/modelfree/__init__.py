@@ -1,0 +1,1 @@
+"""The model-free baseline's policy package (network + loading); see :mod:`.policy`."""
