@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -14,10 +13,9 @@ from vreact.task import rules
 from vreact.task.throws import sample_throw
 from vreact.world import drone as drone_mod
 from vreact.world.base import World, look_at_angles
+from vreact.world.drone import PITCH_SCALE, YAW_SCALE  # the camera action's scales
 from vreact.world.launcher import Throw
 
-PITCH_SCALE = math.pi / 2  # rad per unit of normalized pitch action
-YAW_SCALE = math.pi  # rad per unit of normalized yaw action
 GRAVITY = 9.81  # m/s^2
 PROPRIO_SIZE = 11  # position (3), velocity (3), acceleration (3), camera pitch, yaw
 RESET_OPTIONS = frozenset({"throw", "throw_id"})

@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vreact.env import PITCH_SCALE, YAW_SCALE
 from vreact.plan.camera import active_camera_action
 from vreact.world.base import camera_axes, look_at_angles
-from vreact.world.drone import CAMERA_OFFSET
+from vreact.world.drone import CAMERA_OFFSET, PITCH_SCALE, YAW_SCALE
 
 DRONE = np.array([0.3, -0.2, 0.1])
 CAM = DRONE + np.array(CAMERA_OFFSET)

@@ -20,9 +20,10 @@ import torch
 from vreact.agents.base import AgentConfig
 from vreact.agents.mpc_agent import ForecastingAgent
 from vreact.config import EnvConfig
-from vreact.env import PITCH_SCALE, YAW_SCALE, initial_camera_angles
+from vreact.env import initial_camera_angles
 from vreact.forecast.model import Forecaster
 from vreact.forecast.nme import nme_rollout
+from vreact.world.drone import PITCH_SCALE, YAW_SCALE
 
 # Constant-velocity Kalman filter of the cpp-kf baseline (REFERENCE.md): measurement
 # variance 3e-2 m^2; the process noise comes from the spread of per-step displacements in

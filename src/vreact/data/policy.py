@@ -8,9 +8,9 @@ import numpy as np
 from vreact.agents import AgentConfig, make_agent
 from vreact.config import EnvConfig
 from vreact.data.mix import MODES, POLICIES, MixConfig, check_policy
-from vreact.env import PITCH_SCALE, YAW_SCALE
 from vreact.plan.camera import active_camera_action
 from vreact.plan.dynamics import DeadReckoning
+from vreact.world.drone import PITCH_SCALE, YAW_SCALE
 
 __all__ = ["MODES", "POLICIES", "BehaviorPolicy", "MixConfig", "check_policy"]
 

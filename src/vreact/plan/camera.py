@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vreact.env import PITCH_SCALE, YAW_SCALE
 from vreact.world.base import look_at_angles
-from vreact.world.drone import CAMERA_OFFSET
+from vreact.world.drone import CAMERA_OFFSET, PITCH_SCALE, YAW_SCALE
 
 
 def active_camera_action(object_next: np.ndarray, drone_next: np.ndarray) -> np.ndarray:

@@ -9,6 +9,8 @@ pitch and yaw independently of the drone.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 
 DRONE_HALF = (0.235, 0.185, 0.07)  # m, half extents of the body (0.47 x 0.37 x 0.14)
@@ -19,6 +21,9 @@ DRONE_MASS = 1.0  # kg
 START_HEIGHT = 1.5  # m above the floor (the paper's release)
 CAMERA_OFFSET = (0.2, 0.0, 0.09)  # m, ego camera position in the drone frame
 CAMERA_FOVY = 60.0  # degrees
+# the camera gimbal's reach: rad per unit of the normalized pitch / yaw camera action
+PITCH_SCALE = math.pi / 2  # rad per unit of normalized pitch action
+YAW_SCALE = math.pi  # rad per unit of normalized yaw action
 MAX_ACCELERATION = 25.0  # m/s^2 per axis at mobility 1
 MAX_SPEED = 40.0  # m/s
 
