@@ -32,29 +32,7 @@ KF_MEASUREMENT_VAR = 3e-2
 KF_DEFAULT_PROCESS_STD = 0.05  # m per step, used when the run does not record one
 
 
-KF_STATS = "kf.json"  # in the CPP run directory
-
-
-def kf_statistics(data_dir: str, max_episodes: int = 2000) -> dict:
-    """The cpp-kf filter's parameters from training recordings (REFERENCE.md): the average
-    per-step displacement of the object (m) and the std of the displacements (m per step),
-    which sets the process noise."""
-    from vreact.data import shards
-
-    steps = []
-    for path in shards.shard_paths(data_dir):
-        with shards.open_shard(path, "r") as f:
-            for name in list(f["data"])[:max_episodes]:
-                pos = f["data"][name]["obs/object_pos"][()]
-                steps.append(np.diff(pos, axis=0))
-    d = np.concatenate(steps)
-    return {
-        "mean_displacement": d.mean(axis=0).tolist(),
-        "process_std": float(d.std(axis=0).mean()),
-        "measurement_var": KF_MEASUREMENT_VAR,
-        "steps": int(len(d)),
-        "data": str(data_dir),
-    }
+KF_STATS = "kf.json"  # in the CPP run directory (see vreact.data.kf_stats)
 
 
 class LearnedForecastAgent(ForecastingAgent):
