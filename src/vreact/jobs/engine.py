@@ -40,18 +40,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from vreact.errors import UsageError
-from vreact.jobs.util import one_torch_thread, take, watch_parent
+from vreact.jobs.util import RESUME, JobError, one_torch_thread, take, watch_parent
 
 BACKENDS = ("process", "ray")
 CRITICAL = threading.Lock()  # held by a sink while it writes: the watchdog waits for it
-
-RESUME = "the finished work is kept: rerun the same command to resume"
-
-
-class JobError(UsageError):
-    """A job stopped for a reason outside its code (a worker killed, a cluster lost or
-    unreachable). The message says what is kept and how to go on; the CLI prints it on one
-    line and exits non-zero."""
 
 
 @dataclass(frozen=True)

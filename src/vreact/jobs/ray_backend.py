@@ -22,6 +22,7 @@ import socket
 from typing import Any
 
 from vreact.errors import MissingExtraError
+from vreact.jobs.util import RESUME, JobError
 
 CONNECT_TIMEOUT_S = 5.0
 _SESSION: dict[str, Any] = {}  # {"address": what we connected to} while ours is up
@@ -48,9 +49,7 @@ def _host_port(address: str) -> tuple[str, int] | None:
 
 
 def check_reachable(address: str) -> None:
-    """Raise :class:`~vreact.jobs.engine.JobError` when nothing listens at ``address``."""
-    from vreact.jobs.engine import JobError
-
+    """Raise :class:`~vreact.jobs.util.JobError` when nothing listens at ``address``."""
     hp = _host_port(address)
     if hp is None:
         return
@@ -74,8 +73,6 @@ def preflight(address: str | None) -> None:
 
 def session(address: str | None):
     """The ``ray`` module with a session up (see the module docstring)."""
-    from vreact.jobs.engine import JobError
-
     ray = import_ray()
     if ray.is_initialized():
         if "address" not in _SESSION or _SESSION["address"] == address:
@@ -110,10 +107,8 @@ def shutdown() -> None:
 
 def get(ref, job: str, done: int, total: int) -> Any:
     """``ray.get(ref)``: a task's own exception re-raised as it is, a lost worker or node
-    as :class:`~vreact.jobs.engine.JobError`."""
+    as :class:`~vreact.jobs.util.JobError`."""
     import ray
-
-    from vreact.jobs.engine import RESUME, JobError
 
     try:
         return ray.get(ref)

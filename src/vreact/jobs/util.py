@@ -15,6 +15,16 @@ from typing import Any
 
 import numpy as np
 
+from vreact.errors import UsageError
+
+RESUME = "the finished work is kept: rerun the same command to resume"
+
+
+class JobError(UsageError):
+    """A job stopped for a reason outside its code (a worker killed, a cluster lost or
+    unreachable). The message says what is kept and how to go on; the CLI prints it on one
+    line and exits non-zero."""
+
 
 def watch_parent(parent_pid: int, period: float, lock: threading.Lock | None = None) -> None:
     """Start a daemon thread that exits this (worker) process when its parent dies (e.g.
