@@ -26,7 +26,7 @@ from pathlib import Path
 os.environ.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread per worker
 
 from vreact.data.generate import generate  # noqa: E402
-from vreact.data.table import canonical_table  # noqa: E402
+from vreact.task.table import canonical_table  # noqa: E402
 
 TARGET_EPISODES, TARGET_MINUTES = 2000, 10.0
 

@@ -18,8 +18,10 @@ import pytest  # noqa: E402
 
 import vreact  # noqa: E402,F401  (sets MUJOCO_GL / PYOPENGL_PLATFORM, registers the env)
 from vreact.env import DroneCatchEnv  # noqa: E402
-from vreact.task.throws import sample_throw  # noqa: E402
-from vreact.world.launcher import Throw  # noqa: E402
+from vreact.task.throws import (
+    Throw,  # noqa: E402
+    sample_throw,  # noqa: E402
+)
 from vreact.world.mujoco_world import MujocoWorld  # noqa: E402
 
 SMALL = 32  # px, ego frame size for tests that do not look at image content

@@ -73,31 +73,6 @@ def horizon(value: Any, name: str = "--horizon") -> int:
     return count(value, name, 1, MAX_STEPS, f" (an episode has at most {MAX_STEPS} steps)")
 
 
-MAX_REPEATS = 100  # R: repeats of the same K throws (the paper reports 3)
-
-
-def run_counts(
-    split: str,
-    episodes: Any,
-    repeats: Any = 1,
-    workers_: Any = 1,
-    seed: Any = 0,
-    flag: str = "--episodes",
-) -> tuple[int, int, int, int]:
-    """(episodes, repeats, workers, seed) of an evaluation or recording on ``split``:
-    at most the split's throws (the throw table's sizes), at least 1 each."""
-    from vreact.data.table import SPLIT_SIZES
-
-    n = SPLIT_SIZES.get(split)
-    why = f" (the {split} split has {n} throws)" if n else ""
-    return (
-        count(episodes, flag, 1, n, why),
-        count(repeats, "--repeats", 1, MAX_REPEATS),
-        workers(workers_),
-        count(seed, "--seed", 0),
-    )
-
-
 def available_memory() -> int:
     """Bytes of memory available to a new allocation (MemAvailable; else physical RAM)."""
     try:

@@ -26,9 +26,9 @@ def _demo(args) -> None:
 
 
 def _scenes(args) -> None:
-    from vreact.world import room
+    from vreact.task import scenes
 
-    room.main(vars(args))
+    scenes.main(vars(args))
 
 
 def _evaluate(args) -> None:
@@ -44,7 +44,7 @@ def _table(args) -> None:
 
 
 def _throws(args) -> None:
-    from vreact.data import table
+    from vreact.task import table
 
     table.main(vars(args))
 
@@ -186,7 +186,7 @@ def _train_modelfree(cfg: dict) -> None:
 
 
 def _evaluate_forecaster(args) -> None:
-    from vreact.forecast import evaluate
+    from vreact.eval import forecaster as evaluate
 
     evaluate.main(vars(args))
 

@@ -8,7 +8,6 @@ agent's forecast in red).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 
@@ -18,59 +17,9 @@ from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
 from vreact.errors import UsageError
 from vreact.jobs import one_torch_thread
-from vreact.report.video import side_by_side, write_video
+from vreact.report.replay import run_episode
+from vreact.task.splits import run_counts
 from vreact.task.throws import sample_throw
-
-OBJECT_RGBA = (1.0, 0.85, 0.1, 1.0)
-DRONE_RGBA = (0.2, 0.5, 1.0, 1.0)
-FORECAST_RGBA = (1.0, 0.15, 0.1, 1.0)
-
-
-def run_episode(
-    env: DroneCatchEnv,
-    agent,
-    throw,
-    seed: int,
-    video: Path | None,
-    agent_seed: int | None = None,
-    keep_frames: list | None = None,
-) -> dict:
-    """Play one episode (env seeded with ``seed``, the agent with ``agent_seed``, default
-    the same); with ``video``, write it there; frames also go to ``keep_frames`` if given."""
-    obs, info = env.reset(seed=seed, options={"throw": throw})
-    agent.reset(obs, info, seed=seed if agent_seed is None else agent_seed)
-    obj_path, drone_path, frames = [info["object_position"]], [info["drone_position"]], []
-    done = False
-    while not done:
-        action = agent.act(obs)
-        obs, _, term, trunc, info = env.step(action)
-        done = term or trunc
-        obj_path.append(info["object_position"])
-        drone_path.append(info["drone_position"])
-        if video is not None or keep_frames is not None:
-            markers = [(p, 0.015, OBJECT_RGBA) for p in obj_path[::2]]
-            markers += [(p, 0.02, DRONE_RGBA) for p in drone_path[::2]]
-            forecast = getattr(agent, "last_forecast", None)
-            if forecast is not None:
-                markers += [(p, 0.03, FORECAST_RGBA) for p in forecast]
-            third = env.world.render_third_person(*env.render_size, markers=markers)
-            frames.append(side_by_side(third, obs["frames"][-3:].transpose(1, 2, 0)))
-    d = np.linalg.norm(np.array(obj_path) - np.array(drone_path), axis=1)
-    rec = {
-        "scene": info["throw"]["scene"],
-        "category": info["category"],
-        "caught": info["caught"],
-        "reason": info["termination_reason"],
-        "steps": info["step"],
-        "difficulty": info["difficulty"],
-        "min_distance": float(d.min()),
-    }
-    if video is not None:
-        rec["video"] = str(write_video(video, frames))
-    if keep_frames is not None:
-        keep_frames.extend(frames)
-    return rec
-
 
 DEFAULT_AGENTS = "ours-full,ours-uniform,cpp-kf,oracle,ours-long,oracle-long"
 
@@ -86,9 +35,7 @@ def main(cfg: dict) -> list[dict]:
         v = cfg.get(key)
         return default if v is None else v  # 0 is a value (refused below), not the default
 
-    throws, _, _, seed = checks.run_counts(
-        "test", get("throws", 24), 1, 1, get("seed", 0), "--throws"
-    )
+    throws, _, _, seed = run_counts("test", get("throws", 24), 1, 1, get("seed", 0), "--throws")
     agents = [a for a in str(get("agents", DEFAULT_AGENTS)).split(",") if a]
     unknown = [a for a in agents if a not in AGENT_NAMES]
     if unknown or not agents:

@@ -10,11 +10,10 @@ from gymnasium import spaces
 
 from vreact.config import EnvConfig
 from vreact.task import rules
-from vreact.task.throws import sample_throw
+from vreact.task.throws import Throw, sample_throw
 from vreact.world import drone as drone_mod
 from vreact.world.base import World, look_at_angles
 from vreact.world.drone import PITCH_SCALE, YAW_SCALE  # the camera action's scales
-from vreact.world.launcher import Throw
 
 GRAVITY = 9.81  # m/s^2
 PROPRIO_SIZE = 11  # position (3), velocity (3), acceleration (3), camera pitch, yaw
@@ -77,10 +76,10 @@ class DroneCatchEnv(gym.Env):
     ``split`` (train/val/test scenes), ``image_size`` (px, default 64 for CPU speed, 300 in
     the paper preset), ``camera_mode`` (agent/fixed/oracle), ``mobility`` in (0, 1],
     ``movement_noise`` (m, std per step), ``proprioception``, ``categories`` (names, or
-    "seen"/"unseen"), ``throw`` (a :class:`~vreact.world.launcher.Throw` or dict used for
+    "seen"/"unseen"), ``throw`` (a :class:`~vreact.task.throws.Throw` or dict used for
     every reset; ``reset(options={"throw": ...})`` overrides it once), ``throw_table`` (where
     ``reset(options={"throw_id": N})`` looks throw ``N`` up: None for the canonical table of
-    :mod:`vreact.data.table`, a parquet path or a ``ThrowTable``; an unknown id raises
+    :mod:`vreact.task.table`, a parquet path or a ``ThrowTable``; an unknown id raises
     ``ValueError``), ``render_mode``
     (``rgb_array``: third-person view), ``render_size`` (width, height of that view),
     ``launch_tau`` (s, the launcher's force-to-velocity model), ``world`` (a backend).
@@ -249,7 +248,7 @@ class DroneCatchEnv(gym.Env):
     # ------------------------------------------------------------------ internals
     def _table_throw(self, throw_id) -> Throw:
         if self._throw_table is None:
-            from vreact.data.table import load_throw_table
+            from vreact.task.table import load_throw_table
 
             self._throw_table = load_throw_table(self._throw_table_arg)
         return self._throw_table.throw(throw_id)

@@ -73,6 +73,7 @@ from vreact.jobs import BACKENDS, RunDir, check_backend, jsonable, read_json_dic
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.graph import run_steps
 from vreact.jobs.rundir import LOCK_FILE
+from vreact.task.splits import run_counts
 
 EXPERIMENT_FILE, CELL_FILE = "experiment.json", "cell.json"
 # experiment.json entries that are the run's status, not its identity
@@ -478,12 +479,12 @@ def resolve_settings(preset: str, cfg: dict) -> dict:
     from vreact import checks
     from vreact.config import IMAGE_SIZE_RANGE
 
-    checks.run_counts("test", settings["episodes"])
+    run_counts("test", settings["episodes"])
     checks.count(settings["image_size"], "image_size", *IMAGE_SIZE_RANGE, " px")
     checks.count(settings["n_samples"], "n_samples", 1)
     checks.planner_memory(settings["n_samples"], 3, "n_samples")
-    checks.run_counts("train", settings["train_episodes"], flag="train_episodes")
-    checks.run_counts("val", settings["val_episodes"], flag="val_episodes")
+    run_counts("train", settings["train_episodes"], flag="train_episodes")
+    run_counts("val", settings["val_episodes"], flag="val_episodes")
     return settings
 
 
@@ -649,7 +650,7 @@ def run_evaluate(cfg: dict) -> dict:
 
 
 def run_forecast_errors(cfg: dict) -> dict:
-    from vreact.forecast import evaluate
+    from vreact.eval import forecaster as evaluate
 
     return evaluate.main(cfg)
 

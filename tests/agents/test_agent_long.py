@@ -14,7 +14,7 @@ from vreact.cli import main as cli_main
 from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
 from vreact.task.rules import MAX_STEPS
-from vreact.world.launcher import Throw
+from vreact.task.throws import Throw
 from vreact.world.mujoco_world import MujocoWorld
 
 SIZE = 16

@@ -12,7 +12,7 @@ from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
 from vreact.plan.camera import active_camera_action
 from vreact.task.rules import MAX_STEPS, N_PASSIVE_FRAMES
-from vreact.world.launcher import Throw
+from vreact.task.throws import Throw
 from vreact.world.mujoco_world import MujocoWorld
 from vreact.world.scene import KIND_BASKET, KIND_DRONE
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vreact.data import table as tb
+from vreact.task import table as tb
 
 
 def test_reset_with_a_throw_id_uses_the_canonical_throw(make_env):

@@ -22,8 +22,8 @@ from vreact.cli import main as cli_main
 from vreact.data import generate as gen
 from vreact.data import shards
 from vreact.data.shards import CorruptShardError, DiskFullError
-from vreact.data.table import canonical_table
 from vreact.env import DroneCatchEnv
+from vreact.task.table import canonical_table
 
 
 def _shard_bytes(out: Path) -> dict[str, bytes]:

@@ -13,22 +13,20 @@ import pyarrow.parquet as pq
 import pytest
 
 from vreact.cli import main as cli_main
-from vreact.data import table as tb
+from vreact.task import table as tb
 from vreact.task.splits import SEEN_CATEGORIES, SPLITS, UNSEEN_CATEGORIES
 from vreact.task.throws import (
+    AZIMUTH_RANGE,
+    ELEVATION_RANGE,
+    FORCE_RANGE,
     FURNITURE_MARGIN_DRONE,
     FURNITURE_MARGIN_LAUNCHER,
     WALL_MARGIN_DRONE,
     WALL_MARGIN_LAUNCHER,
+    Throw,
     _layout,
 )
-from vreact.world.launcher import (
-    AZIMUTH_RANGE,
-    ELEVATION_RANGE,
-    FORCE_RANGE,
-    LAUNCH_DISTANCE,
-    Throw,
-)
+from vreact.world.launcher import LAUNCH_DISTANCE
 from vreact.world.objects import CATEGORY_NAMES
 
 SMALL = {"train": 60, "val": 25, "test": 45}

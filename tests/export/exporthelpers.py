@@ -9,7 +9,7 @@ def replay_latest_frames(attrs: dict, actions) -> list:
     """Re-run an episode from its recorded seed, throw and actions: the latest ego frame
     (H, W, 3) of every observation, the reset's first."""
     from vreact.env import DroneCatchEnv
-    from vreact.world.launcher import Throw
+    from vreact.task.throws import Throw
 
     env = DroneCatchEnv(split=attrs["split"], image_size=IMAGE)
     try:

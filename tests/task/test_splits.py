@@ -10,9 +10,9 @@ from vreact.task.splits import (
     UNSEEN_CATEGORIES,
     resolve_categories,
     scenes_of,
+    split_of_scene,
 )
 from vreact.world.objects import CATEGORY_NAMES
-from vreact.world.room import split_of_scene
 
 
 def test_scene_splits_partition_the_thirty_rooms():

@@ -9,16 +9,16 @@ import pytest
 
 from vreact.task import throws as throws_mod
 from vreact.task.splits import SPLITS, UNSEEN_CATEGORIES
-from vreact.task.throws import sample_placement, sample_throw
-from vreact.world import drone as drone_mod
-from vreact.world.launcher import (
+from vreact.task.throws import (
     AZIMUTH_RANGE,
     ELEVATION_RANGE,
     FORCE_RANGE,
-    LAUNCH_DISTANCE,
-    LAUNCHER_HEIGHT,
     Throw,
+    sample_placement,
+    sample_throw,
 )
+from vreact.world import drone as drone_mod
+from vreact.world.launcher import LAUNCH_DISTANCE, LAUNCHER_HEIGHT
 from vreact.world.mujoco_world import MujocoWorld
 from vreact.world.room import N_SCENES, generate_room
 

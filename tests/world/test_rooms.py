@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from vreact.task.splits import split_of_scene
 from vreact.world import drone as drone_mod
 from vreact.world import room as room_mod
 from vreact.world.room import (
@@ -16,7 +17,6 @@ from vreact.world.room import (
     ROOM_SIZE_RANGE,
     Furniture,
     generate_room,
-    split_of_scene,
 )
 from vreact.world.scene import KIND_BASKET, KIND_FLOOR, KIND_OBJECT, load_scene
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from vreact.task.throws import sample_throw
-from vreact.world.launcher import FORCE_RANGE, LAUNCH_IMPULSE_DURATION
+from vreact.task.throws import FORCE_RANGE, sample_throw
+from vreact.world.launcher import LAUNCH_IMPULSE_DURATION
 from vreact.world.mujoco_world import MujocoWorld
 from vreact.world.objects import CATEGORY_NAMES, get_category
 

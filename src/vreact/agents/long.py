@@ -23,7 +23,7 @@ from vreact.agents.oracle import OracleAgent, free_flight
 from vreact.errors import UsageError
 from vreact.plan.long_horizon import LONG_COSTS, LongHorizonPlanner, LongPlanConfig, catchable_steps
 from vreact.task.rules import MAX_STEPS
-from vreact.world.launcher import Throw
+from vreact.task.throws import Throw
 from vreact.world.scene import CONTROL_TIMESTEP
 
 LONG_AGENTS = ("oracle-long", "ours-long")

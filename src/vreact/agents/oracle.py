@@ -13,7 +13,7 @@ from vreact.agents.base import AgentConfig
 from vreact.agents.mpc_agent import ForecastingAgent
 from vreact.config import EnvConfig
 from vreact.task.rules import MAX_STEPS
-from vreact.world.launcher import Throw
+from vreact.task.throws import Throw
 from vreact.world.mujoco_world import MujocoWorld
 from vreact.world.scene import KIND_BASKET, KIND_DRONE
 

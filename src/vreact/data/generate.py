@@ -61,7 +61,6 @@ from vreact.data import shards
 from vreact.data.mix import MODES, MixConfig, check_policy
 from vreact.data.policy import BehaviorPolicy
 from vreact.data.shards import CorruptShardError, DiskFullError, Problem
-from vreact.data.table import load_throw_table
 from vreact.jobs import (
     CRITICAL,
     Job,
@@ -76,6 +75,7 @@ from vreact.jobs import progress as progress_bar
 from vreact.plan.dynamics import DeadReckoning, DroneModel
 from vreact.task.rules import MAX_STEPS
 from vreact.task.splits import SPLITS
+from vreact.task.table import load_throw_table
 
 PROTOCOL = 1  # version of the episode -> (throw, seeds) derivation above
 CONFIG_FILE, JOURNAL_FILE, INDEX_FILE, LOCK_FILE = (

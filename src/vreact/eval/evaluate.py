@@ -56,6 +56,7 @@ from vreact.jobs import (
 )
 from vreact.jobs import progress as progress_bar
 from vreact.task.rules import MAX_STEPS
+from vreact.task.splits import run_counts
 from vreact.task.throws import sample_throw
 
 __all__ = ["code_version", "config_diff", "episode_seeds", "evaluate", "main"]
@@ -269,7 +270,7 @@ def evaluate(
     """Evaluate ``agent`` and return the summary; with ``out``, write (or resume) the run
     there. All input is checked before any episode runs or any file is written."""
     split = env_config.split if isinstance(env_config, EnvConfig) else "test"
-    episodes, repeats, workers, seed = checks.run_counts(split, episodes, repeats, workers, seed)
+    episodes, repeats, workers, seed = run_counts(split, episodes, repeats, workers, seed)
     check_backend(backend, ray_address)
     if not isinstance(agent, str):
         raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
@@ -363,7 +364,7 @@ def main(cfg: dict) -> dict:
         if key not in cfg:
             raise ValueError(f"evaluate needs {key!r}")
     seed = checks.count(cfg.get("seed", 0), "--seed", 0)
-    checks.run_counts(cfg.get("split", "test"), cfg.get("episodes", 100), cfg.get("repeats", 1))
+    run_counts(cfg.get("split", "test"), cfg.get("episodes", 100), cfg.get("repeats", 1))
     checks.out_dir(cfg["out"], create=False)
     agent_config = default_config(
         cfg["agent"], **{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed

@@ -75,9 +75,9 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     from the recorded one (the models changed since the cell ran)."""
     from vreact.agents import make_agent
     from vreact.config import EnvConfig, _from_dict
-    from vreact.demo import run_episode
     from vreact.env import DroneCatchEnv
-    from vreact.world.launcher import Throw
+    from vreact.report.replay import run_episode
+    from vreact.task.throws import Throw
 
     cell_dir, path = Path(cell_dir), Path(path)
     rec = pick_episode(cell_dir, caught)

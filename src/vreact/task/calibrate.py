@@ -33,7 +33,7 @@ from vreact.jobs import (
 )
 from vreact.jobs import progress as progress_bar
 from vreact.task import rules
-from vreact.task.splits import SPLITS
+from vreact.task.splits import SPLITS, run_counts
 from vreact.task.throws import sample_throw
 from vreact.world.drone import BASKET_HEIGHT, DRONE_HALF, MAX_ACCELERATION
 from vreact.world.launcher import LAUNCH_IMPULSE_DURATION
@@ -229,7 +229,7 @@ def main(cfg: dict) -> dict:
     split = cfg.get("split") or "test"
     if split not in SPLITS:
         raise UsageError(f"--split {split!r} is not a split; use one of {', '.join(SPLITS)}")
-    throws, _, _, seed = checks.run_counts(
+    throws, _, _, seed = run_counts(
         split, cfg.get("throws", 1000), 1, 1, cfg.get("seed", 0), "--throws"
     )
     tau = cfg.get("launch_tau")

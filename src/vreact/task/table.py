@@ -26,7 +26,7 @@ parameter. Columns: ``throw_id`` (int64), ``split``, ``scene`` (int32), ``catego
 ``elevation``, ``azimuth`` (deg), ``drone_x``, ``drone_y`` (m, derived: the drone's start),
 ``unseen_split``. :func:`row_to_throw` (``Throw(**throw_kwargs(row))``) turns a row (a dict,
 e.g. from ``table.to_pylist()`` or pandas' ``to_dict("records")``) back into the exact
-:class:`~vreact.world.launcher.Throw` (float64 columns: bit-exact).
+:class:`~vreact.task.throws.Throw` (float64 columns: bit-exact).
 
 The whole table is a pure function of the seed (and the code of the rooms); the canonical one
 (seed 0) is generated in-process in about two seconds and cached.
@@ -49,15 +49,20 @@ import pyarrow.parquet as pq
 
 import vreact
 from vreact.task import throws as throw_sampler
-from vreact.task.splits import SPLITS, UNSEEN_CATEGORIES, resolve_categories, scenes_of
+from vreact.task.splits import (
+    SPLIT_SIZES,
+    SPLITS,
+    UNSEEN_CATEGORIES,
+    resolve_categories,
+    scenes_of,
+)
+from vreact.task.throws import Throw
 from vreact.world import launcher as launcher_mod
 from vreact.world.drone import START_HEIGHT
-from vreact.world.launcher import Throw
 from vreact.world.objects import CATEGORY_NAMES
 
 TABLE_FORMAT_VERSION = 1
 METADATA_KEY = b"vreact.throw_table"
-SPLIT_SIZES: dict[str, int] = {"train": 20_000, "val": 5_000, "test": 5_000}
 CANONICAL_SEED = 0
 
 SCHEMA = pa.schema(
@@ -90,9 +95,9 @@ def generator_parameters(seed: int, sizes: dict[str, int]) -> dict:
         "split_scenes": {s: list(SPLITS[s]) for s in SPLITS},
         "categories": list(CATEGORY_NAMES),
         "unseen_categories": list(UNSEEN_CATEGORIES),
-        "force_range": list(launcher_mod.FORCE_RANGE),
-        "elevation_range": list(launcher_mod.ELEVATION_RANGE),
-        "azimuth_range": list(launcher_mod.AZIMUTH_RANGE),
+        "force_range": list(throw_sampler.FORCE_RANGE),
+        "elevation_range": list(throw_sampler.ELEVATION_RANGE),
+        "azimuth_range": list(throw_sampler.AZIMUTH_RANGE),
         "launch_distance": launcher_mod.LAUNCH_DISTANCE,
         "launcher_height": launcher_mod.LAUNCHER_HEIGHT,
         "drone_start_height": START_HEIGHT,
@@ -153,9 +158,9 @@ def make_throw_table(seed: int = CANONICAL_SEED, sizes: dict[str, int] | None = 
             scene = int(scenes[scene_i[k]])
             category = CATEGORY_NAMES[cat_i[k]]
             (lx, ly), heading = throw_sampler.sample_placement(throw_sampler._layout(scene), rng)
-            force = float(rng.uniform(*launcher_mod.FORCE_RANGE))
-            elevation = float(rng.uniform(*launcher_mod.ELEVATION_RANGE))
-            azimuth = float(rng.uniform(*launcher_mod.AZIMUTH_RANGE))
+            force = float(rng.uniform(*throw_sampler.FORCE_RANGE))
+            elevation = float(rng.uniform(*throw_sampler.ELEVATION_RANGE))
+            azimuth = float(rng.uniform(*throw_sampler.AZIMUTH_RANGE))
             d = launcher_mod.LAUNCH_DISTANCE
             if split == "train" and category not in UNSEEN_CATEGORIES:
                 unseen = "train"

@@ -8,65 +8,92 @@ every piece of furniture.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
-from vreact.task.splits import resolve_categories, scenes_of
-from vreact.world.launcher import (
-    AZIMUTH_RANGE,
-    ELEVATION_RANGE,
-    FORCE_RANGE,
-    LAUNCH_DISTANCE,
-    Throw,
+from vreact.task.splits import resolve_categories, scenes_of, split_of_scene
+from vreact.world.drone import START_HEIGHT
+from vreact.world.floor import (
+    FURNITURE_MARGIN_DRONE,
+    FURNITURE_MARGIN_LAUNCHER,
+    PLACEMENT_GRID,
+    PLACEMENT_HEADINGS,
+    WALL_MARGIN_DRONE,
+    WALL_MARGIN_LAUNCHER,
+    free_placements,
 )
+from vreact.world.launcher import LAUNCH_DISTANCE, LAUNCHER_HEIGHT
+from vreact.world.objects import get_category
 from vreact.world.room import RoomLayout, generate_room
 
-WALL_MARGIN_LAUNCHER = 0.3  # m, launcher foot clearance from walls
-WALL_MARGIN_DRONE = 0.45  # m, drone centre clearance from walls (half diagonal + margin)
-FURNITURE_MARGIN_LAUNCHER = 0.05  # m
-FURNITURE_MARGIN_DRONE = 0.35  # m
+FORCE_RANGE = (40.0, 60.0)  # N
+ELEVATION_RANGE = (45.0, 60.0)  # degrees
+AZIMUTH_RANGE = (-30.0, 30.0)  # degrees
 
 
-PLACEMENT_GRID = 0.1  # m, launcher positions are drawn from this grid (plus jitter)
-PLACEMENT_HEADINGS = 72  # headings tried per grid point (5 degree steps)
+@dataclass(frozen=True)
+class Throw:
+    """Everything that defines one throw (and so one episode's initial state).
 
+    ``launcher_xy`` is the launcher's floor position in the room's world frame (m);
+    ``heading`` the launcher-to-drone direction (rad about z); the drone starts
+    ``LAUNCH_DISTANCE`` m along it, at ``START_HEIGHT``, facing the launcher.
+    """
 
-def _blocked(layout: RoomLayout, x: np.ndarray, y: np.ndarray, margin: float) -> np.ndarray:
-    rects = np.array([f.footprint for f in layout.furniture]).reshape(-1, 4)
-    if rects.size == 0:
-        return np.zeros(x.shape, dtype=bool)
-    x, y = x[..., None], y[..., None]
-    return np.any(
-        (x >= rects[:, 0] - margin)
-        & (x <= rects[:, 2] + margin)
-        & (y >= rects[:, 1] - margin)
-        & (y <= rects[:, 3] + margin),
-        axis=-1,
-    )
+    scene: int
+    category: str
+    launcher_xy: tuple[float, float]
+    heading: float  # rad
+    force: float  # N
+    elevation: float  # degrees
+    azimuth: float  # degrees
+    throw_id: int = -1  # row in the canonical throw table; -1 for ad-hoc throws
+
+    def __post_init__(self) -> None:
+        split_of_scene(self.scene)
+        object.__setattr__(self, "category", get_category(self.category).name)
+        for name, value in (
+            ("force", self.force),
+            ("elevation", self.elevation),
+            ("azimuth", self.azimuth),
+            ("heading", self.heading),
+        ):
+            if not math.isfinite(value):
+                raise ValueError(f"throw {name} must be finite, got {value!r}")
+        if self.force <= 0:
+            raise ValueError(f"throw force must be > 0 N, got {self.force}")
+        if not -90.0 < self.elevation < 90.0:
+            raise ValueError(f"throw elevation must be in (-90, 90) degrees, got {self.elevation}")
+
+    @property
+    def launcher_pos(self) -> np.ndarray:
+        return np.array([self.launcher_xy[0], self.launcher_xy[1], LAUNCHER_HEIGHT])
+
+    @property
+    def drone_start(self) -> np.ndarray:
+        d = np.array([math.cos(self.heading), math.sin(self.heading)]) * LAUNCH_DISTANCE
+        return np.array([self.launcher_xy[0] + d[0], self.launcher_xy[1] + d[1], START_HEIGHT])
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Throw:
+        d = dict(d)
+        d["launcher_xy"] = tuple(float(v) for v in d["launcher_xy"])
+        return cls(**{k: d[k] for k in (f.name for f in dataclasses.fields(cls)) if k in d})
 
 
 def valid_placements(layout: RoomLayout) -> np.ndarray:
     """All valid (launcher x, launcher y, heading) on a 0.1 m x 5 degree grid, shape (K, 3).
 
     Valid: the launcher's foot and the drone's start (2 m along the heading) are inside the
-    room, clear of the walls and off every piece of furniture.
+    room, clear of the walls and off every piece of furniture (:mod:`vreact.world.floor`).
     """
-    hw, hd = layout.width / 2 - WALL_MARGIN_LAUNCHER, layout.depth / 2 - WALL_MARGIN_LAUNCHER
-    xs = np.arange(-hw, hw + 1e-9, PLACEMENT_GRID)
-    ys = np.arange(-hd, hd + 1e-9, PLACEMENT_GRID)
-    lx, ly = (a.ravel() for a in np.meshgrid(xs, ys))
-    keep = ~_blocked(layout, lx, ly, FURNITURE_MARGIN_LAUNCHER)
-    lx, ly = lx[keep], ly[keep]
-    headings = np.linspace(-math.pi, math.pi, PLACEMENT_HEADINGS, endpoint=False)
-    dx = lx[:, None] + LAUNCH_DISTANCE * np.cos(headings)[None, :]
-    dy = ly[:, None] + LAUNCH_DISTANCE * np.sin(headings)[None, :]
-    ok = (np.abs(dx) <= layout.width / 2 - WALL_MARGIN_DRONE) & (
-        np.abs(dy) <= layout.depth / 2 - WALL_MARGIN_DRONE
-    )
-    ok &= ~_blocked(layout, dx, dy, FURNITURE_MARGIN_DRONE)
-    i, j = np.nonzero(ok)
-    return np.column_stack([lx[i], ly[i], headings[j]])
+    return free_placements(layout.width, layout.depth, [f.footprint for f in layout.furniture])
 
 
 def _is_valid(layout: RoomLayout, lx: float, ly: float, heading: float) -> bool:

@@ -10,10 +10,31 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from vreact.world.launcher import Throw
+
+class Launch(Protocol):
+    """What a world needs of a throw (the task's :class:`vreact.task.throws.Throw`): the
+    room, the object, where the launcher and the drone stand and how hard it throws."""
+
+    @property
+    def scene(self) -> int: ...  # room index
+    @property
+    def category(self) -> str: ...  # object category
+    @property
+    def heading(self) -> float: ...  # rad about z, launcher-to-drone direction
+    @property
+    def force(self) -> float: ...  # N
+    @property
+    def elevation(self) -> float: ...  # degrees above the horizontal
+    @property
+    def azimuth(self) -> float: ...  # degrees about the heading
+    @property
+    def launcher_pos(self) -> np.ndarray: ...  # m, world frame
+    @property
+    def drone_start(self) -> np.ndarray: ...  # m, world frame
 
 
 @dataclass
@@ -31,7 +52,7 @@ class World(ABC):
     control_timestep: float  # seconds
 
     @abstractmethod
-    def reset(self, throw: Throw) -> None:
+    def reset(self, throw: Launch) -> None:
         """Place launcher, drone and object for ``throw``; the object leaves the launcher now."""
 
     @abstractmethod

@@ -1,4 +1,5 @@
-"""The launcher and its force-to-velocity model.
+"""The launcher and its force-to-velocity model (the throws themselves, with their ranges, are
+the task's: :class:`vreact.task.throws.Throw`).
 
 A throw is a force magnitude ``F`` (N), an elevation (deg above the horizontal) and an
 azimuth (deg about the launcher-to-drone direction, counter-clockwise seen from above).
@@ -9,9 +10,7 @@ velocity is ``v0 = F * tau / m`` along the throw direction: heavier objects fly 
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -19,9 +18,6 @@ import numpy as np
 LAUNCHER_HEIGHT = 1.8  # m above the floor
 LAUNCH_DISTANCE = 2.0  # m, horizontal launcher-to-drone distance at the start
 LAUNCH_IMPULSE_DURATION = 0.03  # seconds (tau; calibrated, see docs/calibration.md)
-FORCE_RANGE = (40.0, 60.0)  # N
-ELEVATION_RANGE = (45.0, 60.0)  # degrees
-AZIMUTH_RANGE = (-30.0, 30.0)  # degrees
 BODY_NAME = "launcher"
 
 
@@ -82,61 +78,3 @@ def add_launcher(spec: mujoco.MjSpec) -> None:
         contype=0,
         conaffinity=0,
     )
-
-
-@dataclass(frozen=True)
-class Throw:
-    """Everything that defines one throw (and so one episode's initial state).
-
-    ``launcher_xy`` is the launcher's floor position in the room's world frame (m);
-    ``heading`` the launcher-to-drone direction (rad about z); the drone starts
-    ``LAUNCH_DISTANCE`` m along it, at ``START_HEIGHT``, facing the launcher.
-    """
-
-    scene: int
-    category: str
-    launcher_xy: tuple[float, float]
-    heading: float  # rad
-    force: float  # N
-    elevation: float  # degrees
-    azimuth: float  # degrees
-    throw_id: int = -1  # row in the canonical throw table; -1 for ad-hoc throws
-
-    def __post_init__(self) -> None:
-        from vreact.world.objects import get_category
-        from vreact.world.room import split_of_scene
-
-        split_of_scene(self.scene)
-        object.__setattr__(self, "category", get_category(self.category).name)
-        for name, value in (
-            ("force", self.force),
-            ("elevation", self.elevation),
-            ("azimuth", self.azimuth),
-            ("heading", self.heading),
-        ):
-            if not math.isfinite(value):
-                raise ValueError(f"throw {name} must be finite, got {value!r}")
-        if self.force <= 0:
-            raise ValueError(f"throw force must be > 0 N, got {self.force}")
-        if not -90.0 < self.elevation < 90.0:
-            raise ValueError(f"throw elevation must be in (-90, 90) degrees, got {self.elevation}")
-
-    @property
-    def launcher_pos(self) -> np.ndarray:
-        return np.array([self.launcher_xy[0], self.launcher_xy[1], LAUNCHER_HEIGHT])
-
-    @property
-    def drone_start(self) -> np.ndarray:
-        from vreact.world.drone import START_HEIGHT
-
-        d = np.array([math.cos(self.heading), math.sin(self.heading)]) * LAUNCH_DISTANCE
-        return np.array([self.launcher_xy[0] + d[0], self.launcher_xy[1] + d[1], START_HEIGHT])
-
-    def to_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> Throw:
-        d = dict(d)
-        d["launcher_xy"] = tuple(float(v) for v in d["launcher_xy"])
-        return cls(**{k: d[k] for k in (f.name for f in dataclasses.fields(cls)) if k in d})

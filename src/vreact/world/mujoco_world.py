@@ -9,8 +9,8 @@ import numpy as np
 
 from vreact.world import drone as drone_mod
 from vreact.world import objects
-from vreact.world.base import StepEvents, World, camera_axes
-from vreact.world.launcher import Throw, launch_velocity
+from vreact.world.base import Launch, StepEvents, World, camera_axes
+from vreact.world.launcher import launch_velocity
 from vreact.world.scene import (
     CONTROL_TIMESTEP,
     HIDDEN_GROUP,
@@ -55,7 +55,7 @@ class MujocoWorld(World):
         self._rot = np.eye(3)
         self._third_cam = mujoco.MjvCamera()
         self._ego_cam = mujoco.MjvCamera()
-        self.throw: Throw | None = None
+        self.throw: Launch | None = None
 
     # ------------------------------------------------------------------ set-up
     @property
@@ -99,7 +99,7 @@ class MujocoWorld(World):
         self._active = objects.get_category(name)
         self._handle = sm.objects[name]
 
-    def reset(self, throw: Throw) -> None:
+    def reset(self, throw: Launch) -> None:
         self._load(throw.scene)
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)

@@ -1,7 +1,7 @@
 """Living rooms generated deterministically from a scene index.
 
-A :class:`RoomLayout` is pure data (sizes, furniture footprints, colours, lights), so the
-task can reason about free floor space without compiling anything; :func:`build_room`
+A :class:`RoomLayout` is pure data (sizes, furniture footprints, colours, lights), so
+free floor space (:mod:`vreact.world.floor`) is known without compiling anything; :func:`build_room`
 turns it into MuJoCo bodies, geoms, textures, materials and lights on an ``MjSpec``.
 
 World frame: origin at the floor's centre, z up, walls at ``x = +-width/2`` and
@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from vreact.world import furniture, textures
+from vreact.world import floor, furniture, textures
 from vreact.world.furniture import Materials
 
 N_SCENES = 30
@@ -79,13 +79,6 @@ class RoomLayout:
             if x0 - margin <= x <= x1 + margin and y0 - margin <= y <= y1 + margin:
                 return True
         return False
-
-
-def split_of_scene(index: int) -> str:
-    """Scenes 0-19 train, 20-24 val, 25-29 test (as the paper's 30 living rooms)."""
-    if not 0 <= index < N_SCENES:
-        raise ValueError(f"scene index {index} out of range; allowed: 0..{N_SCENES - 1}")
-    return "train" if index < 20 else "val" if index < 25 else "test"
 
 
 # Wall w: 0 is y = -D/2 (front faces +y), 1 is x = +W/2, 2 is y = +D/2, 3 is x = -W/2.
@@ -205,7 +198,8 @@ class _Placer:
 
 def generate_room(index: int, clutter: float = 1.0) -> RoomLayout:
     """The living room of scene ``index`` (0..29); ``clutter`` scales the extra pieces."""
-    split_of_scene(index)
+    if not 0 <= index < N_SCENES:
+        raise ValueError(f"scene index {index} out of range; allowed: 0..{N_SCENES - 1}")
     rng = np.random.default_rng([index, 20200614])
     width, depth = (float(rng.uniform(*ROOM_SIZE_RANGE)) for _ in range(2))
     height = float(rng.uniform(*CEILING_RANGE))
@@ -255,21 +249,9 @@ def generate_room(index: int, clutter: float = 1.0) -> RoomLayout:
         p.anywhere(str(rng.choice(["ottoman", "chair", "plant", "side_table"])))
     # keep enough free floor for throws: drop extra pieces (last placed first) until the
     # room has at least MIN_PLACEMENTS valid launcher/drone placements
-    from vreact.task.throws import valid_placements
-
-    while True:
-        probe = RoomLayout(
-            index=index,
-            width=width,
-            depth=depth,
-            height=height,
-            furniture=tuple(p.items),
-            rug=None,
-            paintings=(),
-            lights=(),
-            texture_seed=0,
-        )
-        if len(p.items) <= n_core or len(valid_placements(probe)) >= MIN_PLACEMENTS:
+    while len(p.items) > n_core:
+        footprints = [f.footprint for f in p.items]
+        if len(floor.free_placements(width, depth, footprints)) >= MIN_PLACEMENTS:
             break
         p.items.pop()
 
@@ -424,35 +406,3 @@ def build_room(spec: mujoco.MjSpec, layout: RoomLayout) -> None:
             castshadow=False,
             attenuation=[1, 0.02, 0.0],
         )
-
-
-def main(cfg: dict) -> None:
-    """``vreact scenes``: one line per room; with ``render`` a PNG preview of each."""
-    if cfg.get("render"):
-        from vreact.checks import out_dir
-
-        out_dir(cfg["render"], "--render")
-    for i in range(N_SCENES):
-        lay = generate_room(i)
-        kinds = ", ".join(sorted({f.kind for f in lay.furniture}))
-        print(
-            f"scene {i:2d} [{split_of_scene(i):5}] {lay.width:.1f} x {lay.depth:.1f} x "
-            f"{lay.height:.2f} m, floor {lay.floor_kind}, {len(lay.furniture)} pieces: {kinds}"
-        )
-    if cfg.get("render"):
-        from pathlib import Path
-
-        import imageio.v2 as imageio
-
-        from vreact.task.throws import sample_throw
-        from vreact.world.mujoco_world import MujocoWorld
-
-        out = Path(cfg["render"])
-        out.mkdir(parents=True, exist_ok=True)
-        world = MujocoWorld()
-        rng = np.random.default_rng(0)
-        for i in range(N_SCENES):
-            world.reset(sample_throw(rng, split_of_scene(i), scene=i))
-            imageio.imwrite(out / f"scene_{i:02d}.png", world.render_third_person(480, 360))
-        world.close()
-        print(f"wrote {N_SCENES} previews to {out}")
