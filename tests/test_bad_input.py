@@ -53,12 +53,12 @@ def test_report_on_damaged_or_empty_input_writes_no_page(name, fixtures, tmp_pat
 
 
 def test_an_os_error_on_a_named_path_is_exit_2_naming_it(monkeypatch, tmp_path, capsys):
-    from vreact.world import room
+    from vreact.task import scenes
 
     def boom(cfg):
         raise PermissionError(13, "Permission denied", str(tmp_path / "x.png"))
 
-    monkeypatch.setattr(room, "main", boom)
+    monkeypatch.setattr(scenes, "main", boom)
     assert cli.main(["scenes"]) == 2
     err = capsys.readouterr().err
     assert "vreact scenes: error:" in err and str(tmp_path / "x.png") in err
