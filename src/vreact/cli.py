@@ -139,8 +139,7 @@ def _add_data_commands(sub) -> None:
     s.add_argument("--movement-noise", dest="movement_noise", type=float, default=0.0)
     s.add_argument("--categories", default=None, help="only these (comma list, seen, unseen)")
     s.add_argument("--table", default=None, help="throw table parquet (default: canonical)")
-    s.add_argument("--backend", default="process", choices=["process", "ray"])
-    s.add_argument("--ray-address", dest="ray_address", default=None)
+    _add_backend(s)
     s.add_argument(
         "--min-free-mb",
         dest="min_free_mb",
@@ -191,17 +190,21 @@ def _evaluate_forecaster(args) -> None:
     evaluate.main(vars(args))
 
 
+def _add_backend(s, default: str | None = "process", help: str | None = None) -> None:
+    """``--backend`` / ``--ray-address`` of every parallel command (one place for both)."""
+    s.add_argument("--backend", default=default, choices=["process", "ray"], help=help)
+    s.add_argument("--ray-address", dest="ray_address", default=None, help="HOST:PORT")
+
+
 def _add_train_backend(s) -> None:
     """``--backend`` / ``--ray-address`` of ``train forecaster`` and ``train modelfree``."""
-    s.add_argument(
-        "--backend",
+    _add_backend(
+        s,
         default=None,
-        choices=["process", "ray"],
         help="ray: the whole training runs as one Ray task (a CPU per torch thread and "
         "process, for modelfree a GPU under --device cuda) on this process's torch threads (the "
         "same weights); on a cluster, --out and the data must be on a path every node mounts",
     )
-    s.add_argument("--ray-address", dest="ray_address", default=None, help="HOST:PORT")
 
 
 def _add_train_forecaster(tsub) -> None:
@@ -251,8 +254,7 @@ def _add_train_sampler(tsub) -> None:
     s.add_argument("--updates", type=int, default=None)
     s.add_argument("--episodes-per-update", dest="episodes_per_update", type=int, default=None)
     s.add_argument("--workers", type=int, default=None, help="rollout worker processes")
-    s.add_argument("--backend", default=None, choices=["process", "ray"], help="rollouts on")
-    s.add_argument("--ray-address", dest="ray_address", default=None)
+    _add_backend(s, default=None, help="rollouts on")
     s.add_argument("--n-samples", dest="n_samples", type=int, default=None, help="N in training")
     s.add_argument("--horizon", type=int, default=None)
     s.add_argument("--lr", type=float, default=None)
@@ -358,8 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--launch-tau", dest="launch_tau", type=float, default=None)
     s.add_argument("--out", default=None, help="directory for calibration.json (resumable)")
     s.add_argument("--workers", type=int, default=1, help="parallel throws (1: in-process)")
-    s.add_argument("--backend", default="process", choices=["process", "ray"])
-    s.add_argument("--ray-address", dest="ray_address", default=None)
+    _add_backend(s)
     s.set_defaults(fn=_calibrate)
     s = sub.add_parser(
         "demo",
@@ -414,8 +415,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")
     s.add_argument("--workers", type=int, default=1, help="parallel episodes (1: in-process)")
     s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
-    s.add_argument("--backend", default="process", choices=["process", "ray"])
-    s.add_argument("--ray-address", dest="ray_address", default=None)
+    _add_backend(s)
     s.add_argument("--mobility", type=float, default=1.0)
     s.add_argument("--movement-noise", dest="movement_noise", type=float, default=0.0)
     s.add_argument(
