@@ -1,0 +1,211 @@
+"""Paired statistics for comparing methods that saw the same throws.
+
+Every method of an experiment is evaluated on the same throws (episode k of a cell is throw
+k of the split), so two methods give *paired* binary outcomes. The right comparison is the
+difference of their success rates with a paired interval, and McNemar's exact test on the
+discordant throws (those one method caught and the other did not), not two independent
+intervals. Correlations (e.g. success against object mass) get a bootstrap interval.
+
+All of it is scipy.stats: ``binomtest`` (McNemar's exact test is a binomial test on the
+discordant pairs), ``bootstrap`` (paired resampling of throws, BCa interval) and
+``spearmanr``. Resampling draws from an explicit seed, so a report is reproducible to the
+bit on one numpy/scipy version.
+
+Verdicts (:func:`verdict`): a claim that the effect is positive *holds* when the whole 95 %
+interval is above 0, *fails* when none of it is (the interval lies at or below 0), and is
+*inconclusive* otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95  # two-sided level of every interval
+N_RESAMPLES = 9999  # bootstrap resamples (odd: the percentile ends fall on samples)
+SEED = 0  # default seed of the bootstrap's generator
+VERDICTS = ("holds", "fails", "inconclusive", "not run")
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """Success of method A minus method B over the same throws."""
+
+    n: int  # throws both methods ran
+    rate_a: float  # A's success rate on them
+    rate_b: float  # B's success rate on them
+    difference: float  # rate_a - rate_b
+    low: float  # 95 % paired bootstrap interval of the difference
+    high: float
+    a_only: int  # throws A caught and B missed
+    b_only: int  # throws B caught and A missed
+    p_value: float  # McNemar's exact two-sided test (binomial on the discordant throws)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Correlation:
+    """Spearman's rank correlation with a paired bootstrap interval."""
+
+    n: int
+    rho: float
+    low: float
+    high: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _outcomes(values: Sequence, name: str) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.ndim != 1:
+        raise ValueError(f"{name} must be a 1-d sequence of outcomes, got shape {arr.shape}")
+    if arr.dtype != bool:
+        if not np.isin(arr, (0, 1)).all():
+            raise ValueError(f"{name} must hold booleans (caught or not), got {arr[:5]!r}...")
+        arr = arr.astype(bool)
+    return arr
+
+
+def _bootstrap(data: tuple[np.ndarray, ...], statistic, seed: int, n_resamples: int):
+    with warnings.catch_warnings():
+        # a statistic that barely varies makes BCa's jackknife degenerate: scipy warns and
+        # returns nan, which the callers turn into the percentile interval
+        warnings.simplefilter("ignore")
+        res = stats.bootstrap(
+            data,
+            statistic,
+            paired=True,
+            vectorized=True,
+            confidence_level=CONFIDENCE,
+            n_resamples=n_resamples,
+            method="BCa",
+            rng=np.random.default_rng(seed),
+        )
+        lo, hi = res.confidence_interval
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            res = stats.bootstrap(
+                data,
+                statistic,
+                paired=True,
+                vectorized=True,
+                confidence_level=CONFIDENCE,
+                n_resamples=n_resamples,
+                method="percentile",
+                rng=np.random.default_rng(seed),
+            )
+            lo, hi = res.confidence_interval
+    return float(lo), float(hi)
+
+
+def paired_difference(
+    a: Sequence[bool],
+    b: Sequence[bool],
+    *,
+    seed: int = SEED,
+    n_resamples: int = N_RESAMPLES,
+) -> PairedDifference:
+    """A's success rate minus B's over the same throws (``a[i]``, ``b[i]``: throw i)."""
+    xa, xb = _outcomes(a, "a"), _outcomes(b, "b")
+    if len(xa) != len(xb):
+        raise ValueError(
+            f"paired outcomes need the same throws: {len(xa)} outcomes for A, {len(xb)} for B"
+        )
+    n = len(xa)
+    if n < 2:
+        raise ValueError(f"a paired comparison needs at least 2 throws, got {n}")
+    a_only = int(np.sum(xa & ~xb))
+    b_only = int(np.sum(~xa & xb))
+    diff = (a_only - b_only) / n
+    if a_only + b_only == 0:
+        # identical outcomes on every throw: every resample gives 0
+        lo = hi = 0.0
+        p = 1.0
+    else:
+        d = xa.astype(float) - xb.astype(float)
+        lo, hi = _bootstrap((d,), lambda x, axis=-1: np.mean(x, axis=axis), seed, n_resamples)
+        p = float(stats.binomtest(a_only, a_only + b_only, 0.5).pvalue)
+    return PairedDifference(
+        n=n,
+        rate_a=float(xa.mean()),
+        rate_b=float(xb.mean()),
+        difference=float(diff),
+        low=lo,
+        high=hi,
+        a_only=a_only,
+        b_only=b_only,
+        p_value=p,
+    )
+
+
+def correlation(
+    x: Sequence[float],
+    y: Sequence[float],
+    *,
+    seed: int = SEED,
+    n_resamples: int = N_RESAMPLES,
+) -> Correlation:
+    """Spearman's rho of ``y`` against ``x`` with a paired (x, y) bootstrap interval."""
+    xs, ys = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if xs.shape != ys.shape or xs.ndim != 1:
+        raise ValueError(f"x and y must be 1-d of equal length, got {xs.shape} and {ys.shape}")
+    if len(xs) < 3:
+        raise ValueError(f"a correlation needs at least 3 points, got {len(xs)}")
+    if not (np.isfinite(xs).all() and np.isfinite(ys).all()):
+        raise ValueError("x and y must be finite")
+    if np.ptp(xs) == 0 or np.ptp(ys) == 0:
+        raise ValueError("a correlation needs x and y that vary (one of them is constant)")
+    rho = float(stats.spearmanr(xs, ys).statistic)
+
+    def stat(xb, yb, axis=-1):
+        # Spearman's rho of each resample (rows): Pearson's r of the ranks. A resample in
+        # which one side is constant has no rank correlation: it counts as 0.
+        rx, ry = stats.rankdata(xb, axis=axis), stats.rankdata(yb, axis=axis)
+        rx = rx - rx.mean(axis=axis, keepdims=True)
+        ry = ry - ry.mean(axis=axis, keepdims=True)
+        den = np.sqrt((rx * rx).sum(axis=axis) * (ry * ry).sum(axis=axis))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = (rx * ry).sum(axis=axis) / den
+        return np.where(den > 0, r, 0.0)
+
+    lo, hi = _bootstrap((xs, ys), stat, seed, n_resamples)
+    return Correlation(n=len(xs), rho=rho, low=lo, high=hi)
+
+
+def verdict(low: float | None, high: float | None, direction: int = 1) -> str:
+    """``holds`` / ``fails`` / ``inconclusive`` for a claim that the effect has the sign of
+    ``direction`` (+1: positive, -1: negative), from its 95 % interval; ``not run`` when
+    there is no interval."""
+    if direction not in (1, -1):
+        raise ValueError(f"direction must be +1 or -1, got {direction!r}")
+    if low is None or high is None:
+        return "not run"
+    lo, hi = (low, high) if direction == 1 else (-high, -low)
+    if lo > 0:
+        return "holds"
+    if hi <= 0:
+        return "fails"
+    return "inconclusive"
+
+
+def combine(verdicts: Sequence[str]) -> str:
+    """One verdict for a claim made of several comparisons (e.g. one per N): it holds only
+    if every part holds, fails if any part fails, is ``not run`` if any part is, and is
+    otherwise inconclusive."""
+    for v in verdicts:
+        if v not in VERDICTS:
+            raise ValueError(f"unknown verdict {v!r}; allowed: {', '.join(VERDICTS)}")
+    if not verdicts or "not run" in verdicts:
+        return "not run"
+    if "fails" in verdicts:
+        return "fails"
+    if all(v == "holds" for v in verdicts):
+        return "holds"
+    return "inconclusive"

@@ -1,0 +1,115 @@
+"""Paired comparisons and bootstrap correlations (vreact.eval.paired)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vreact.eval import paired
+
+
+def _exact_mcnemar(b: int, c: int) -> float:
+    """Two-sided exact McNemar p-value, written out from the binomial law."""
+    n, k = b + c, min(b, c)
+    tail = sum(math.comb(n, i) for i in range(k + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+def test_counts_difference_and_mcnemar_match_definition():
+    rng = np.random.default_rng(3)
+    a = rng.random(400) < 0.7
+    b = rng.random(400) < 0.55
+    r = paired.paired_difference(a, b, n_resamples=1999)
+    assert r.n == 400
+    assert r.a_only == int(np.sum(a & ~b)) and r.b_only == int(np.sum(~a & b))
+    assert r.difference == pytest.approx(a.mean() - b.mean())
+    assert r.p_value == pytest.approx(_exact_mcnemar(r.a_only, r.b_only), rel=1e-9)
+    assert r.low < r.difference < r.high
+    assert r.low > 0  # a 15-point gap on 400 throws is clear
+
+
+def test_paired_interval_is_narrower_than_independent_one_for_correlated_outcomes():
+    # B catches what A catches, minus a few throws: strongly paired outcomes
+    rng = np.random.default_rng(0)
+    a = rng.random(300) < 0.6
+    b = a.copy()
+    flip = rng.choice(np.flatnonzero(a), size=12, replace=False)
+    b[flip] = False
+    r = paired.paired_difference(a, b, n_resamples=1999)
+    # independent (unpaired) normal interval of the difference of two proportions
+    pa, pb, n = a.mean(), b.mean(), len(a)
+    half = 1.96 * math.sqrt(pa * (1 - pa) / n + pb * (1 - pb) / n)
+    assert (r.high - r.low) < half  # less than half the independent interval's width
+    assert r.low > 0  # 12 of 12 discordant throws favour A
+    assert paired.verdict(r.low, r.high) == "holds"
+
+
+def test_identical_outcomes_give_a_zero_interval():
+    a = [True, False, True, True]
+    r = paired.paired_difference(a, a)
+    assert (r.difference, r.low, r.high, r.p_value) == (0.0, 0.0, 0.0, 1.0)
+    assert paired.verdict(r.low, r.high) == "fails"  # no positive effect left
+
+
+def test_same_seed_same_interval_other_seed_differs():
+    rng = np.random.default_rng(1)
+    a, b = rng.random(200) < 0.5, rng.random(200) < 0.45
+    r1 = paired.paired_difference(a, b, seed=5, n_resamples=999)
+    r2 = paired.paired_difference(a, b, seed=5, n_resamples=999)
+    r3 = paired.paired_difference(a, b, seed=6, n_resamples=999)
+    assert (r1.low, r1.high) == (r2.low, r2.high)
+    assert (r1.low, r1.high) != (r3.low, r3.high)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "match"),
+    [
+        ([True, False], [True], "same throws"),
+        ([True], [False], "at least 2"),
+        ([0, 2, 1], [0, 1, 1], "booleans"),
+        ([[True, False]], [[True, False]], "1-d"),
+    ],
+)
+def test_bad_outcomes_are_refused(a, b, match):
+    with pytest.raises(ValueError, match=match):
+        paired.paired_difference(a, b)
+
+
+def test_correlation_interval_covers_rho_and_separates_signal_from_noise():
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=150)
+    strong = paired.correlation(x, x + 0.5 * rng.normal(size=150), n_resamples=1999)
+    assert strong.low < strong.rho < strong.high
+    assert strong.low > 0.5
+    noise = paired.correlation(x, rng.normal(size=150), n_resamples=1999)
+    assert noise.low < 0 < noise.high
+    assert paired.verdict(noise.low, noise.high) == "inconclusive"
+    # the negative direction: y falling with x
+    neg = paired.correlation(x, -x + 0.3 * rng.normal(size=150), n_resamples=999)
+    assert paired.verdict(neg.low, neg.high, direction=-1) == "holds"
+    assert paired.verdict(neg.low, neg.high, direction=1) == "fails"
+
+
+def test_correlation_refuses_constant_or_short_input():
+    with pytest.raises(ValueError, match="constant"):
+        paired.correlation([1, 1, 1, 1], [1, 2, 3, 4])
+    with pytest.raises(ValueError, match="at least 3"):
+        paired.correlation([1, 2], [2, 1])
+
+
+def test_verdicts_and_their_combination():
+    assert paired.verdict(0.01, 0.2) == "holds"
+    assert paired.verdict(-0.2, -0.01) == "fails"
+    assert paired.verdict(-0.1, 0.1) == "inconclusive"
+    assert paired.verdict(None, None) == "not run"
+    assert paired.verdict(-0.2, -0.01, direction=-1) == "holds"
+    assert paired.combine(["holds", "holds"]) == "holds"
+    assert paired.combine(["holds", "inconclusive"]) == "inconclusive"
+    assert paired.combine(["holds", "fails", "inconclusive"]) == "fails"
+    assert paired.combine(["holds", "not run"]) == "not run"
+    with pytest.raises(ValueError, match="unknown verdict"):
+        paired.combine(["maybe"])
+    with pytest.raises(ValueError, match="direction"):
+        paired.verdict(0, 1, direction=0)
