@@ -12,10 +12,10 @@ import numpy as np
 from vreact.agents.base import AgentConfig
 from vreact.agents.mpc_agent import ForecastingAgent
 from vreact.config import EnvConfig
+from vreact.task.freeflight import free_flight as task_free_flight
 from vreact.task.rules import MAX_STEPS
 from vreact.task.throws import Throw
 from vreact.world.mujoco_world import MujocoWorld
-from vreact.world.scene import KIND_BASKET, KIND_DRONE
 
 
 def free_trajectory(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> np.ndarray:
@@ -26,20 +26,10 @@ def free_trajectory(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) ->
 
 def free_flight(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> tuple[np.ndarray, int]:
     """:func:`free_trajectory` and the control step in which the object first touches the
-    floor (``steps + 1`` if it does not within ``steps``)."""
-    world.reset(throw)
-    m, sm = world.model, world.scene
-    drone_geoms = np.flatnonzero((sm.geom_kind == KIND_DRONE) | (sm.geom_kind == KIND_BASKET))
-    m.geom_contype[drone_geoms] = 0
-    m.geom_conaffinity[drone_geoms] = 0
-    world.displace_drone(np.array([0.0, 0.0, -50.0]))  # and far below: no catch volume either
-    traj = [world.object_position()]
-    landing = steps + 1
-    for i in range(1, steps + 1):
-        if world.step(np.zeros(3)).touched_floor:
-            landing = min(landing, i)
-        traj.append(world.object_position())
-    return np.array(traj), landing
+    floor (``steps + 1`` if it does not within ``steps``): the task's
+    :func:`vreact.task.freeflight.free_flight`."""
+    flight = task_free_flight(world, throw, steps)
+    return flight.trajectory, flight.landing
 
 
 class OracleAgent(ForecastingAgent):
