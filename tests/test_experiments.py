@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from vreact import experiments as E
+from vreact.experiments import runner as ER
 
 VERSION = {"vreact": "0.1.0", "git_commit": "abc", "git_dirty": False}
 
@@ -97,12 +98,12 @@ def fakes(monkeypatch):
         (out / "errors.json").write_text(json.dumps(res))
         return res
 
-    monkeypatch.setattr(E, "run_evaluate", evaluate)
-    monkeypatch.setattr(E, "run_generate", generate)
-    monkeypatch.setattr(E, "run_train_forecaster", train_forecaster)
-    monkeypatch.setattr(E, "run_train_sampler", train_sampler)
-    monkeypatch.setattr(E, "run_forecast_errors", forecast)
-    monkeypatch.setattr(E, "current_code_version", lambda: dict(VERSION))
+    monkeypatch.setattr(ER, "run_evaluate", evaluate)
+    monkeypatch.setattr(ER, "run_generate", generate)
+    monkeypatch.setattr(ER, "run_train_forecaster", train_forecaster)
+    monkeypatch.setattr(ER, "run_train_sampler", train_sampler)
+    monkeypatch.setattr(ER, "run_forecast_errors", forecast)
+    monkeypatch.setattr(ER, "current_code_version", lambda: dict(VERSION))
     return calls
 
 
@@ -267,7 +268,7 @@ def test_directory_of_another_preset_or_code_version_is_refused(fakes, tmp_path,
     run(tmp_path, models, name="horizon", only=["ours-uniform_N1000_H1"])
     with pytest.raises(ValueError, match="preset: 'cpu' there, 'paper' now.*delete"):
         run(tmp_path, models, name="horizon", preset="paper")
-    monkeypatch.setattr(E, "current_code_version", lambda: {**VERSION, "git_commit": "def"})
+    monkeypatch.setattr(ER, "current_code_version", lambda: {**VERSION, "git_commit": "def"})
     with pytest.raises(ValueError, match="code version.*new --out"):
         run(tmp_path, models, name="horizon")
     assert len(fakes["evaluate"]) == 1
@@ -393,7 +394,7 @@ def test_retrain_noise_and_unseen_record_under_their_condition(fakes, tmp_path):
 
 
 def test_a_trainer_that_leaves_no_model_is_an_error(fakes, tmp_path, monkeypatch):
-    monkeypatch.setattr(E, "run_train_forecaster", lambda cfg: {})
+    monkeypatch.setattr(ER, "run_train_forecaster", lambda cfg: {})
     with pytest.raises(FileNotFoundError, match="ended without .*forecaster.json"):
         run(tmp_path, fake_models(tmp_path / "m"), name="mobility", retrain=True)
     assert fakes["evaluate"] == []

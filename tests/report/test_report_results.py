@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from vreact import experiments as E
+from vreact.experiments import runner as ER
 from vreact.report import results as R
 from vreact.world.objects import CATEGORIES
 
@@ -104,9 +105,9 @@ def fake_runs(monkeypatch):
         (out / "errors.json").write_text(json.dumps(res))
         return res
 
-    monkeypatch.setattr(E, "run_evaluate", evaluate)
-    monkeypatch.setattr(E, "run_forecast_errors", forecast)
-    monkeypatch.setattr(E, "current_code_version", lambda: dict(VERSION))
+    monkeypatch.setattr(ER, "run_evaluate", evaluate)
+    monkeypatch.setattr(ER, "run_forecast_errors", forecast)
+    monkeypatch.setattr(ER, "current_code_version", lambda: dict(VERSION))
 
 
 def make_experiments(tmp_path, names, **extra):

@@ -1,0 +1,189 @@
+"""The experiments of the paper, as data: each experiment is one :class:`Experiment` entry
+of :data:`EXPERIMENTS` (its methods, the setting it varies, what the report reads from each
+cell and how it lays it out). A new experiment is one new entry; the cells, the runner, the
+report's numbers and its section all follow from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+N_VALUES = (10, 100, 1000, 10000, 100000)
+NO_N_METHODS = ("modelfree",)  # no action sampler: one cell, whatever the N axis
+RETRAINABLE_METHODS = ("ours-uniform", "ours-full")
+
+METHOD_LABELS = {
+    "cpp": "CPP",
+    "cpp-kf": "CPP + Kalman filter",
+    "modelfree": "Model-free",
+    "me-uniform": "Ours, ME, uniform AS",
+    "ours-uniform": "Ours, uniform AS",
+    "ours-full": "Ours, full",
+    "oracle": "MPC upper bound (oracle)",
+    "ours": "Ours (forecaster)",
+}
+# The model runs (roles) each method evaluates.
+METHOD_ROLES = {
+    "cpp": ("cpp",),
+    "cpp-kf": ("cpp",),
+    "me-uniform": ("forecaster",),
+    "ours-uniform": ("forecaster",),
+    "ours-full": ("forecaster", "sampler"),
+    "modelfree": ("modelfree",),
+    "oracle": (),
+    "ours": ("forecaster",),
+}
+CAMERA_LABELS = {"oracle": "GT", "agent": "estimated", "fixed": "fixed"}
+
+# Evaluate defaults of a cell (what an axis changes).
+BASE = {"horizon": 3, "camera_mode": "agent", "mobility": 1.0, "movement_noise": 0.0}
+# The evaluate key an experiment varies -> its name in a cell's ``axes`` (and the report).
+AXIS_COLUMNS = {
+    "n_samples": "n",
+    "horizon": "horizon",
+    "mobility": "mobility",
+    "movement_noise": "noise",
+    "camera_mode": "camera",
+    "categories": "categories",
+}
+# How the report lays a section out (vreact.report.sections.SECTIONS has one per layout).
+LAYOUTS = ("by_n", "axis", "per_category", "per_difficulty", "forecast")
+
+
+@dataclass(frozen=True)
+class Plot:
+    """The report's success-vs-axis plot of an experiment."""
+
+    xlabel: str
+    alt: str  # the image's alt text
+    logx: bool = False
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One experiment of the paper. ``axis``: the evaluate key it varies (None: none);
+    ``readout``: what the report reads per cell; ``repeats``: per preset; ``layout``: how
+    the report lays it out (one of :data:`LAYOUTS`), with ``labels`` (a column label per
+    value), ``plot`` (None: no plot) and ``shipped_caveat`` (said when it ran on the shipped
+    models, not retrained ones)."""
+
+    name: str
+    title: str
+    methods: tuple[str, ...]
+    axis: str | None = None
+    values: tuple = ()
+    readout: str = "success"  # success | per_category | per_difficulty | forecast
+    repeats: dict = field(default_factory=lambda: {"cpu": 1, "paper": 1})
+    retrain: bool = False  # --retrain allowed
+    paper: str = ""  # where the paper's numbers are (REFERENCE.md)
+    layout: str = "axis"
+    labels: tuple[str, ...] = ()
+    plot: Plot | None = None
+    shipped_caveat: str = ""
+
+    @property
+    def column(self) -> str | None:
+        """The name of the varied setting in a cell's ``axes`` (None: no axis)."""
+        return AXIS_COLUMNS[self.axis] if self.axis else None
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    e.name: e
+    for e in (
+        Experiment(
+            "main",
+            "Success vs number of sampled action sequences N (H = 3)",
+            ("cpp", "cpp-kf", "modelfree", "me-uniform", "ours-uniform", "ours-full", "oracle"),
+            axis="n_samples",
+            values=N_VALUES,
+            repeats={"cpu": 3, "paper": 3},
+            paper="REFERENCE.md, Headline results",
+            layout="by_n",
+            plot=Plot("N (log)", "success vs N", logx=True),
+        ),
+        Experiment(
+            "category",
+            "Per-category success",
+            ("ours-uniform", "ours-full"),
+            readout="per_category",
+            paper="REFERENCE.md, Other results (per-category range)",
+            layout="per_category",
+        ),
+        Experiment(
+            "difficulty",
+            "Success by difficulty (collisions before the catch)",
+            ("ours-uniform", "ours-full"),
+            readout="per_difficulty",
+            paper="REFERENCE.md, Other results (difficulty)",
+            layout="per_difficulty",
+        ),
+        Experiment(
+            "mobility",
+            "Success vs mobility (share of the maximum acceleration)",
+            ("ours-uniform", "ours-full"),
+            axis="mobility",
+            values=(1.0, 0.8, 0.6, 0.4, 0.2),
+            retrain=True,
+            paper="REFERENCE.md, Other results (mobility)",
+            labels=("100%", "80%", "60%", "40%", "20%"),
+            plot=Plot("mobility (share of max acceleration)", "success vs mobility"),
+        ),
+        Experiment(
+            "noise",
+            "Success vs movement noise (std of the Gaussian drone displacement, m)",
+            ("ours-uniform", "ours-full"),
+            axis="movement_noise",
+            values=(0.0, 0.01, 0.05, 0.1, 0.15),
+            retrain=True,
+            paper="the paper's noise figure (no numbers in REFERENCE.md)",
+            labels=("0", "0.01", "0.05", "0.1", "0.15"),
+            plot=Plot("movement noise std (m)", "success vs noise"),
+        ),
+        Experiment(
+            "unseen",
+            "Unseen categories (train on 15, test on the 5 others)",
+            ("ours-uniform", "ours-full"),
+            axis="categories",
+            values=("seen", "unseen"),
+            repeats={"cpu": 1, "paper": 3},
+            retrain=True,
+            paper="REFERENCE.md, Other results (unseen categories)",
+            labels=("seen categories", "unseen categories"),
+            shipped_caveat="Shipped models: they were trained on all 20 categories, so the "
+            "'unseen' ones were seen in training; run with --retrain for the paper's protocol.",
+        ),
+        Experiment(
+            "camera",
+            "Camera: ground-truth angles (GT), estimated (active), fixed",
+            ("ours-uniform", "ours-full"),
+            axis="camera_mode",
+            values=("oracle", "agent", "fixed"),
+            paper="REFERENCE.md, Other results (camera)",
+            labels=tuple(CAMERA_LABELS[v] for v in ("oracle", "agent", "fixed")),
+        ),
+        Experiment(
+            "horizon",
+            "Success vs planning horizon H",
+            ("ours-uniform",),
+            axis="horizon",
+            values=(1, 2, 3, 4, 5, 6),
+            paper="the paper's horizon figure (longer than H = 3 did worse)",
+            labels=tuple(f"H={h}" for h in (1, 2, 3, 4, 5, 6)),
+            plot=Plot("horizon H", "success vs horizon"),
+        ),
+        Experiment(
+            "forecast-error",
+            "Forecast errors (L2) of position, velocity, acceleration: ours vs CPP",
+            ("ours", "cpp"),
+            readout="forecast",
+            paper="REFERENCE.md, Other results (forecast error)",
+            layout="forecast",
+        ),
+    )
+}
+EXPERIMENT_NAMES = tuple(EXPERIMENTS)
+
+
+def fmt_value(v: Any) -> str:
+    """A setting as it appears in cell and model directory names (floats as ``%g``)."""
+    return f"{v:g}" if isinstance(v, float) else str(v)

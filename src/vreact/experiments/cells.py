@@ -1,0 +1,235 @@
+"""Cells: what :func:`build_cells` makes of an experiment for a preset. A cell is one
+``vreact evaluate`` config (or one forecast-error measurement), a label, the settings that
+define it (``axes``: what the report reads) and a name made of those settings, so
+experiments run into the same ``OUT`` share equal cells and never collide."""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vreact.experiments.catalogue import (
+    BASE,
+    CAMERA_LABELS,
+    EXPERIMENT_NAMES,
+    EXPERIMENTS,
+    METHOD_LABELS,
+    METHOD_ROLES,
+    NO_N_METHODS,
+    RETRAINABLE_METHODS,
+    fmt_value,
+)
+from vreact.experiments.models import sampler_mismatch
+from vreact.experiments.retrain import retrain_steps
+from vreact.jobs import jsonable
+
+
+@dataclass
+class Cell:
+    """One evaluation (``kind`` evaluate: ``cfg`` is an evaluate cfg without out/workers)
+    or one forecast-error measurement (``kind`` forecast: cfg run, data, max_samples)."""
+
+    name: str
+    label: str
+    kind: str
+    cfg: dict
+    axes: dict
+    models_source: str = "shipped"  # shipped | retrained
+    condition: str | None = None  # retrain condition (OUT/models/<condition>)
+    notes: list = field(default_factory=list)
+    skip: str | None = None  # why this cell cannot run (it is reported, not run)
+    steps: list = field(default_factory=list)  # retrain steps it needs (outs)
+
+    def record(self) -> dict:
+        return jsonable(
+            {
+                "label": self.label,
+                "kind": self.kind,
+                "cfg": self.cfg,
+                "axes": self.axes,
+                "models_source": self.models_source,
+                "condition": self.condition,
+                "notes": self.notes,
+            }
+        )
+
+
+def cell_name(method: str, ev: dict, repeats: int, retrained: bool) -> str:
+    """A name made of the settings that define the cell (shared cells share a name)."""
+    parts = [method]
+    if method not in NO_N_METHODS:
+        parts.append(f"N{ev['n_samples']}")
+    if ev["horizon"] != BASE["horizon"]:
+        parts.append(f"H{ev['horizon']}")
+    if ev["mobility"] != BASE["mobility"]:
+        parts.append(f"mob{fmt_value(float(ev['mobility']))}")
+    if ev["movement_noise"] != BASE["movement_noise"]:
+        parts.append(f"noise{fmt_value(float(ev['movement_noise']))}")
+    if ev["camera_mode"] != BASE["camera_mode"]:
+        parts.append(f"cam-{ev['camera_mode']}")
+    if ev.get("categories"):
+        parts.append(f"cat-{ev['categories']}")
+    if repeats != 1:
+        parts.append(f"x{repeats}")
+    if retrained:
+        parts.append("retrained")
+    return "_".join(parts)
+
+
+def cell_label(method: str, ev: dict, axis: str | None) -> str:
+    label = METHOD_LABELS.get(method, method)
+    bits = []
+    if method not in NO_N_METHODS:
+        bits.append(f"N={ev['n_samples']}")
+    if axis == "horizon" or ev["horizon"] != BASE["horizon"]:
+        bits.append(f"H={ev['horizon']}")
+    if axis == "mobility":
+        bits.append(f"mobility {float(ev['mobility']):.0%}")
+    if axis == "movement_noise":
+        bits.append(f"noise {fmt_value(float(ev['movement_noise']))}")
+    if axis == "camera_mode":
+        bits.append(f"camera {CAMERA_LABELS[ev['camera_mode']]}")
+    if axis == "categories":
+        bits.append(f"{ev['categories']} categories")
+    return label + (f" ({', '.join(bits)})" if bits else "")
+
+
+def evaluate_cfg(
+    method: str, settings: dict, repeats: int, axis: str | None = None, value=None
+) -> dict:
+    """The ``vreact evaluate`` config of one cell, before its model runs are set: the
+    preset's settings, the defaults of :data:`BASE`, ``axis`` set to ``value``. The one
+    place where a cell's evaluate settings are made."""
+    ev = {
+        "agent": method,
+        "split": "test",
+        "episodes": settings["episodes"],
+        "repeats": repeats,
+        "seed": settings["seed"],
+        "n_samples": settings["n_samples"],
+        "image_size": settings["image_size"],
+        **BASE,
+    }
+    if axis:
+        ev[axis] = value
+    return ev
+
+
+def cell_axes(method: str, ev: dict, retrained: bool) -> dict:
+    """The settings that define a cell, as the report reads them."""
+    return {
+        "method": method,
+        "n": ev["n_samples"] if method not in NO_N_METHODS else None,
+        "horizon": ev["horizon"],
+        "mobility": ev["mobility"],
+        "noise": ev["movement_noise"],
+        "camera": ev["camera_mode"],
+        "categories": ev.get("categories"),
+        "retrained": retrained,
+    }
+
+
+def _forecast_cells(exp, settings: dict, models: dict, forecast_data: str | None) -> list[Cell]:
+    cells = []
+    for method in exp.methods:
+        role = "forecaster" if method == "ours" else "cpp"
+        cfg = {
+            "run": models[role],
+            "data": forecast_data,
+            "max_samples": settings["forecast_max_samples"],
+        }
+        cells.append(
+            Cell(
+                name=f"forecast-error_{method}",
+                label=f"{METHOD_LABELS[method]} forecast errors",
+                kind="forecast",
+                cfg=cfg,
+                axes={"method": method},
+            )
+        )
+    return cells
+
+
+def build_cells(
+    name: str,
+    preset: str,
+    settings: dict,
+    models: dict,
+    *,
+    retrain: bool = False,
+    out: str | Path = ".",
+    workers: int = 1,
+    forecast_data: str | None = None,
+) -> list[Cell]:
+    """The cells of experiment ``name`` under ``preset`` (``settings``: resolved preset
+    settings, ``models``: role -> run directory)."""
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENT_NAMES)}")
+    exp = EXPERIMENTS[name]
+    if retrain and not exp.retrain:
+        allowed = ", ".join(e.name for e in EXPERIMENTS.values() if e.retrain)
+        raise ValueError(f"--retrain applies to {allowed}, not to {name}")
+    out = Path(out)
+    repeats = exp.repeats[preset]
+    if exp.readout == "forecast":
+        return _forecast_cells(exp, settings, models, forecast_data)
+    cells: list[Cell] = []
+    for method in exp.methods:
+        values = exp.values if exp.axis else (None,)
+        if exp.axis == "n_samples" and method in NO_N_METHODS:
+            values = (settings["n_samples"],)
+        for value in values:
+            ev = evaluate_cfg(method, settings, repeats, exp.axis, value)
+            runs = {role: models[role] for role in METHOD_ROLES[method]}
+            retrained = retrain and method in RETRAINABLE_METHODS
+            cell = Cell(
+                name=cell_name(method, ev, repeats, retrained),
+                label=cell_label(method, ev, exp.axis),
+                kind="evaluate",
+                cfg={},
+                axes=cell_axes(method, ev, retrained),
+            )
+            if retrained:
+                cond, steps, runs, notes = retrain_steps(
+                    exp, method, ev, settings, out, preset, workers
+                )
+                cell.models_source = "retrained"
+                cell.condition = cond + (
+                    f"/sampler-mob{fmt_value(float(ev['mobility']))}"
+                    if method == "ours-full"
+                    else ""
+                )
+                cell.steps, cell.notes = steps, notes
+                cell.label += " [retrained]"
+            elif method == "ours-full":
+                cell.skip = sampler_mismatch(runs["sampler"], ev["mobility"], ev["horizon"])
+            if "forecaster" in runs or "cpp" in runs:
+                ev["forecaster"] = runs.get("forecaster") or runs.get("cpp")
+            if "sampler" in runs:
+                ev["sampler_run"] = runs["sampler"]
+            if "modelfree" in runs:
+                ev["model"] = runs["modelfree"]
+            if ev.get("categories") is None:
+                ev.pop("categories", None)
+            cell.cfg = ev
+            cells.append(cell)
+    return cells
+
+
+def select_cells(cells: list[Cell], only: list[str] | None) -> list[Cell]:
+    """The cells whose name or label matches one of ``only`` (shell patterns)."""
+    if not only:
+        return cells
+    picked, unmatched = [], []
+    for pattern in only:
+        hits = [c for c in cells if fnmatch.fnmatchcase(c.name, pattern) or c.label == pattern]
+        if not hits:
+            unmatched.append(pattern)
+        picked += [c for c in hits if c not in picked]
+    if unmatched:
+        raise ValueError(
+            f"--only {', '.join(unmatched)} matches no cell; the cells: "
+            + ", ".join(c.name for c in cells)
+        )
+    return [c for c in cells if c in picked]
