@@ -1,0 +1,187 @@
+"""What the report reads: the experiment directories under DIR (``experiment.json``, each
+cell's ``summary.json`` or ``errors.json``) as :class:`ExperimentResult` objects, and the
+numbers the claims judge (:func:`numbers_from`, driven by the experiment catalogue)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from vreact.errors import UsageError
+from vreact.experiments.catalogue import EXPERIMENTS
+from vreact.experiments.records import EXPERIMENT_FILE
+from vreact.jobs import read_json_dict
+
+DIFFICULTIES = ("easy", "medium", "difficult")
+
+
+def find_experiment_dirs(root: str | Path) -> list[Path]:
+    """Directories holding an experiment.json: ``root`` itself and two levels below."""
+    root = Path(root)
+    found = []
+    for pattern in (EXPERIMENT_FILE, f"*/{EXPERIMENT_FILE}", f"*/*/{EXPERIMENT_FILE}"):
+        found += sorted(p.parent for p in root.glob(pattern))
+    return found
+
+
+@dataclass
+class CellResult:
+    name: str
+    label: str
+    axes: dict
+    status: str  # done | unfinished | not run | skipped: ...
+    summary: dict | None = None  # summary.json (evaluate cells)
+    errors: dict | None = None  # errors.json (forecast cells)
+    models_source: str = "shipped"
+    notes: tuple = ()
+
+    @property
+    def rate(self) -> float | None:
+        """Success rate in %."""
+        if self.summary is None or self.summary.get("success_rate") is None:
+            return None
+        return 100.0 * self.summary["success_rate"]
+
+
+@dataclass
+class ExperimentResult:
+    key: str  # experiment name, plus " (retrained)"
+    name: str
+    retrain: bool
+    directory: Path
+    record: dict
+    cells: list[CellResult]
+
+    def by(self, **axes) -> list[CellResult]:
+        return [c for c in self.cells if all(c.axes.get(k) == v for k, v in axes.items())]
+
+    @property
+    def n_done(self) -> int:
+        """Cells finished (or skipped for a recorded reason)."""
+        return sum(c.status == "done" or c.status.startswith("skipped") for c in self.cells)
+
+    @property
+    def complete(self) -> bool:
+        return self.n_done == len(self.cells)
+
+
+def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult:
+    entry = record["experiments"][key]
+    cells = []
+    for name in entry.get("cells", []):
+        meta = record.get("cells", {}).get(name, {})
+        d = directory / name
+        summary = _read_result(d / "summary.json") if meta.get("kind") != "forecast" else None
+        errors = _read_result(d / "errors.json") if meta.get("kind") == "forecast" else None
+        status = str(entry.get("status", {}).get(name, "not run"))
+        if summary is not None:
+            status = "done" if summary.get("complete", True) else "unfinished"
+        elif errors is not None:
+            status = "done"
+        elif not status.startswith("skipped"):
+            status = "not run"
+        cells.append(
+            CellResult(
+                name=name,
+                label=meta.get("label", name),
+                axes=meta.get("axes", {"method": name}),
+                status=status,
+                summary=summary,
+                errors=errors,
+                models_source=meta.get("models_source", "shipped"),
+                notes=tuple(meta.get("notes") or ()),
+            )
+        )
+    return ExperimentResult(
+        key, entry.get("name", key), bool(entry.get("retrain")), directory, record, cells
+    )
+
+
+def _read_result(path: Path) -> dict | None:
+    """A cell's result file: None when it is not there (the cell did not finish); a file
+    that is there but not a JSON object is damage, not "not run"."""
+    if not path.exists():
+        return None
+    d = read_json_dict(path)
+    if d is None:
+        raise UsageError(
+            f"{path} is damaged (not a whole JSON object); rerun the experiment with the "
+            "same command to rewrite it, or delete the file to report the cell as not run"
+        )
+    return d
+
+
+def roots_of(root) -> list[Path]:
+    return [Path(r) for r in root] if isinstance(root, list | tuple) else [Path(root)]
+
+
+def load_all(root) -> tuple[dict[str, ExperimentResult], list[str]]:
+    """{experiment key: result} of every experiment under ``root`` (a directory or a list
+    of them; the first directory in order wins a key found twice), and notes about what
+    was ignored."""
+    results: dict[str, ExperimentResult] = {}
+    notes = []
+    for d in [d for r in roots_of(root) for d in find_experiment_dirs(r)]:
+        record = read_json_dict(d / EXPERIMENT_FILE)
+        if not record or not isinstance(record.get("experiments"), dict):
+            raise UsageError(
+                f"{d / EXPERIMENT_FILE} is damaged (not a readable experiment record); "
+                "rerun `vreact experiment` on that directory or remove it from DIR"
+            )
+        for key in record["experiments"]:
+            if key in results:
+                notes.append(f"{key} in {d} ignored: already read from {results[key].directory}")
+                continue
+            results[key] = load_experiment(d, key, record)
+    return results, notes
+
+
+def pick(results: dict[str, ExperimentResult], name: str) -> ExperimentResult | None:
+    """The retrained variant of ``name`` where it is complete (the paper's protocol), else
+    the shipped-model one (else an unfinished retrained run, if that is all there is)."""
+    retrained, shipped = results.get(f"{name} (retrained)"), results.get(name)
+    if retrained is not None and (retrained.complete or shipped is None):
+        return retrained
+    return shipped
+
+
+def numbers_from(results: dict[str, ExperimentResult]) -> dict:
+    """The numbers the claims read, in % (None where an experiment was not run), per
+    experiment of the catalogue: a success rate per method and value of the varied setting
+    (``axis``), a rate per category or difficulty (``per_category``, ``per_difficulty``), or
+    the L2 errors per method (``forecast``)."""
+    num: dict[str, Any] = {}
+    for exp in EXPERIMENTS.values():
+        e = pick(results, exp.name)
+        if e is None:
+            continue
+        d: dict = {}
+        if exp.readout == "forecast":
+            d = {
+                c.axes["method"]: {
+                    k[3:]: v for k, v in c.errors.items() if k.startswith("l2_") and v is not None
+                }
+                for c in e.cells
+                if c.errors
+            }
+        elif exp.readout in ("per_category", "per_difficulty"):
+            for c in e.cells:
+                if c.summary and c.summary.get(exp.readout):
+                    d[c.axes["method"]] = {
+                        k: 100.0 * v["success_rate"]
+                        for k, v in c.summary[exp.readout].items()
+                        if v.get("count") and v.get("success_rate") is not None
+                    }
+        elif exp.column:
+            for c in e.cells:
+                if c.rate is not None:
+                    d.setdefault(c.axes["method"], {})[c.axes.get(exp.column)] = c.rate
+        num[exp.name] = d
+    return num
+
+
+def object_masses() -> dict[str, float]:
+    from vreact.world.objects import CATEGORIES
+
+    return {name: c.mass for name, c in CATEGORIES.items()}
