@@ -359,3 +359,40 @@ def test_report_of_several_experiment_dirs(fake_runs, tmp_path):
     assert f"difficulty in {b} ignored: already read from {a}" in md  # the first DIR wins
     with pytest.raises(FileNotFoundError, match="nowhere"):
         R.main({"dir": [str(a), str(tmp_path / "nowhere")], "out": str(tmp_path / "r.md")})
+
+
+def test_every_catalogue_entry_has_what_its_report_section_reads():
+    from vreact.experiments.catalogue import AXIS_COLUMNS, LAYOUTS
+    from vreact.report.sections import SECTIONS
+
+    assert set(SECTIONS) == set(LAYOUTS)
+    for exp in E.EXPERIMENTS.values():
+        assert exp.layout in LAYOUTS, exp.name
+        if exp.layout == "axis":
+            assert exp.axis in AXIS_COLUMNS and len(exp.labels) == len(exp.values), exp.name
+        if exp.plot is not None:
+            assert exp.column is not None, exp.name
+
+
+def test_a_new_experiment_is_one_catalogue_entry(fake_runs, tmp_path, monkeypatch):
+    """An entry added to the catalogue alone is run, tabulated, plotted and listed."""
+    from vreact.experiments.catalogue import Experiment, Plot
+
+    exp = Experiment(
+        "small-noise",
+        "Success vs small movement noise",
+        ("ours-uniform",),
+        axis="movement_noise",
+        values=(0.0, 0.02),
+        labels=("none", "0.02 m"),
+        plot=Plot("movement noise std (m)", "success vs small noise"),
+    )
+    monkeypatch.setitem(E.EXPERIMENTS, exp.name, exp)
+    out = make_experiments(tmp_path, [exp.name])
+    assert (out / "ours-uniform_N1000_noise0.02" / "summary.json").is_file()
+    res = R.main({"dir": str(out), "out": str(tmp_path / "r.md")})
+    md = (tmp_path / "r.md").read_text()
+    assert "### small-noise: Success vs small movement noise" in md
+    assert "| method | none | 0.02 m |" in md
+    assert "![success vs small noise](figures/success_vs_noise.png)" in md
+    assert "small-noise" not in res["not_run"] and "main" in res["not_run"]

@@ -23,7 +23,7 @@ import json
 from pathlib import Path
 
 from vreact.errors import UsageError
-from vreact.experiments.catalogue import EXPERIMENT_NAMES
+from vreact.experiments.catalogue import EXPERIMENTS
 from vreact.experiments.records import EXPERIMENT_FILE
 from vreact.report.claims import (
     CLAIM_NAMES,
@@ -85,8 +85,6 @@ __all__ = [
     "section",
     "spearman",
 ]
-
-SECTION_ORDER = EXPERIMENT_NAMES
 
 
 def render(
@@ -150,7 +148,7 @@ def render(
     parts.append("\n## Experiments\n")
     figs: list[Path] = []
     not_run = []
-    for name in SECTION_ORDER:
+    for name in EXPERIMENTS:  # the catalogue's order
         found = [e for k, e in results.items() if e.name == name]
         if not found:
             not_run.append(name)
