@@ -15,7 +15,7 @@ from functools import lru_cache
 import mujoco
 import numpy as np
 
-from vreact.world import drone, launcher, objects
+from vreact.world import drone, launcher, object_shapes, objects
 from vreact.world.room import FLOOR_GEOM_PREFIX, RoomLayout, build_room, generate_room
 
 PHYSICS_TIMESTEP = 0.002  # seconds
@@ -84,11 +84,11 @@ def build_spec(layout: RoomLayout) -> mujoco.MjSpec:
     build_room(spec, layout)
     launcher.add_launcher(spec)
     drone.add_drone(spec)
-    objects.add_object_materials(spec)
+    object_shapes.add_object_materials(spec)
     for i, name in enumerate(objects.CATEGORY_NAMES):
         body = spec.worldbody.add_body(name=f"obj_{name}", pos=[i * 1.0, 0.0, PARK_DEPTH])
         body.add_freejoint(name=f"obj_{name}_free")
-        objects.add_object_geoms(spec, body, objects.CATEGORIES[name])
+        object_shapes.add_object_geoms(spec, body, objects.CATEGORIES[name])
     return spec
 
 
