@@ -32,7 +32,7 @@ def test_demo_writes_videos_lines_and_a_table(tmp_path, capsys):
     recs = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     assert [r["agent"] for r in recs] == ["oracle", "oracle", "still", "still"]
     for rec in recs:
-        assert rec["reason"] in {"floor", "rest", "timeout", "caught"}
+        assert rec["termination_reason"] in {"floor", "rest", "timeout", "caught"}
     # a video of one catch and one miss per agent (when there is one), named by outcome
     for name in ("oracle", "still"):
         mine = [r for r in recs if r["agent"] == name]

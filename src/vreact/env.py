@@ -221,15 +221,15 @@ class DroneCatchEnv(gym.Env):
                 "actions must be finite, in [-1, 1]"
             )
         a = np.clip(a, -1.0, 1.0)
-        if self.tracker.reason is None:
+        if self.tracker.termination_reason is None:
             self._advance(a[:3] * self.max_acceleration)
         self._update_camera(a[3:])
         self._frames = [*self._frames[1:], self._render_frame()]
-        caught = self.tracker.reason == rules.CAUGHT
+        caught = self.tracker.termination_reason == rules.CAUGHT
         r, self._last_terms = rules.reward(
             caught, self.world.drone_position(), self.world.object_position()
         )
-        reason = self.tracker.reason
+        reason = self.tracker.termination_reason
         terminated = reason in (rules.CAUGHT, rules.FLOOR, rules.REST)
         truncated = reason == rules.TIMEOUT
         return self._observation(), r, terminated, truncated, self._info()
@@ -323,8 +323,8 @@ class DroneCatchEnv(gym.Env):
             "category": self.throw.category,
             "collisions": t.collisions,
             "difficulty": rules.difficulty(t.collisions),
-            "caught": t.reason == rules.CAUGHT,
-            "termination_reason": t.reason,
+            "caught": t.termination_reason == rules.CAUGHT,
+            "termination_reason": t.termination_reason,
             "step": t.steps,
             "reward_terms": dict(self._last_terms),
             "throw": dict(self._throw_dict),

@@ -72,14 +72,14 @@ def test_tracker_counts_steps_and_collisions():
     assert _update(t, hits=1) is None
     assert _update(t, hits=0) is None
     assert _update(t, hits=2) is None
-    assert t.steps == 3 and t.collisions == 3 and t.reason is None
+    assert t.steps == 3 and t.collisions == 3 and t.termination_reason is None
 
 
 def test_caught_when_the_object_is_in_the_basket():
     t = EpisodeTracker()
     _update(t)
     assert _update(t, rel=IN_BASKET) == CAUGHT
-    assert t.reason == CAUGHT
+    assert t.termination_reason == CAUGHT
 
 
 def test_caught_wins_over_floor_in_the_same_step():

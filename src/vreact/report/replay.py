@@ -50,7 +50,7 @@ def run_episode(
         "scene": info["throw"]["scene"],
         "category": info["category"],
         "caught": info["caught"],
-        "reason": info["termination_reason"],
+        "termination_reason": info["termination_reason"],
         "steps": info["step"],
         "difficulty": info["difficulty"],
         "min_distance": float(d.min()),

@@ -167,7 +167,7 @@ def strips_section(results: dict[str, ExperimentResult], figures: Path, md_dir: 
             continue
         lines.append(
             f"\n{tag.capitalize()}: episode {got['episode']}, {got['category']}, "
-            f"{got['difficulty']}, {got['steps']} steps, ends: {got['reason']}\n"
+            f"{got['difficulty']}, {got['steps']} steps, ends: {got['termination_reason']}\n"
         )
         lines.append(f"\n![{tag}]({_rel(Path(got['path']), md_dir)})\n")
     return "\n".join(lines)

@@ -119,6 +119,6 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
         "category": rec["category"],
         "difficulty": rec["difficulty"],
         "steps": int(again["steps"]),
-        "reason": again["reason"],
+        "termination_reason": again["termination_reason"],
         "agent": cfg["agent"],
     }

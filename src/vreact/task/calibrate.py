@@ -49,7 +49,7 @@ class ThrowOutcome:
     category: str
     scene: int
     collisions: int
-    reason: str
+    termination_reason: str  # caught | floor | rest | timeout
     steps: int
     reachable: bool
     min_reach_margin: float  # m: min over steps of (distance to target - reachable distance)
@@ -176,7 +176,7 @@ def _throw_key(throws: int):
 def summarize(outcomes: list[ThrowOutcome], **meta) -> dict:
     n = len(outcomes)
     diff = Counter(rules.difficulty(o.collisions) for o in outcomes)
-    reasons = Counter(o.reason for o in outcomes)
+    reasons = Counter(o.termination_reason for o in outcomes)
     per_cat: dict[str, list[ThrowOutcome]] = defaultdict(list)
     for o in outcomes:
         per_cat[o.category].append(o)

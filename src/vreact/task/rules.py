@@ -39,7 +39,7 @@ class EpisodeTracker:
     steps: int = 0
     collisions: int = 0
     still_steps: int = 0
-    reason: str | None = None
+    termination_reason: str | None = None  # caught | floor | rest | timeout; None: not over
 
     def update(
         self,
@@ -57,11 +57,11 @@ class EpisodeTracker:
         slow = speed < REST_SPEED and angular_speed < REST_ANGULAR_SPEED
         self.still_steps = self.still_steps + 1 if slow else 0
         if entered_basket or in_basket(rel_object):
-            self.reason = CAUGHT
+            self.termination_reason = CAUGHT
         elif touched_floor:
-            self.reason = FLOOR
+            self.termination_reason = FLOOR
         elif self.still_steps >= REST_STEPS:
-            self.reason = REST
+            self.termination_reason = REST
         elif self.steps >= MAX_STEPS:
-            self.reason = TIMEOUT
-        return self.reason
+            self.termination_reason = TIMEOUT
+        return self.termination_reason
