@@ -178,3 +178,19 @@ def test_parser_sees_imports(tmp_path: Path, source: str, expected: set[str]) ->
     path = tmp_path / "m.py"
     path.write_text(source)
     assert _imports("vreact.world.m", path) == expected
+
+
+MAX_LINES = 500  # one concept per module
+# Modules still over the limit, each with the work that splits it (shrink this, never grow it).
+OVER_LIMIT = {
+    "vreact.cli": "issue 20: the CLI generated from the typed configs",
+    "vreact.data.generate": "issue 20: the recorder's batched evaluation split out",
+}
+
+
+def test_every_module_is_under_the_line_limit() -> None:
+    sizes = {m: len(p.read_text().splitlines()) for m, p in MODULES.items()}
+    over = {m: n for m, n in sizes.items() if n >= MAX_LINES and m not in OVER_LIMIT}
+    assert not over, f"modules of {MAX_LINES} lines or more (split them by concept): " + ", ".join(
+        f"{m} ({n})" for m, n in sorted(over.items())
+    )
