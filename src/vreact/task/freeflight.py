@@ -65,7 +65,7 @@ def free_flight(world: MujocoWorld, throw: Throw, steps: int = rules.MAX_STEPS) 
             landing = min(landing, i)
         p = world.object_position()
         traj.append(p)
-        if tracker.reason is None:
+        if tracker.termination_reason is None:
             reason = tracker.update(
                 new_hits=ev.new_hits,
                 touched_floor=ev.touched_floor,
