@@ -185,6 +185,20 @@ CASES += _count_cases(
 )
 CASES += _out_cases(CAL + ["--throws", "1"])
 CASES += [(CAL + ["--split", "bogus"], ["bogus"]), (CAL + ["--throws", "ten"], ["ten"])]
+# ------------------------------------------------------------------ throw-facts
+THF = ["throw-facts"]
+CASES += _count_cases(THF, {"--throws": ["0", "-1", "5001"], "--workers": ["0", "-2"]})
+CASES += _out_cases(THF + ["--throws", "1"])
+CASES += [(THF + ["--split", "bogus"], ["bogus"]), (THF + ["--throws", "ten"], ["ten"])]
+# ------------------------------------------------------------------ reproduce
+RP = ["reproduce", "--out", "{tmp}/rp"]
+CASES += _count_cases(RP + ["--plan"], {"--workers": ["0", "-1"]})
+CASES += _out_cases(["reproduce", "--plan"])
+CASES += [
+    (RP + ["--plan", "--only", "exp-bogus"], ["exp-bogus"]),
+    (RP + ["--preset", "gpu"], ["gpu"]),
+    (["reproduce", "--plan"], [flag("--out")]),
+]
 # ------------------------------------------------------------------ demo
 CASES += _count_cases(
     DEMO,

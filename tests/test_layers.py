@@ -21,7 +21,7 @@ The layer order, lowest first (a module may import its own layer or a lower one)
 10. ``eval``
 11. ``experiments``
 12. ``report``
-13. ``demo``
+13. ``demo``, ``reproduce`` (the whole pipeline)
 14. ``cli``
 """
 
@@ -49,7 +49,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("eval",),
     ("experiments",),
     ("report",),
-    ("demo",),
+    ("demo", "reproduce"),
     ("cli",),
 ]
 RANK = {name: i for i, names in enumerate(LAYERS) for name in names}

@@ -19,6 +19,18 @@ def _calibrate(args) -> None:
     calibrate.main(vars(args))
 
 
+def _throw_facts(args) -> None:
+    from vreact.task import throwfacts
+
+    throwfacts.main(vars(args))
+
+
+def _reproduce(args) -> None:
+    from vreact import reproduce
+
+    reproduce.main(vars(args))
+
+
 def _demo(args) -> None:
     from vreact import demo
 
@@ -362,6 +374,28 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=1, help="parallel throws (1: in-process)")
     _add_backend(s)
     s.set_defaults(fn=_calibrate)
+    s = sub.add_parser(
+        "throw-facts",
+        help="per-throw free-flight difficulty and physical ceiling of a split's throws",
+    )
+    s.add_argument("--split", default="test", choices=["train", "val", "test"])
+    s.add_argument("--throws", type=int, default=None, help="the first K (default: all)")
+    s.add_argument("--out", default=None, help="run directory (throws.jsonl; resumable)")
+    s.add_argument("--workers", type=int, default=1, help="parallel throws (1: in-process)")
+    _add_backend(s)
+    s.set_defaults(fn=_throw_facts)
+    s = sub.add_parser(
+        "reproduce",
+        help="the whole pipeline: data, models, every experiment, the report (resumable)",
+    )
+    s.add_argument("--out", required=True, help="directory of the whole reproduction")
+    s.add_argument("--preset", default="cpu", choices=["cpu", "paper"])
+    s.add_argument("--only", nargs="+", default=None, metavar="STEP", help="steps/patterns")
+    s.add_argument("--plan", action="store_true", help="print the steps and their time")
+    s.add_argument("-v", "--verbose", action="store_true", help="--plan: the estimates' sources")
+    s.add_argument("--workers", type=int, default=None, help="workers of the parallel steps")
+    _add_backend(s)
+    s.set_defaults(fn=_reproduce)
     s = sub.add_parser(
         "demo",
         help="ours-full, ours-uniform, cpp-kf, the oracle and the long-horizon agents "

@@ -201,7 +201,7 @@ def main(cfg: dict) -> dict:
     _, s = throw_facts(
         split,
         n,
-        workers=checks.workers(cfg.get("workers") or 1),
+        workers=checks.workers(1 if cfg.get("workers") is None else cfg["workers"]),
         backend=cfg.get("backend") or "process",
         ray_address=cfg.get("ray_address"),
         out=out,

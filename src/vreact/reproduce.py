@@ -1,0 +1,319 @@
+"""``vreact reproduce``: every result of the report, from nothing, at the current code.
+
+One command runs the whole pipeline into one directory ``OUT``:
+
+1. **data**: the training recordings (mixed behaviour policy, the camera's angular offset)
+   and the validation recordings the trainers select their checkpoints on;
+2. **models**: the forecaster, the CPP baseline and its Kalman-filter statistics, the
+   learned action sampler (against the new forecaster), the model-free policy;
+3. **throw facts**: per-throw free-flight difficulty and physical ceiling of the val and
+   test throws (:mod:`vreact.task.throwfacts`);
+4. **experiments**: every experiment of the catalogue (:data:`vreact.experiments.EXPERIMENTS`)
+   with the new models, the ones the paper retrains (mobility, noise, unseen) with
+   ``--retrain``; the forecast-error experiment records its own test recordings;
+5. **report**: the page from the experiments' records.
+
+Each step is one ``vreact`` command (``--plan`` prints them, with the time each took here),
+run as its own process; each of those commands resumes when rerun, and ``OUT/reproduce.jsonl``
+journals the steps that finished, so rerunning ``vreact reproduce`` after a kill skips
+the finished steps and resumes the one in flight. Every path a step uses is inside
+``OUT`` (as given: with a relative ``--out`` the steps get relative paths), so a copy of
+``OUT`` continues on another machine, run from the same place relative to it.
+``--only STEP [STEP ...]`` runs a subset (patterns like ``exp-*``), in pipeline order; a
+step whose inputs are missing says which step makes them.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vreact.errors import UsageError
+from vreact.jobs import ForeignRecordError, RunDir, write_json
+
+JOURNAL = "reproduce.jsonl"  # one line per finished step
+PRESETS = ("cpu", "paper")
+# experiments the paper retrains under each condition (`vreact experiment NAME --retrain`)
+RETRAINED = ("mobility", "noise", "unseen")
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the pipeline: a ``vreact`` command line (``argv``) or a Python function
+    (``fn``, for what has no command of its own), the steps whose outputs it reads, and
+    how long it took here (2 cores, process backend, the cpu preset)."""
+
+    name: str
+    what: str
+    minutes: float  # measured here (see ``basis``)
+    basis: str  # where the estimate comes from
+    needs: tuple[str, ...] = ()
+    argv: tuple[str, ...] = ()
+    fn: Callable[[], None] | None = None
+    makes: tuple[str, ...] = field(default=())  # paths (inside OUT) the step writes
+
+    def command(self) -> str:
+        if self.argv:
+            return "vreact " + " ".join(self.argv)
+        return f"(python) {self.what}"
+
+
+def _kf_step(cpp: Path, data: Path) -> Callable[[], None]:
+    def run() -> None:
+        from vreact.agents.learned import KF_STATS
+        from vreact.data.kf_stats import kf_statistics
+
+        if not (cpp / "forecaster.json").is_file():
+            raise UsageError(f"no CPP run at {cpp}: run the step 'cpp' first")
+        stats = kf_statistics(str(data))
+        stats["data"] = str(data.name)  # relative to the run: records travel
+        write_json(cpp / KF_STATS, stats)
+
+    return run
+
+
+def pipeline(out: Path, preset: str, parallel: list[str]) -> list[Step]:
+    """The steps of ``vreact reproduce --preset PRESET --out OUT`` in order; ``parallel``:
+    the ``--workers`` / ``--backend`` / ``--ray-address`` flags the parallel commands take."""
+    from vreact.experiments import EXPERIMENTS
+
+    d, m = out / "data", out / "models"
+    fc, cpp, smp, mf = m / "forecaster", m / "cpp", m / "sampler", m / "modelfree"
+    pre = ("--preset", preset)
+    models = ("--forecaster", str(fc), "--cpp", str(cpp), "--sampler-run", str(smp))
+    models += ("--model", str(mf))
+    w = tuple(parallel)
+    steps = [
+        Step(
+            "data-train",
+            "training recordings (2,000 train throws, mixed policy, 12 deg camera offset)",
+            4.0,
+            "checkpoints/README.md: 2.5-5 min on 2 workers",
+            argv=("generate", "--split", "train", "--episodes", "2000")
+            + ("--camera-offset-deg", "12", "--out", str(d / "train"), *w),
+            makes=(str(d / "train"),),
+        ),
+        Step(
+            "data-val",
+            "validation recordings (300 val throws) for checkpoint selection",
+            0.6,
+            "scaled from data-train (300 / 2,000 episodes)",
+            argv=("generate", "--split", "val", "--episodes", "300", "--out", str(d / "val"), *w),
+            makes=(str(d / "val"),),
+        ),
+        Step(
+            "forecaster",
+            "the forecaster (cpu preset recipe)",
+            17.0,
+            "checkpoints/README.md: 16 min; docs/scaling.md: 16-19 min",
+            needs=("data-train", "data-val"),
+            argv=("train", "forecaster", "--data", str(d / "train"), "--val-data", str(d / "val"))
+            + (*pre, "--out", str(fc)),
+            makes=(str(fc),),
+        ),
+        Step(
+            "cpp",
+            "the CPP baseline (position heads only)",
+            16.0,
+            "checkpoints/README.md: 16 min",
+            needs=("data-train", "data-val"),
+            argv=("train", "forecaster", "--data", str(d / "train"), "--val-data", str(d / "val"))
+            + (*pre, "--heads", "position", "--out", str(cpp)),
+            makes=(str(cpp),),
+        ),
+        Step(
+            "kf",
+            "the cpp-kf filter's statistics from the training recordings (cpp/kf.json)",
+            0.2,
+            "reads the 2,000 recorded trajectories",
+            needs=("cpp", "data-train"),
+            fn=_kf_step(cpp, d / "train"),
+            makes=(str(cpp / "kf.json"),),
+        ),
+        Step(
+            "sampler",
+            "the learned action sampler, against the new forecaster",
+            8.0,
+            "checkpoints/README.md: 7.4 min; docs/scaling.md: 7.4-10 min",
+            needs=("forecaster",),
+            argv=("train", "sampler", "--forecaster", str(fc), *pre, "--out", str(smp), *w),
+            makes=(str(smp),),
+        ),
+        Step(
+            "modelfree",
+            "the model-free A2C policy (150,000 timesteps)",
+            57.0,
+            "docs/scaling.md: 57 min",
+            argv=("train", "modelfree", "--algo", "a2c", *pre, "--total-timesteps", "150000")
+            + ("--out", str(mf)),
+            makes=(str(mf),),
+        ),
+    ]
+    for split, minutes in (("val", 4.5), ("test", 4.5)):
+        steps.append(
+            Step(
+                f"throw-facts-{split}",
+                f"free-flight difficulty and physical ceiling of the 5,000 {split} throws",
+                minutes,
+                "53 ms per throw on one core",
+                argv=("throw-facts", "--split", split, "--out", str(out / "throws" / split), *w),
+                makes=(str(out / "throws" / split),),
+            )
+        )
+    minutes = {"main": 85.0, "mobility": 40.0, "noise": 180.0, "unseen": 35.0}
+    for name in EXPERIMENTS:
+        flags = ("--retrain",) if name in RETRAINED else ()
+        steps.append(
+            Step(
+                f"exp-{name}",
+                f"experiment {name}" + (" (retrained per condition)" if flags else ""),
+                minutes.get(name, 10.0),
+                "docs/scaling.md" if name in minutes else "a guess: a few thousand episodes",
+                needs=("forecaster", "cpp", "kf", "sampler", "modelfree"),
+                argv=("experiment", name, *pre, "--out", str(out / "experiments"), *models)
+                + flags
+                + w,
+            )
+        )
+    steps.append(
+        Step(
+            "report",
+            "the report page from the experiments' records",
+            0.5,
+            "renders records, plots",
+            needs=tuple(f"exp-{n}" for n in EXPERIMENTS),
+            argv=("report", str(out / "experiments"), "--out", str(out / "results.md")),
+        )
+    )
+    return steps
+
+
+def select(steps: list[Step], only: list[str] | None) -> list[Step]:
+    """The steps named by ``only`` (names or fnmatch patterns; None: all), in order."""
+    if not only:
+        return steps
+    names = [s.name for s in steps]
+    for pat in only:
+        if not fnmatch.filter(names, pat):
+            raise UsageError(f"--only {pat!r} matches no step; the steps: {', '.join(names)}")
+    return [s for s in steps if any(fnmatch.fnmatch(s.name, p) for p in only)]
+
+
+def format_plan(steps: list[Step], done: dict[str, dict]) -> str:
+    """The plan: each step, its command, its estimated (or, when finished, measured) time."""
+    lines, total = [], 0.0
+    for s in steps:
+        rec = done.get(s.name)
+        if rec is not None:
+            t = f"done in {rec['seconds'] / 60:.1f} min"
+        else:
+            t = f"~{s.minutes:g} min"
+            total += s.minutes
+        lines.append(f"{s.name:<22} {t:<18} {s.what}")
+        lines.append(f"{'':<22} {s.command()}")
+    lines.append(f"left: ~{total / 60:.1f} h here (2 cores; the estimates' sources: --plan -v)")
+    return "\n".join(lines)
+
+
+def _run_argv(argv: tuple[str, ...]) -> None:
+    """Run one ``vreact`` command in its own process (as a user would type it: a fresh
+    interpreter per step, its memory returned when it ends)."""
+    rc = subprocess.run([sys.executable, "-m", "vreact.cli", *argv], check=False).returncode
+    if rc:
+        raise UsageError(f"step failed (exit {rc}): vreact {' '.join(argv)}")
+
+
+def reproduce(
+    out: str | Path,
+    preset: str = "cpu",
+    *,
+    only: list[str] | None = None,
+    plan: bool = False,
+    verbose: bool = False,
+    workers: int | None = None,
+    backend: str = "process",
+    ray_address: str | None = None,
+) -> dict[str, dict]:
+    """Run (or with ``plan``, print) the pipeline into ``out``; the finished steps' records."""
+    if preset not in PRESETS:
+        raise UsageError(f"--preset {preset!r}: use one of {', '.join(PRESETS)}")
+    out = Path(out)
+    parallel = ["--workers", str(workers)] if workers else []
+    if backend != "process":
+        parallel += ["--backend", backend]
+    if ray_address:
+        parallel += ["--ray-address", ray_address]
+    steps = pipeline(out, preset, parallel)
+    chosen = select(steps, only)
+    run = RunDir(
+        out,
+        {"preset": preset},
+        job="vreact reproduce",
+        what="a reproduction",
+        config_file="reproduce_config.json",
+        journal=JOURNAL,
+    )
+    names = {s.name for s in steps}
+
+    def key(rec: dict) -> str:
+        if rec.get("step") not in names:
+            raise ForeignRecordError(f"is step {rec.get('step')!r}, not one of this pipeline")
+        return rec["step"]
+
+    if plan:
+        done = {r["step"]: r for r in run.load_journal(key)} if out.is_dir() else {}
+        text = format_plan(chosen, done)
+        if verbose:
+            text += "\n" + "\n".join(f"{s.name}: {s.basis}" for s in chosen)
+        print(text)
+        return done
+    run.check()
+    with run.open():
+        done = {r["step"]: r for r in run.load_journal(key)}
+        for s in chosen:
+            if s.name in done:
+                print(f"[reproduce] {s.name}: done ({done[s.name]['seconds'] / 60:.1f} min)")
+                continue
+            missing = [n for n in s.needs if n not in done and n not in {c.name for c in chosen}]
+            if missing:
+                raise UsageError(
+                    f"step {s.name} needs {', '.join(missing)} first: run `vreact reproduce "
+                    f"--out {out} --only {' '.join(missing)}` (or without --only)"
+                )
+            print(f"[reproduce] {s.name}: {s.command()}", flush=True)
+            t0 = time.perf_counter()
+            if s.argv:
+                _run_argv(s.argv)
+            else:
+                assert s.fn is not None
+                s.fn()
+            rec = {"step": s.name, "seconds": round(time.perf_counter() - t0, 1)}
+            run.append(rec)
+            done[s.name] = rec
+    write_json(out / "reproduce.json", {"preset": preset, "steps": done})
+    return done
+
+
+def main(cfg: dict) -> dict:
+    """``vreact reproduce``: cfg keys out, preset, only, plan, verbose, workers, backend,
+    ray_address."""
+    from vreact import checks
+
+    if not cfg.get("out"):
+        raise UsageError("--out is required: the directory of the whole reproduction")
+    workers = checks.workers(cfg["workers"]) if cfg.get("workers") is not None else None
+    return reproduce(
+        checks.out_dir(cfg["out"], create=False),
+        cfg.get("preset") or "cpu",
+        only=cfg.get("only"),
+        plan=bool(cfg.get("plan")),
+        verbose=bool(cfg.get("verbose")),
+        workers=workers,
+        backend=cfg.get("backend") or "process",
+        ray_address=cfg.get("ray_address"),
+    )

@@ -1,0 +1,114 @@
+"""``vreact reproduce``: the pipeline's steps, its plan, resume and subsets."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from vreact import reproduce
+from vreact.errors import UsageError
+from vreact.experiments import EXPERIMENTS
+
+
+def test_every_step_is_a_valid_vreact_command(tmp_path):
+    from vreact import cli
+
+    steps = reproduce.pipeline(tmp_path / "r", "cpu", ["--workers", "2"])
+    names = [s.name for s in steps]
+    assert len(names) == len(set(names))
+    for name in EXPERIMENTS:
+        assert f"exp-{name}" in names
+    for s in steps:
+        for need in s.needs:
+            assert names.index(need) < names.index(s.name), (s.name, need)
+        if s.argv:
+            args = cli.build_parser().parse_args(list(s.argv))  # exits 2 on a bad flag
+            assert args.command == s.argv[0]
+        else:
+            assert s.fn is not None
+    # the retrained experiments retrain, the models are the pipeline's own
+    exp = {s.name: s.argv for s in steps if s.name.startswith("exp-")}
+    for name in reproduce.RETRAINED:
+        assert "--retrain" in exp[f"exp-{name}"]
+    assert "--retrain" not in exp["exp-main"]
+    i = exp["exp-main"].index("--forecaster")
+    assert exp["exp-main"][i + 1] == str(tmp_path / "r" / "models" / "forecaster")
+
+
+def test_plan_prints_commands_and_times_without_running(tmp_path, capsys):
+    out = tmp_path / "r"
+    reproduce.main({"out": str(out), "plan": True, "only": ["exp-*"]})
+    text = capsys.readouterr().out
+    assert "exp-main" in text and "vreact experiment main" in text
+    assert "data-train" not in text  # --only
+    assert "left: ~" in text
+    assert not out.exists()  # a plan writes nothing
+
+
+def _fake_pipeline(log):
+    def make(name, needs=()):
+        def fn():
+            log.append(name)
+
+        return reproduce.Step(name, name, 1.0, "test", needs=needs, fn=fn)
+
+    def pipeline(out, preset, parallel):
+        return [make("a"), make("b", ("a",)), make("c", ("b",))]
+
+    return pipeline
+
+
+def test_resume_skips_finished_steps_and_only_checks_inputs(tmp_path, monkeypatch, capsys):
+    log: list[str] = []
+    monkeypatch.setattr(reproduce, "pipeline", _fake_pipeline(log))
+    out = tmp_path / "r"
+    with pytest.raises(UsageError, match="needs a first"):
+        reproduce.main({"out": str(out), "only": ["b"]})
+    assert log == []
+    reproduce.main({"out": str(out), "only": ["a"]})
+    assert log == ["a"]
+    reproduce.main({"out": str(out)})  # a is done: b and c run
+    assert log == ["a", "b", "c"]
+    reproduce.main({"out": str(out)})  # nothing left
+    assert log == ["a", "b", "c"]
+    lines = (out / reproduce.JOURNAL).read_text().splitlines()
+    assert [json.loads(x)["step"] for x in lines] == ["a", "b", "c"]
+    summary = json.loads((out / "reproduce.json").read_text())
+    assert set(summary["steps"]) == {"a", "b", "c"}
+    reproduce.main({"out": str(out), "plan": True})
+    assert "done in" in capsys.readouterr().out
+
+
+def test_a_failed_step_is_not_journaled(tmp_path, monkeypatch):
+    calls = []
+
+    def boom():
+        calls.append(1)
+        if len(calls) == 1:
+            raise UsageError("disk full")
+
+    def pipeline(out, preset, parallel):
+        return [reproduce.Step("x", "x", 1.0, "test", fn=boom)]
+
+    monkeypatch.setattr(reproduce, "pipeline", pipeline)
+    out = tmp_path / "r"
+    with pytest.raises(UsageError, match="disk full"):
+        reproduce.main({"out": str(out)})
+    assert not (out / reproduce.JOURNAL).exists() or not (out / reproduce.JOURNAL).read_text()
+    reproduce.main({"out": str(out)})  # reruns the step
+    assert len(calls) == 2
+
+
+def test_bad_input(tmp_path):
+    with pytest.raises(UsageError, match="--out"):
+        reproduce.main({})
+    with pytest.raises(UsageError, match="--preset"):
+        reproduce.main({"out": str(tmp_path / "r"), "preset": "gpu"})
+    with pytest.raises(UsageError, match="matches no step"):
+        reproduce.main({"out": str(tmp_path / "r"), "only": ["exp-nothing"], "plan": True})
+    reproduce.main({"out": str(tmp_path / "r"), "only": ["data-val"], "plan": True})
+    with pytest.raises(UsageError, match="different config"):
+        (tmp_path / "r2").mkdir()
+        (tmp_path / "r2" / "reproduce_config.json").write_text('{"preset": "paper"}')
+        reproduce.main({"out": str(tmp_path / "r2"), "only": ["kf"]})
