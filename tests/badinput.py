@@ -213,6 +213,7 @@ CASES += _count_cases(
         "--categories": ["bogus", ","],
         "--device": ["bogus", "cuda:99", "cpu:x"],
         "--policy-samples": ["-1"],
+        "--batch-size": ["0", "-1", "257", "100000"],
     },
 )
 CASES += [

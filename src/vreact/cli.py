@@ -190,6 +190,17 @@ def _evaluate_forecaster(args) -> None:
     evaluate.main(vars(args))
 
 
+def _add_batch_size(s) -> None:
+    s.add_argument(
+        "--batch-size",
+        dest="batch_size",
+        type=int,
+        default=None,
+        help="episodes each worker steps in lockstep (one batched forecaster forward per "
+        "step; the same results for any value; default 8)",
+    )
+
+
 def _add_backend(s, default: str | None = "process", help: str | None = None) -> None:
     """``--backend`` / ``--ray-address`` of every parallel command (one place for both)."""
     s.add_argument("--backend", default=default, choices=["process", "ray"], help=help)
@@ -414,6 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")
     s.add_argument("--workers", type=int, default=1, help="parallel episodes (1: in-process)")
+    _add_batch_size(s)
     s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
     _add_backend(s)
     s.add_argument("--mobility", type=float, default=1.0)

@@ -60,9 +60,21 @@ def default_config(name: str, **overrides) -> AgentConfig:
 
 
 def make_agent(
-    name: str, agent_cfg: AgentConfig | None = None, env_cfg: EnvConfig | None = None
+    name: str,
+    agent_cfg: AgentConfig | None = None,
+    env_cfg: EnvConfig | None = None,
+    loaded: dict | None = None,
 ) -> Agent:
-    """Build agent ``name`` for an env configured by ``env_cfg``."""
+    """Build agent ``name`` for an env configured by ``env_cfg``. ``loaded``: a dict that
+    keeps the networks this call loads and hands them to later calls given the same dict
+    (agents built so share them: ``vreact.agents.batch.make_agents``)."""
+    loaded = {} if loaded is None else loaded
+
+    def load(key: tuple, fn):
+        if key not in loaded:
+            loaded[key] = fn()
+        return loaded[key]
+
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
     for key in ("iterations", "time_weight", "fit_window"):
@@ -98,7 +110,7 @@ def make_agent(
         from vreact.forecast.checkpoint import load_forecaster
 
         run = Path(agent_cfg.forecaster) if agent_cfg.forecaster else DEFAULT_RUNS[LEARNED[name]]
-        net = load_forecaster(run, device="cpu")
+        net = load(("forecaster", str(run)), lambda: load_forecaster(run, device="cpu"))
         wants_cpp = LEARNED[name] == "cpp"
         if wants_cpp != (net.cfg.heads == ("position",)):
             kind = (
@@ -111,7 +123,10 @@ def make_agent(
             from vreact.plan.learned_sampler import load_sampler, trained_n_samples
 
             srun = Path(agent_cfg.sampler_run) if agent_cfg.sampler_run else DEFAULT_RUNS["sampler"]
-            policy = load_sampler(srun, device=agent_cfg.device)
+            policy = load(
+                ("sampler", str(srun), agent_cfg.device),
+                lambda: load_sampler(srun, device=agent_cfg.device),
+            )
             return learned.OursFullAgent(
                 agent_cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun)
             )

@@ -52,28 +52,45 @@ class LearnedForecastAgent(ForecastingAgent):
             )
         self._errors: list[float] = []
         self._cam = initial_camera_angles()
+        self._prefetched: dict[str, torch.Tensor] | None = None
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         super().reset(obs, info, seed)
         self._cam = initial_camera_angles() if self.env_cfg.camera_mode == "agent" else (0.0, 0.0)
         self._errors = []
         self._truth = np.asarray(info["object_position"])  # for logging errors only
+        self._prefetched = None
 
     def state_vector(self, obs: dict) -> np.ndarray:
         pos, vel = self.drone_state(obs)
         cam = obs["camera"] if "camera" in obs else self._cam  # oracle camera: observed angles
         return np.concatenate([pos, vel, self.dr.acc, cam]).astype(np.float32)
 
-    def estimate(self, obs: dict) -> dict[str, np.ndarray]:
+    def forecaster_inputs(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
+        """The forecaster's input rows of this step: frames (1, 9, S, S), state (1, 11)."""
         frames = torch.as_tensor(obs["frames"])[None]
-        state = torch.as_tensor(self.state_vector(obs))[None]
-        with torch.no_grad():
-            out = self.net(frames, state)
+        return frames, torch.as_tensor(self.state_vector(obs))[None]
+
+    def wants_estimate(self) -> bool:
+        """Whether this step's :meth:`act` calls :meth:`estimate` (a lockstep batch runs the
+        forecaster only for the episodes that do)."""
+        return True
+
+    def estimate(self, obs: dict) -> dict[str, np.ndarray]:
+        out, self._prefetched = self._prefetched, None
+        if out is None:
+            with torch.no_grad():
+                out = self.net(*self.forecaster_inputs(obs))
         self.features = out["features"][0]
         return {k: v[0].numpy().astype(np.float64) for k, v in out.items() if k != "features"}
 
-    def act(self, obs: dict) -> np.ndarray:
-        action = super().act(obs)
+    def prefetch(self, out: dict[str, torch.Tensor]) -> None:
+        """The forecaster's output for this step's inputs, one row (``(1, ...)`` per key),
+        computed in a batch: the next :meth:`estimate` uses it instead of a forward."""
+        self._prefetched = out
+
+    def finish(self, pos, vel, fc, plan) -> np.ndarray:
+        action = super().finish(pos, vel, fc, plan)
         if self.env_cfg.camera_mode == "agent":
             self._cam = (float(action[3]) * PITCH_SCALE, float(action[4]) * YAW_SCALE)
         return action
@@ -225,6 +242,9 @@ class MEUniformAgent(LearnedForecastAgent):
         super().reset(obs, info, seed)
         self._initial: dict | None = None
         self._t0 = 0
+
+    def wants_estimate(self) -> bool:
+        return self._initial is None
 
     def forecast(self, obs: dict) -> np.ndarray:
         if self._initial is None:

@@ -65,9 +65,19 @@ class ForecastingAgent(Agent):
         return {}
 
     def act(self, obs: dict) -> np.ndarray:
+        pos, vel, fc, extras = self.prepare(obs)
+        return self.finish(pos, vel, fc, self.mpc.plan(pos, vel, fc, extras))
+
+    # act() in two halves around the planner, so a lockstep batch (agents/batch.py) can
+    # plan B episodes between them
+    def prepare(self, obs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """(drone position, velocity, forecast (H, 3), planner extras) of this step."""
         pos, vel = self.drone_state(obs)
         fc = np.asarray(self.forecast(obs), dtype=np.float64).reshape(-1, 3)
-        plan = self.mpc.plan(pos, vel, fc, self.plan_extras())
+        return pos, vel, fc, self.plan_extras()
+
+    def finish(self, pos: np.ndarray, vel: np.ndarray, fc: np.ndarray, plan: Plan) -> np.ndarray:
+        """The env action of ``plan``; advances the dead reckoning and the step count."""
         self.last_plan, self.last_forecast = plan, fc
         acc = self.model.clip(plan.acceleration)
         next_pos, _ = self.model.step(pos, vel, acc)

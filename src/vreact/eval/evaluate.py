@@ -41,6 +41,7 @@ import numpy as np
 from vreact import checks
 from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
 from vreact.config import EnvConfig
+from vreact.eval.batch import DEFAULT_BATCH_SIZE, check_batch_size
 from vreact.eval.stats import summarize
 from vreact.jobs import (
     ForeignRecordError,
@@ -65,7 +66,7 @@ PROTOCOL = 1  # version of the throw/seed derivation above (part of the config)
 CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE = "config.json", "episodes.jsonl", "summary.json"
 
 EVAL_KEYS = ("agent", "split", "episodes", "repeats", "seed", "workers", "out", "backend")
-EVAL_KEYS += ("ray_address", "progress")
+EVAL_KEYS += ("ray_address", "progress", "batch_size")
 AGENT_KEYS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
 AGENT_KEYS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
 AGENT_KEYS += ("iterations", "time_weight", "fit_window")
@@ -146,26 +147,7 @@ class EpisodeRunner:
                 break
         else:
             raise RuntimeError(f"episode {task} did not end after {10 * MAX_STEPS} steps")
-        record = {
-            "repeat": task.repeat,
-            "episode": task.episode,
-            "env_seed": task.env_seed,
-            "agent_seed": task.agent_seed,
-            "throw": info["throw"],
-            "scene": info["throw"]["scene"],
-            "category": info["category"],
-            "difficulty": info["difficulty"],
-            "collisions": info["collisions"],
-            "caught": bool(info["caught"]),
-            "steps": info["step"],
-            "termination_reason": info["termination_reason"],
-            "min_distance": min_distance,
-            "total_reward": total_reward,
-        }
-        for key, value in (agent.episode_stats() or {}).items():
-            record[key if key not in record else f"agent_{key}"] = value
-        # exactly what episodes.jsonl will hold, so in-memory and reloaded summaries agree
-        return json.loads(json.dumps(jsonable(record)))
+        return episode_record(task, info, min_distance, total_reward, agent)
 
     def close(self) -> None:
         if not self._closed:
@@ -174,18 +156,51 @@ class EpisodeRunner:
             self.env.close()
 
 
-def _runner(spec: tuple) -> EpisodeRunner:
-    """The engine's worker factory: ``spec`` is (agent name, AgentConfig, EnvConfig)."""
-    return EpisodeRunner(*spec)
+def episode_record(
+    task: EpisodeTask, info: dict, min_distance: float, total_reward: float, agent
+) -> dict:
+    """The episodes.jsonl record of a finished episode (``info``: the env's last info)."""
+    record = {
+        "repeat": task.repeat,
+        "episode": task.episode,
+        "env_seed": task.env_seed,
+        "agent_seed": task.agent_seed,
+        "throw": info["throw"],
+        "scene": info["throw"]["scene"],
+        "category": info["category"],
+        "difficulty": info["difficulty"],
+        "collisions": info["collisions"],
+        "caught": bool(info["caught"]),
+        "steps": info["step"],
+        "termination_reason": info["termination_reason"],
+        "min_distance": min_distance,
+        "total_reward": total_reward,
+    }
+    for key, value in (agent.episode_stats() or {}).items():
+        record[key if key not in record else f"agent_{key}"] = value
+    # exactly what episodes.jsonl will hold, so in-memory and reloaded summaries agree
+    return json.loads(json.dumps(jsonable(record)))
 
 
-def episode_job(agent_name: str, agent_config: AgentConfig, env_config: EnvConfig) -> Job:
+def _runner(spec: tuple):
+    """The engine's worker factory: ``spec`` is (agent name, AgentConfig, EnvConfig,
+    batch size): an EpisodeRunner (one episode per task) for a batch of 1, else a
+    lockstep BatchRunner (a chunk of episodes per task)."""
+    if len(spec) > 3 and spec[3] > 1:
+        from vreact.eval.batch import BatchRunner
+
+        return BatchRunner(*spec)
+    return EpisodeRunner(*spec[:3])
+
+
+def episode_job(
+    agent_name: str, agent_config: AgentConfig, env_config: EnvConfig, batch_size: int = 1
+) -> Job:
     """The evaluation as a job of the engine (:mod:`vreact.jobs.engine`): one runner per
     worker; a Ray task asks for a GPU when the planner runs on CUDA."""
     gpu = 1.0 if str(agent_config.device).startswith("cuda") else 0.0
-    return Job(
-        f"evaluate {agent_name}", _runner, (agent_name, agent_config, env_config), num_gpus=gpu
-    )
+    spec = (agent_name, agent_config, env_config) + ((batch_size,) if batch_size > 1 else ())
+    return Job(f"evaluate {agent_name}", _runner, spec, num_gpus=gpu)
 
 
 def run_episodes(
@@ -197,9 +212,31 @@ def run_episodes(
     backend: str = "process",
     ray_address: str | None = None,
     agent=None,
+    batch_size: int = 1,
 ) -> Iterator[dict]:
     """Episode records of ``tasks``, in completion order (``agent``: a prebuilt agent for
-    the in-process case; it is closed at the end)."""
+    the in-process case; it is closed at the end). ``batch_size`` B > 1: each worker
+    steps B episodes in lockstep (:mod:`vreact.eval.batch`; the same records as B = 1),
+    taking the tasks in chunks (records arrive a chunk at a time); never more than a
+    worker's share of the tasks."""
+    batch_size = min(batch_size, max(1, -(-len(tasks) // max(1, workers))))
+    if batch_size > 1:
+        from vreact.eval.batch import chunk_tasks
+
+        if agent is not None:
+            agent.close()
+        job = episode_job(agent_name, agent_config, env_config, batch_size)
+        chunks = chunk_tasks(tasks, batch_size, workers)
+        stream = run_tasks(job, chunks, workers, backend, ray_address)
+
+        def flat() -> Iterator[dict]:
+            try:
+                for records in stream:
+                    yield from records
+            finally:
+                stream.close()
+
+        return flat()
     job = episode_job(agent_name, agent_config, env_config)
     prebuilt = None
     if agent is not None:
@@ -266,11 +303,15 @@ def evaluate(
     backend: str = "process",
     ray_address: str | None = None,
     progress: bool = True,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> dict:
     """Evaluate ``agent`` and return the summary; with ``out``, write (or resume) the run
-    there. All input is checked before any episode runs or any file is written."""
+    there. All input is checked before any episode runs or any file is written.
+    ``batch_size``: episodes each worker steps in lockstep (:mod:`vreact.eval.batch`); the
+    records do not depend on it (nor on ``workers``), so it is not part of the config."""
     split = env_config.split if isinstance(env_config, EnvConfig) else "test"
     episodes, repeats, workers, seed = run_counts(split, episodes, repeats, workers, seed)
+    batch_size = check_batch_size(batch_size)
     check_backend(backend, ray_address)
     if not isinstance(agent, str):
         raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
@@ -304,7 +345,15 @@ def evaluate(
             if tasks and run is not None and run.warn_if_mixed():
                 meta["code_version_resumed"] = run.version
             stream = run_episodes(
-                agent, agent_config, env_config, tasks, workers, backend, ray_address, prebuilt
+                agent,
+                agent_config,
+                env_config,
+                tasks,
+                workers,
+                backend,
+                ray_address,
+                prebuilt,
+                batch_size=batch_size,
             )
             prebuilt = None  # run_episodes owns (and closes) it now
             stack.callback(stream.close)  # stop the workers if anything below fails
@@ -349,8 +398,8 @@ def format_summary(s: dict) -> str:
 
 def main(cfg: dict) -> dict:
     """``vreact evaluate``: cfg keys agent, out (required), split, episodes, repeats, seed,
-    workers, backend, ray_address, progress; AgentConfig fields (n_samples, horizon, cost,
-    sampler, height_offset, position_model, device); EnvConfig fields (image_size,
+    workers, backend, ray_address, progress, batch_size; AgentConfig fields (n_samples,
+    horizon, cost, sampler, height_offset, position_model, device); EnvConfig fields (image_size,
     camera_mode, mobility, movement_noise, categories, proprioception, launch_tau).
     None values take the defaults. Returns the summary."""
     cfg = {k: v for k, v in cfg.items() if k not in IGNORED_KEYS and v is not None}
@@ -364,6 +413,7 @@ def main(cfg: dict) -> dict:
         if key not in cfg:
             raise ValueError(f"evaluate needs {key!r}")
     seed = checks.count(cfg.get("seed", 0), "--seed", 0)
+    check_batch_size(cfg.get("batch_size", DEFAULT_BATCH_SIZE))
     run_counts(cfg.get("split", "test"), cfg.get("episodes", 100), cfg.get("repeats", 1))
     checks.out_dir(cfg["out"], create=False)
     agent_config = default_config(
@@ -384,6 +434,7 @@ def main(cfg: dict) -> dict:
         backend=cfg.get("backend", "process"),
         ray_address=cfg.get("ray_address"),
         progress=cfg.get("progress", True),
+        batch_size=cfg.get("batch_size", DEFAULT_BATCH_SIZE),
     )
     print(format_summary(summary))
     print(f"wrote {Path(cfg['out']) / SUMMARY_FILE}")

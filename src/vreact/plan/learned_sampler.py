@@ -174,8 +174,10 @@ class LearnedSampler(ActionSampler):
         self.policy = policy.to(self.device).eval()
         self.policy_samples = policy_samples  # None: all N sequences from the policy
         self.last: dict | None = None
+        self._next: dict | None = None
 
-    def distribution(self, context: PlanContext) -> dict:
+    def inputs(self, context: PlanContext) -> tuple[torch.Tensor, torch.Tensor]:
+        """The policy's input row of ``context``: (policy inputs (3H + 6,), r_t (256,))."""
         ex = context.extras
         if "features" not in ex or "drone_acceleration" not in ex:
             raise ValueError(
@@ -187,18 +189,22 @@ class LearnedSampler(ActionSampler):
         inputs = policy_inputs(
             context.forecast, context.drone_position, context.drone_velocity, acc
         )
+        return inputs, feats.reshape(-1)
+
+    def distribution(self, context: PlanContext) -> dict:
+        inputs, feats = self.inputs(context)
         with torch.no_grad():
-            mean, std, value = self.policy(inputs[None], feats.reshape(1, -1))
-        return {
-            "inputs": inputs,
-            "features": feats.reshape(-1),
-            "mean": mean[0],
-            "std": std[0],
-            "value": float(value[0]),
-        }
+            out = self.policy(inputs[None], feats[None])
+        return distribution_row(inputs, feats, out, 0)
+
+    def prefetch(self, d: dict) -> None:
+        """The :meth:`distribution` of the next :meth:`sample`'s context, computed in a
+        batch of episodes (agents/batch.py): that sample uses it instead of a forward."""
+        self._next = d
 
     def sample(self, n: int, horizon: int, context: PlanContext) -> torch.Tensor:
-        d = self.distribution(context)
+        d, self._next = self._next, None
+        d = d if d is not None else self.distribution(context)
         self.last = d
         out = torch.empty((horizon, 3, n), device=self.device)
         n_policy = n if self.policy_samples is None else min(n, self.policy_samples)
@@ -211,6 +217,29 @@ class LearnedSampler(ActionSampler):
         if n_uniform:
             out[:, :, n_gauss:].uniform_(-1.0, 1.0, generator=self.generator)
         return out.clamp_(-1.0, 1.0).mul_(self.max_acceleration)
+
+
+def distribution_row(inputs: torch.Tensor, feats: torch.Tensor, out: tuple, i: int) -> dict:
+    """Row ``i`` of a policy forward ``out`` = (mean, std, value) as a sampler distribution."""
+    mean, std, value = out
+    return {
+        "inputs": inputs,
+        "features": feats,
+        "mean": mean[i],
+        "std": std[i],
+        "value": float(value[i]),
+    }
+
+
+def prefetch_distributions(policy: nn.Module, samplers: list, contexts: list) -> None:
+    """One forward of ``policy`` (the samplers' policy, or its :func:`batch_exact` view: then
+    each row is what the sampler's own forward would give, bit for bit) over the contexts
+    of B episodes; each sampler gets its row for its next :meth:`LearnedSampler.sample`."""
+    rows = [s.inputs(c) for s, c in zip(samplers, contexts, strict=True)]
+    with torch.no_grad():
+        out = policy(torch.stack([r[0] for r in rows]), torch.stack([r[1] for r in rows]))
+    for i, (s, (inputs, feats)) in enumerate(zip(samplers, rows, strict=True)):
+        s.prefetch(distribution_row(inputs, feats, out, i))
 
 
 SAMPLER_WEIGHTS, SAMPLER_CONFIG = "sampler.safetensors", "sampler.json"

@@ -79,14 +79,28 @@ class MPC:
         extras: dict | None = None,
     ) -> Plan:
         """``forecast``: the object's positions at the next H steps, ``(H, 3)`` (m)."""
+        return self.plan_context(self.context(drone_position, drone_velocity, forecast, extras))
+
+    def context(
+        self,
+        drone_position: np.ndarray,
+        drone_velocity: np.ndarray,
+        forecast: np.ndarray,
+        extras: dict | None = None,
+    ) -> PlanContext:
+        """What :meth:`plan` plans from, as the sampler sees it (float32 tensors)."""
         f = np.asarray(forecast, dtype=np.float32).reshape(-1, 3)
         if f.shape[0] < self.horizon:
             f = np.concatenate([f, np.repeat(f[-1:], self.horizon - f.shape[0], axis=0)])
+        pos = torch.as_tensor(np.asarray(drone_position, dtype=np.float32), device=self.device)
+        vel = torch.as_tensor(np.asarray(drone_velocity, dtype=np.float32), device=self.device)
+        fc = torch.as_tensor(f[: self.horizon], device=self.device)
+        return PlanContext(pos, vel, fc, extras or {})
+
+    def plan_context(self, ctx: PlanContext) -> Plan:
+        """:meth:`plan` from a :meth:`context`."""
+        pos, vel, fc = ctx.drone_position, ctx.drone_velocity, ctx.forecast
         with torch.no_grad():
-            pos = torch.as_tensor(np.asarray(drone_position, dtype=np.float32), device=self.device)
-            vel = torch.as_tensor(np.asarray(drone_velocity, dtype=np.float32), device=self.device)
-            fc = torch.as_tensor(f[: self.horizon], device=self.device)
-            ctx = PlanContext(pos, vel, fc, extras or {})
             actions = self.sampler.sample(self.n_samples, self.horizon, ctx)  # (H, 3, N)
             cost, best = self._best(pos, vel, fc, actions)
             seq = actions[:, :, best].cpu().numpy().astype(np.float64)  # (H, 3)

@@ -1,0 +1,130 @@
+"""Lockstep batches of agents: B episodes step together, each with its own agent.
+
+:class:`BatchedAgent` holds B agents of one kind (built by :func:`make_agents`: one set of
+networks shared by all) and acts for any subset of them in one call::
+
+    batch = BatchedAgent(make_agents("ours-full", agent_cfg, env_cfg, count=8))
+    batch.reset(i, obs, info, seed)                  # episode start in slot i
+    actions = batch.act_batch([0, 3, 5], [obs0, obs3, obs5])   # slots still running
+
+For the forecasting agents one step is: one forecaster forward over the slots that
+estimate this step, each agent's own forecast, one learned-sampler forward over the slots
+(ours-full), then each agent's own draws and MPC. Other agents (oracle, cpp-kf's filter,
+the model-free policy, still, random) simply act one by one inside the call.
+
+**Results do not depend on B.** Each slot's agent keeps its own state and its own sampler
+generator (re-seeded per episode), and the batched forwards run on :func:`batch_exact`
+views, whose rows are bit for bit what one-row forwards give, so an episode is the same
+alone, in any batch and in any slot (tests/agents/test_batch.py). ``act_batch`` of one slot
+is ``agent.act`` exactly.
+
+Used by lockstep evaluation (``vreact evaluate --batch-size B``,
+:class:`vreact.eval.batch.BatchRunner`); reusable by any loop that steps several
+episodes at once (the sampler trainer's rollouts, recording).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from vreact.agents.base import Agent, AgentConfig
+from vreact.config import EnvConfig
+from vreact.forecast.batch_exact import batch_exact
+
+__all__ = ["BatchedAgent", "make_agents"]
+
+
+def make_agents(
+    name: str, agent_cfg: AgentConfig | None, env_cfg: EnvConfig | None, count: int
+) -> list[Agent]:
+    """``count`` agents ``name``, each as ``make_agent`` builds it, sharing one set of
+    networks (loaded once: eval-mode networks hold no per-episode state)."""
+    from vreact.agents import make_agent
+
+    loaded: dict = {}
+    return [make_agent(name, agent_cfg, env_cfg, loaded=loaded) for _ in range(count)]
+
+
+class BatchedAgent:
+    """B agents stepping B episodes in lockstep (see the module docstring)."""
+
+    def __init__(self, agents: list[Agent]):
+        if not agents:
+            raise ValueError("a BatchedAgent needs at least one agent")
+        self.agents = list(agents)
+        self._views: dict[int, torch.nn.Module] = {}  # id(network) -> its batch_exact view
+
+    def __len__(self) -> int:
+        return len(self.agents)
+
+    def _view(self, net: torch.nn.Module) -> torch.nn.Module:
+        if id(net) not in self._views:
+            self._views[id(net)] = batch_exact(net)
+        return self._views[id(net)]
+
+    def reset(self, i: int, obs: dict, info: dict, seed: int | None = None) -> None:
+        self.agents[i].reset(obs, info, seed=seed)
+
+    def act_batch(self, slots: list[int], obs_list: list[dict]) -> list[np.ndarray]:
+        """The actions of the agents in ``slots`` for their observations, in that order."""
+        from vreact.agents.learned import LearnedForecastAgent
+        from vreact.agents.mpc_agent import ForecastingAgent
+        from vreact.plan.learned_sampler import LearnedSampler, prefetch_distributions
+        from vreact.plan.mpc import MPC
+
+        agents = [self.agents[i] for i in slots]
+        for a in agents:  # act() in halves: an agent that adds to act() itself acts alone
+            if isinstance(a, ForecastingAgent) and type(a).act is not ForecastingAgent.act:
+                raise TypeError(f"{type(a).__name__} overrides act(); extend finish() instead")
+        if len(agents) == 1:
+            return [agents[0].act(obs_list[0])]
+        # 1. one forecaster forward per shared network, over the slots that estimate now
+        groups: dict[int, list[int]] = {}
+        for k, a in enumerate(agents):
+            if isinstance(a, LearnedForecastAgent) and a.wants_estimate():
+                groups.setdefault(id(a.net), []).append(k)
+        for ks in groups.values():
+            if len(ks) < 2:
+                continue
+            rows = [agents[k].forecaster_inputs(obs_list[k]) for k in ks]
+            with torch.no_grad():
+                out = self._view(agents[ks[0]].net)(
+                    torch.cat([r[0] for r in rows]), torch.cat([r[1] for r in rows])
+                )
+            for j, k in enumerate(ks):
+                agents[k].prefetch({key: v[j : j + 1] for key, v in out.items()})
+        # 2. each agent's forecast; the others act here, one by one
+        actions: list[np.ndarray | None] = [None] * len(agents)
+        prepared: dict[int, tuple] = {}
+        for k, a in enumerate(agents):
+            if isinstance(a, ForecastingAgent):
+                prepared[k] = a.prepare(obs_list[k])
+            else:
+                actions[k] = a.act(obs_list[k])
+        # 3. one learned-sampler forward per shared policy, then each agent's own plan
+        contexts = {
+            k: agents[k].mpc.context(*prepared[k])
+            for k in prepared
+            if isinstance(agents[k].mpc, MPC)
+        }
+        policies: dict[int, list[int]] = {}
+        for k in contexts:
+            s = agents[k].mpc.sampler
+            if isinstance(s, LearnedSampler):
+                policies.setdefault(id(s.policy), []).append(k)
+        for ks in policies.values():
+            if len(ks) > 1:
+                samplers = [agents[k].mpc.sampler for k in ks]
+                prefetch_distributions(
+                    self._view(samplers[0].policy), samplers, [contexts[k] for k in ks]
+                )
+        for k, p in prepared.items():
+            a = agents[k]
+            plan = a.mpc.plan_context(contexts[k]) if k in contexts else a.mpc.plan(*p)
+            actions[k] = a.finish(p[0], p[1], p[2], plan)
+        return actions  # type: ignore[return-value]
+
+    def close(self) -> None:
+        for a in self.agents:
+            a.close()
