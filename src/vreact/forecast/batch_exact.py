@@ -89,10 +89,15 @@ NATIVE_CHUNK = 8  # rows: torch's native convolution changes its kernel at a bat
 
 def _conv_backend(enabled: bool, chunk: int | None = None):
     def fn(layer: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
-        with torch.backends.mkldnn.flags(enabled=enabled):
+        mkldnn = torch.backends.mkldnn
+        before = mkldnn.enabled
+        mkldnn.enabled = enabled  # (mkldnn.flags() would also reset its other flags)
+        try:
             if chunk is None or x.shape[0] <= chunk:
                 return layer(x)
             return torch.cat([layer(c) for c in torch.split(x, chunk)])
+        finally:
+            mkldnn.enabled = before
 
     return fn
 
