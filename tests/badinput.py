@@ -421,6 +421,7 @@ CASES += _count_cases(
         "--image-size": ["0", "8"],
         "--n-samples": ["0", "1000000000"],
         "--seed": ["-1"],
+        "--batch-size": ["0", "257"],
     },
 )
 CASES += [

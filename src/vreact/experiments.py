@@ -891,13 +891,14 @@ def experiment_plan(
 
 # ---------------------------------------------------------------------------- entry point
 CFG_KEYS = ("name", "preset", "out", "workers", "backend", "ray_address", "retrain", "only")
-CFG_KEYS += ("device",)
+CFG_KEYS += ("device", "batch_size")
 CFG_KEYS += ("progress", "forecaster", "cpp", "sampler_run", "model", "data") + SETTING_KEYS
 
 
 def main(cfg: dict) -> dict:
     """``vreact experiment``: cfg keys name (or experiment), preset (cpu), out (required),
-    workers, backend, ray_address, retrain, only (cell names / patterns), progress; model
+    workers, batch_size, backend, ray_address, retrain, only (cell names / patterns),
+    progress; model
     runs forecaster, cpp, sampler_run, model (default: the preset's); data (forecast-error
     recordings); settings overrides episodes, image_size, n_samples, seed, ... (see
     PRESET_SETTINGS). Returns {experiment, out, cells: {name: status}}."""
@@ -919,6 +920,10 @@ def main(cfg: dict) -> dict:
     from vreact import checks
 
     workers = checks.workers(cfg.get("workers", 1))
+    if cfg.get("batch_size") is not None:
+        from vreact.eval.batch import check_batch_size
+
+        check_batch_size(cfg["batch_size"])
     if cfg.get("seed") is not None:
         checks.count(cfg["seed"], "--seed", 0)
     out = checks.out_dir(cfg["out"], create=False)
@@ -967,6 +972,8 @@ def main(cfg: dict) -> dict:
         run_opts["ray_address"] = cfg["ray_address"]
     if cfg.get("device"):
         run_opts["device"] = cfg["device"]
+    if cfg.get("batch_size") is not None:  # lockstep episodes per worker: speed only
+        run_opts["batch_size"] = cfg["batch_size"]
     runtime = {"backend": backend, "ray_address": cfg.get("ray_address")}
     if workers > 1:  # the sampler's rollout workers too (the records do not change)
         runtime["workers"] = workers
@@ -1053,6 +1060,13 @@ def add_parser(sub) -> argparse.ArgumentParser:
     s.add_argument("--preset", default="cpu", choices=PRESET_NAMES)
     s.add_argument("--out", required=True, help="experiment directory (resumed if it exists)")
     s.add_argument("--workers", type=int, default=1, help="episode workers per cell")
+    s.add_argument(
+        "--batch-size",
+        dest="batch_size",
+        type=int,
+        default=None,
+        help="episodes each worker steps in lockstep (the same results for any value)",
+    )
     s.add_argument("--backend", default="process", choices=BACKENDS)
     s.add_argument("--ray-address", dest="ray_address", default=None)
     s.add_argument("--device", default=None, help="planner device of the cells (cpu, cuda)")

@@ -24,8 +24,8 @@ from vreact.task.rules import MAX_STEPS
 
 DEFAULT_BATCH_SIZE = 8  # chosen by benchmarks/eval_throughput.py --batch-sizes (docs/speed.md)
 MAX_BATCH = 256  # episodes in one worker's lockstep batch (each slot owns an env and renderer)
-CHUNKS_PER_WORKER = 4  # a worker's tasks come in at least this many chunks (when there are enough)
-CHUNK_BATCHES = 4  # at most this many batches' worth of episodes in a chunk
+CHUNKS_PER_WORKER = 2  # a worker's tasks come in at least this many chunks (when there are enough)
+CHUNK_BATCHES = 8  # at most this many batches' worth of episodes in a chunk (what a kill loses)
 
 
 def check_batch_size(value, flag: str = "--batch-size") -> int:
