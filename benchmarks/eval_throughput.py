@@ -41,7 +41,9 @@ import torch  # noqa: E402
 
 from vreact.agents import default_config, make_agent  # noqa: E402
 from vreact.config import EnvConfig  # noqa: E402
-from vreact.eval.evaluate import make_tasks, run_episodes  # noqa: E402
+from vreact.eval.batch import DEFAULT_BATCH_SIZE, chunk_tasks  # noqa: E402
+from vreact.eval.evaluate import _runner, make_tasks, run_episodes  # noqa: E402
+from vreact.jobs import one_torch_thread  # noqa: E402
 from vreact.task.rules import N_PASSIVE_FRAMES  # noqa: E402
 
 TARGET_RATIO = 0.6
@@ -56,36 +58,53 @@ def env_steps(rec: dict) -> int:
 
 def start(agent: str, n: int, size: int, seed: int, episodes: int):
     """Build ``agent`` and the in-process runner of ``episodes`` test episodes, as
-    ``evaluate(..., workers=1)`` does; returns (stream, start-up seconds)."""
+    ``evaluate(..., workers=1, batch_size=1)`` does; returns (stream, start-up seconds)."""
     env_cfg = EnvConfig(split="test", image_size=size)
     agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
     t0 = time.perf_counter()
     prebuilt = make_agent(agent, agent_cfg, env_cfg)
     tasks = make_tasks(seed, episodes, 1, env_cfg)
-    stream = run_episodes(agent, agent_cfg, env_cfg, tasks, 1, "process", None, prebuilt)
+    stream = run_episodes(
+        agent, agent_cfg, env_cfg, tasks, 1, "process", None, prebuilt, batch_size=1
+    )
     return stream, time.perf_counter() - t0
 
 
-def measure(agent: str, n: int, size: int, seed: int, episodes: int, warmup: int) -> dict:
-    """Steady-state steps/s over ``episodes`` episodes after ``warmup`` discarded ones."""
+def measure(
+    agent: str, n: int, size: int, seed: int, episodes: int, warmup: int, batch: int = 1
+) -> dict:
+    """Steady-state steps/s over ``episodes`` episodes after ``warmup`` discarded ones (at
+    least ``batch``: every slot's env renders its first episode untimed), on the worker
+    ``vreact evaluate --workers 1 --batch-size batch`` runs (its tasks chunked as there)."""
     if warmup < 1:
         raise SystemExit("--warmup must be >= 1 (the first episode pays one-off costs)")
-    stream, startup = start(agent, n, size, seed, warmup + episodes)
-    steps, threads, t0 = 0, None, None
+    env_cfg = EnvConfig(split="test", image_size=size)
+    agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
+    warmup = max(warmup, batch)
+    tasks = make_tasks(seed, warmup + episodes, 1, env_cfg)
+    t0 = time.perf_counter()
+    runner = _runner((agent, agent_cfg, env_cfg, batch))
+    startup = time.perf_counter() - t0
     try:
-        for i, rec in enumerate(stream):
-            threads = torch.get_num_threads()  # inside the worker's one-thread context
-            if i >= warmup:
-                steps += env_steps(rec)
-            elif i == warmup - 1:
-                t0 = time.perf_counter()  # the clock starts when the warm-up ends
-                c0 = time.process_time()
-        elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
+        with one_torch_thread():  # as the in-process worker runs
+            threads = torch.get_num_threads()
+            if batch > 1:
+                runner.run(tasks[:warmup])
+            else:
+                [runner.run(t) for t in tasks[:warmup]]
+            t0, c0 = time.perf_counter(), time.process_time()
+            if batch > 1:
+                recs = [r for c in chunk_tasks(tasks[warmup:], batch, 1) for r in runner.run(c)]
+            else:
+                recs = [runner.run(t) for t in tasks[warmup:]]
+            elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
-        stream.close()
+        runner.close()
+    steps = sum(env_steps(r) for r in recs)
     return {
         "agent": agent,
         "n_samples": n,
+        "batch_size": batch,
         "episodes": episodes,
         "steps": steps,
         "steps_per_s": steps / elapsed,
@@ -210,13 +229,18 @@ def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--episodes", type=int, default=12, help="timed episodes per cell, repeat")
+    ap.add_argument("--episodes", type=int, default=64, help="timed episodes per cell, repeat")
     ap.add_argument("--repeats", type=int, default=3, help="runs of all cells; medians")
     ap.add_argument("--warmup", type=int, default=2, help="untimed episodes per cell first")
     ap.add_argument("--image-size", type=int, default=64)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--agents", default="oracle,ours-uniform,ours-full")
     ap.add_argument("--n-samples", default="1000,100000", help="N of every agent's cells")
+    ap.add_argument(
+        "--batch-size",
+        default=str(DEFAULT_BATCH_SIZE),
+        help="lockstep episodes per worker; a comma list sweeps (each B with its own env alone)",
+    )
     ap.add_argument("--profile", action="store_true", help="the per-step breakdown instead")
     ap.add_argument("--profile-episodes", type=int, default=20)
     a = ap.parse_args()
@@ -231,17 +255,22 @@ def main() -> None:
         out = {"benchmark": "eval_throughput_profile", "results": rows}
     else:
         cells = [(g, int(n)) for g in a.agents.split(",") for n in a.n_samples.split(",")]
-        # each repeat times the env alone and then every cell; the ratios are taken within a
-        # repeat and their median reported, so a load change between repeats cancels out
+        batches = [int(b) for b in str(a.batch_size).split(",")]
+        # each repeat times, per batch size, the env alone and then every cell; the ratios
+        # are taken within a repeat and their median reported, so a load change between
+        # repeats cancels out
         reps = []
         for _ in range(a.repeats):
-            env = measure("still", 1000, a.image_size, a.seed, a.episodes, a.warmup)
-            rep = [env] + [
-                measure(g, n, a.image_size, a.seed, a.episodes, a.warmup) for g, n in cells
-            ]
-            for r in rep:
-                r["ratio_to_env"] = r["steps_per_s"] / env["steps_per_s"]
-                r["cpu_ratio_to_env"] = r["cpu_steps_per_s"] / env["cpu_steps_per_s"]
+            rep = []
+            for b in batches:
+                m = [
+                    measure(g, n, a.image_size, a.seed, a.episodes, a.warmup, b)
+                    for g, n in [("still", 1000)] + cells
+                ]
+                for r in m:
+                    r["ratio_to_env"] = r["steps_per_s"] / m[0]["steps_per_s"]
+                    r["cpu_ratio_to_env"] = r["cpu_steps_per_s"] / m[0]["cpu_steps_per_s"]
+                rep += m
             reps.append(rep)
         rows = []
         for cell in zip(*reps, strict=True):
@@ -255,23 +284,32 @@ def main() -> None:
             row["cpu_ratio_per_repeat"] = [r["cpu_ratio_to_env"] for r in cell]
             row["startup_s"] = statistics.median(r["startup_s"] for r in cell)
             rows.append(row)
-        env = rows[0]
         print(
-            f"{'agent':>14}{'N':>8}{'steps/s':>10}{'ratio':>8}{'cpu ratio':>10}{'start-up s':>12}"
+            f"{'agent':>14}{'N':>8}{'B':>4}{'steps/s':>10}{'ratio':>8}{'cpu ratio':>10}"
+            f"{'start-up s':>12}"
         )
         for r in rows:
             n = "-" if r["agent"] == "still" else r["n_samples"]
             print(
-                f"{r['agent']:>14}{n:>8}{r['steps_per_s']:>10.1f}{r['ratio_to_env']:>8.3f}"
-                f"{r['cpu_ratio_to_env']:>10.3f}"
+                f"{r['agent']:>14}{n:>8}{r['batch_size']:>4}{r['steps_per_s']:>10.1f}"
+                f"{r['ratio_to_env']:>8.3f}{r['cpu_ratio_to_env']:>10.3f}"
                 f"{r['startup_s']:>12.2f}"
             )
-        full = [r for r in rows if r["agent"] == "ours-full" and r["n_samples"] == 1000]
+        # the headline: the default batch size if it was run, else the largest one
+        head = DEFAULT_BATCH_SIZE if DEFAULT_BATCH_SIZE in batches else max(batches)
+        full = [
+            r
+            for r in rows
+            if r["agent"] == "ours-full" and r["n_samples"] == 1000 and r["batch_size"] == head
+        ]
         ratio = full[0]["ratio_to_env"] if full else None  # None: the cell was not run
+        env = next(r for r in rows if r["agent"] == "still" and r["batch_size"] == head)
         out = {
             "benchmark": "eval_throughput",
             "results": rows,
             "repeats": a.repeats,
+            "batch_size": head,
+            "batch_sizes": batches,
             "env_steps_per_s": env["steps_per_s"],
             "ours_full_1000_ratio": ratio,
             "ours_full_1000_cpu_ratio": full[0]["cpu_ratio_to_env"] if full else None,

@@ -272,6 +272,7 @@ CASES += _count_cases(
         "--categories": ["bogus"],
         "--min-free-mb": ["-1", "nan"],
         "--camera-offset-deg": ["-1", "nan"],
+        "--batch-size": ["0", "257"],
     },
 )
 CASES += [

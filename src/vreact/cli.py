@@ -123,6 +123,7 @@ def _add_data_commands(sub) -> None:
         help="behavior policy (default mixed, see below)",
     )
     s.add_argument("--workers", type=int, default=1, help="parallel recorders (1: in-process)")
+    _add_batch_size(s, "learner policy: ")
     s.add_argument("--out", required=True, help="dataset directory (resumed if it exists)")
     s.add_argument("--seed", type=int, default=0, help="env and policy seeds of every episode")
     s.add_argument("--image-size", dest="image_size", type=int, default=64)
@@ -190,14 +191,14 @@ def _evaluate_forecaster(args) -> None:
     evaluate.main(vars(args))
 
 
-def _add_batch_size(s) -> None:
+def _add_batch_size(s, what: str = "") -> None:
     s.add_argument(
         "--batch-size",
         dest="batch_size",
         type=int,
         default=None,
-        help="episodes each worker steps in lockstep (one batched forecaster forward per "
-        "step; the same results for any value; default 8)",
+        help=f"{what}episodes each worker steps in lockstep (one batched forecaster forward "
+        "per step; the same results for any value; default 8)",
     )
 
 

@@ -308,21 +308,23 @@ def test_damaged_episode_is_named_and_repaired(reference, copy_of):
 # ---------------------------------------------------------------------------- disk
 def test_full_disk_stops_cleanly_and_keeps_the_shards(reference, tmp_path, monkeypatch):
     out = tmp_path / "full"
-    real = gen.free_bytes
+    from vreact.data import writer
+
+    real = writer.free_bytes
     calls = {"n": 0}
 
     def free(path):
         calls["n"] += 1
         return 10 * 2**20 if calls["n"] > 6 else real(path)
 
-    monkeypatch.setattr(gen, "free_bytes", free)
+    monkeypatch.setattr(writer, "free_bytes", free)
     with pytest.raises(DiskFullError, match="MB free.*intact"):
         run_gen(out)
     content = dataset_content(out)
     assert 0 < len(content) < EPISODES
     index = pq.read_table(out / gen.INDEX_FILE).column("episode").to_pylist()
     assert index == sorted(content)
-    monkeypatch.setattr(gen, "free_bytes", real)
+    monkeypatch.setattr(writer, "free_bytes", real)
     run_gen(out)
     assert_same_content(reference, out)
 

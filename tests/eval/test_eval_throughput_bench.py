@@ -11,17 +11,23 @@ BENCH = Path(__file__).resolve().parents[2] / "benchmarks" / "eval_throughput.py
 
 def test_eval_throughput_json_keys():
     argv = [sys.executable, str(BENCH), "--agents", "oracle", "--n-samples", "50,200"]
-    argv += ["--episodes", "1", "--repeats", "2", "--warmup", "1", "--image-size", "16"]
+    argv += ["--episodes", "3", "--repeats", "2", "--warmup", "1", "--image-size", "16"]
+    argv += ["--batch-size", "1,2"]
     out = subprocess.run(argv, capture_output=True, text=True, check=True, timeout=300).stdout
     res = json.loads(out.strip().splitlines()[-1])
     assert res["benchmark"] == "eval_throughput" and res["image_size"] == 16
     rows = res["results"]
-    assert [(r["agent"], r["n_samples"]) for r in rows[1:]] == [("oracle", 50), ("oracle", 200)]
-    assert rows[0]["agent"] == "still" and rows[0]["ratio_per_repeat"] == [1.0, 1.0]
+    assert [(r["agent"], r["n_samples"], r["batch_size"]) for r in rows] == [
+        (a, n, b) for b in (1, 2) for a, n in [("still", 1000), ("oracle", 50), ("oracle", 200)]
+    ]
+    assert res["batch_sizes"] == [1, 2] and res["batch_size"] == 2  # the largest (no default)
+    for still in (rows[0], rows[3]):  # each batch size has its own env alone
+        assert still["agent"] == "still" and still["ratio_per_repeat"] == [1.0, 1.0]
     for r in rows:
         assert {
             "agent",
             "n_samples",
+            "batch_size",
             "steps_per_s",
             "ratio_to_env",
             "cpu_ratio_to_env",

@@ -42,445 +42,66 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
-import os
-import shutil
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from vreact import checks
 from vreact.agents import AgentConfig
 from vreact.config import EnvConfig
 from vreact.data import shards
 from vreact.data.mix import MODES, MixConfig, check_policy
-from vreact.data.policy import BehaviorPolicy
-from vreact.data.shards import CorruptShardError, DiskFullError, Problem
-from vreact.jobs import (
-    CRITICAL,
-    Job,
-    RunDir,
-    check_backend,
-    config_diff,
-    episode_seeds,
-    jsonable,
-    run_tasks,
+from vreact.data.recorder import (  # noqa: F401  (re-exported)
+    BATCHED_POLICIES,
+    EpisodeRecorder,
+    GenTask,
+    make_tasks,
+    recorder,
 )
+from vreact.data.store import (  # noqa: F401  (re-exported)
+    CONFIG_FILE,
+    INDEX_FILE,
+    INDEX_SCHEMA,
+    JOURNAL_FILE,
+    LOCK_FILE,
+    PROTOCOL,
+    _problem_error,
+    dataset_config,
+    read_journal,
+    run_dir,
+    scan_dataset,
+    write_index,
+)
+from vreact.data.writer import ShardWriter, check_free, free_bytes, record_of, writer  # noqa: F401
+from vreact.eval.batch import DEFAULT_BATCH_SIZE, check_batch_size, chunk_tasks
+from vreact.jobs import Job, check_backend, run_tasks
 from vreact.jobs import progress as progress_bar
-from vreact.plan.dynamics import DeadReckoning, DroneModel
-from vreact.task.rules import MAX_STEPS
 from vreact.task.splits import SPLITS
 from vreact.task.table import load_throw_table
 
-PROTOCOL = 1  # version of the episode -> (throw, seeds) derivation above
-CONFIG_FILE, JOURNAL_FILE, INDEX_FILE, LOCK_FILE = (
-    "config.json",
-    "episodes.jsonl",
-    "index.parquet",
-    ".lock",
-)
 DEFAULT_MIN_FREE_MB = 1024
 
 GENERATE_KEYS = ("split", "episodes", "policy", "workers", "out", "seed", "image_size")
 GENERATE_KEYS += ("n_samples", "horizon", "movement_noise", "categories", "table", "backend")
 GENERATE_KEYS += ("ray_address", "progress", "min_free_mb", "repair", "verify", "forecaster")
-GENERATE_KEYS += ("camera_offset_deg",)
+GENERATE_KEYS += ("camera_offset_deg", "batch_size")
 IGNORED_KEYS = ("command", "fn")
-
-INDEX_SCHEMA = pa.schema(
-    [
-        ("episode", pa.int64()),
-        ("throw_id", pa.int64()),
-        ("split", pa.string()),
-        ("scene", pa.int32()),
-        ("category", pa.string()),
-        ("difficulty", pa.string()),
-        ("collisions", pa.int32()),
-        ("caught", pa.bool_()),
-        ("outcome", pa.string()),
-        ("num_samples", pa.int32()),
-        ("num_frames", pa.int32()),
-        ("mode", pa.string()),
-        ("env_seed", pa.int64()),
-        ("policy_seed", pa.int64()),
-        ("shard", pa.string()),
-        ("group", pa.string()),
-    ]
-)
-
-
-# ---------------------------------------------------------------------------- recording
-@dataclass(frozen=True)
-class GenTask:
-    episode: int
-    throw: dict
-    env_seed: int
-    policy_seed: int
-
-
-def make_tasks(seed: int, episodes: list[int], throws: dict[int, dict]) -> list[GenTask]:
-    return [GenTask(k, throws[k], *episode_seeds(seed, 0, k)) for k in episodes]
-
-
-class EpisodeRecorder:
-    """One env and one behavior policy; :meth:`record` plays one episode and returns its
-    arrays and attributes (``{"attrs": ..., "arrays": ...}``, as ``shards.write_episode``)."""
-
-    def __init__(
-        self, policy: str, agent_config: AgentConfig, env_config: EnvConfig, mix: MixConfig
-    ):
-        from vreact.env import DroneCatchEnv
-
-        self.env = DroneCatchEnv(config=env_config)
-        self.policy = BehaviorPolicy(policy, agent_config, env_config, mix)
-        self.model = DroneModel.for_mobility(env_config.mobility, agent_config.position_model)
-        self.split = env_config.split
-
-    def run(self, task: GenTask) -> dict:
-        env, pol = self.env, self.policy
-        obs, info = env.reset(seed=task.env_seed, options={"throw": task.throw})
-        mode = pol.reset(obs, info, seed=task.policy_seed)
-        dr = DeadReckoning(self.model)
-        frames = [obs["frames"][3 * i : 3 * i + 3] for i in range(3)]
-        states: dict[str, list] = {k: [] for k in shards.STATE_ARRAYS if k.startswith("obs/")}
-
-        def snap(info: dict) -> None:
-            s = states
-            s["obs/camera"].append([info["camera_pitch"], info["camera_yaw"]])
-            s["obs/drone_pos"].append(info["drone_position"])
-            s["obs/drone_vel"].append(info["drone_velocity"])
-            s["obs/drone_acc"].append(info["drone_acceleration"])
-            s["obs/drone_pos_dr"].append(dr.pos.copy())
-            s["obs/drone_vel_dr"].append(dr.vel.copy())
-            s["obs/drone_acc_dr"].append(dr.acc.copy())
-            s["obs/object_pos"].append(info["object_position"])
-            s["obs/object_vel"].append(info["object_velocity"])
-            s["obs/object_acc"].append(info["object_acceleration"])
-            s["obs/object_vel_true"].append(info["object_velocity_true"])
-            s["obs/collisions"].append(info["collisions"])
-            s["obs/caught"].append(info["caught"])
-            s["obs/step"].append(info["step"])
-
-        snap(info)
-        actions, rewards, dones = [], [], []
-        for _ in range(10 * MAX_STEPS):  # the env truncates after MAX_STEPS; this is a guard
-            a = pol.act(obs, dr)
-            obs, reward, terminated, truncated, info = env.step(a)
-            dr.update(a[:3].astype(np.float64) * env.max_acceleration)
-            frames.append(obs["frames"][6:9])
-            snap(info)
-            actions.append(a)
-            rewards.append(float(reward))
-            dones.append(bool(terminated or truncated))
-            if terminated or truncated:
-                break
-        else:
-            raise RuntimeError(f"episode {task.episode} did not end after {10 * MAX_STEPS} steps")
-        arrays = {k: np.asarray(v) for k, v in states.items()}
-        arrays["obs/frames"] = np.stack(frames)
-        arrays["actions"] = np.stack(actions).astype(np.float32)
-        arrays["rewards"] = np.asarray(rewards)
-        arrays["dones"] = np.asarray(dones)
-        throw = info["throw"]
-        attrs = {
-            "episode": task.episode,
-            "throw_id": int(throw["throw_id"]),
-            "split": self.split,
-            "scene": int(throw["scene"]),
-            "category": info["category"],
-            "difficulty": info["difficulty"],
-            "collisions": int(info["collisions"]),
-            "caught": bool(info["caught"]),
-            "outcome": info["termination_reason"],
-            "num_samples": len(actions),
-            "num_frames": len(frames),
-            "mode": mode,
-            "env_seed": task.env_seed,
-            "policy_seed": task.policy_seed,
-            "throw": jsonable(throw),
-        }
-        return {"attrs": attrs, "arrays": arrays}
-
-    record = run
-
-    def close(self) -> None:
-        self.policy.close()
-        self.env.close()
-
-
-def record_of(attrs: dict, shard: str) -> dict:
-    """The index row of an episode from its attributes (as ``shards.episode_record``)."""
-    rec = {"shard": shard, "group": f"/data/{shards.group_name(int(attrs['episode']))}"}
-    rec.update({k: attrs[k] for k in shards.RECORD_ATTRS})
-    return jsonable(rec)
-
-
-def free_bytes(path: Path) -> int:
-    return shutil.disk_usage(path).free
-
-
-def check_free(path: Path, min_free: int) -> None:
-    free = free_bytes(path)
-    if free < min_free:
-        raise DiskFullError(
-            f"only {free / 2**20:.0f} MB free on the disk of {path} (the margin is "
-            f"{min_free / 2**20:.0f} MB, --min-free-mb): stopped; the episodes written so far "
-            "are intact. Free some space and rerun the same command to resume"
-        )
-
-
-class ShardWriter:
-    """Appends episodes to one shard (``shard_{slot}.h5``), opened on the first write: the
-    sink of the recording job (in the worker with the process backend, in this process
-    with Ray). Writes hold :data:`vreact.jobs.CRITICAL`, so a worker whose parent died
-    finishes its write before it exits."""
-
-    def __init__(self, out: Path, slot: int, config: dict, min_free: int):
-        self.out, self.slot, self.config, self.min_free = Path(out), slot, config, min_free
-        self.name = shards.shard_name(slot)
-        self._f = None
-
-    def before(self, task: GenTask) -> None:
-        check_free(self.out, self.min_free)  # before simulating for nothing
-
-    def write(self, episode: dict) -> dict:
-        check_free(self.out, self.min_free)
-        with CRITICAL:
-            if self._f is None:
-                self._f = shards.open_shard(self.out / self.name, "a")
-                shards.init_shard(self._f, self.config, self.name)
-            shards.write_episode(self._f, episode)
-        return record_of(episode["attrs"], self.name)
-
-    def close(self) -> None:
-        with CRITICAL:
-            if self._f is not None:
-                with contextlib.suppress(Exception):
-                    self._f.close()
-                self._f = None
-
-
-def _recorder(spec: tuple) -> EpisodeRecorder:
-    policy, agent_config, env_config, mix = spec[:4]
-    return EpisodeRecorder(policy, agent_config, env_config, mix)
-
-
-def _writer(spec: tuple, slot: int) -> ShardWriter:
-    out, config, min_free = spec[4:]
-    return ShardWriter(out, slot, config, min_free)
 
 
 def recording_job(spec: tuple) -> Job:
     """The recording as a job of the engine: ``spec`` is (policy, AgentConfig, EnvConfig,
-    MixConfig, out, dataset config, min free bytes). Workers ignore Ctrl-C (the caller
-    stops the pool: the episodes in flight are finished and written), render on one
-    llvmpipe thread, and outlive a killed parent only to finish the write they are in."""
+    MixConfig, out, dataset config, min free bytes[, batch size]). Workers ignore Ctrl-C
+    (the caller stops the pool: the episodes in flight are finished and written), render
+    on one llvmpipe thread, and outlive a killed parent only to finish the write they are
+    in. With a batch size B > 1 a task is a chunk of episodes recorded B at a time."""
     return Job(
         f"generate {spec[2].split}",
-        _recorder,
+        recorder,
         spec,
-        sink=_writer,
+        sink=writer,
         env=(("LP_NUM_THREADS", "1"),),
         ignore_sigint=True,
         watch_period=0.5,
-    )
-
-
-# ---------------------------------------------------------------------------- directory
-def dataset_config(
-    split: str,
-    policy: str,
-    seed: int,
-    env_config: EnvConfig,
-    agent_config: AgentConfig,
-    mix: MixConfig,
-    table_info: dict,
-    categories,
-) -> dict:
-    """What defines the dataset's content (compared on resume), as plain JSON."""
-    uses_agent = policy in ("oracle", "mixed", "learner")
-    agent = dataclasses.asdict(agent_config) if uses_agent else None
-    return jsonable(
-        {
-            "format": shards.FORMAT,
-            "format_version": shards.FORMAT_VERSION,
-            "protocol": PROTOCOL,
-            "split": split,
-            "categories": list(categories) if categories is not None else None,
-            "policy": policy,
-            "mix": mix.as_dict() if policy == "mixed" else None,
-            "seed": seed,
-            "env_config": dataclasses.asdict(env_config),
-            "agent_config": agent,
-            "throw_table": table_info,
-            "storage": {
-                "frames": "uint8 (T+3, 3, H, W)",
-                "compression": shards.COMPRESSION,
-                "compression_level": shards.COMPRESSION_LEVEL,
-                "frame_chunk": shards.FRAME_CHUNK,
-            },
-        }
-    )
-
-
-def _check_format(saved: dict) -> None:
-    fresh = "use a new --out, or delete it to start fresh"
-    if saved.get("format") != shards.FORMAT:
-        raise ValueError(f"its config.json does not describe a vreact throw dataset; {fresh}")
-    if saved.get("format_version") != shards.FORMAT_VERSION:
-        raise ValueError(
-            f"it holds a dataset of format version {saved.get('format_version')!r}; this "
-            f"vreact writes version {shards.FORMAT_VERSION}: {fresh}"
-        )
-
-
-def run_dir(out: str | Path, config: dict) -> RunDir:
-    """The run directory of a dataset (:class:`vreact.jobs.RunDir`)."""
-    out = Path(out)
-
-    def validate(saved: dict) -> None:
-        try:
-            _check_format(saved)
-        except ValueError as e:
-            raise ValueError(f"{out}: {e}") from None
-
-    return RunDir(
-        out,
-        config,
-        job="vreact generate",
-        what="a dataset",
-        journal=JOURNAL_FILE,
-        validate=validate,
-        owned=lambda d: bool(shards.shard_paths(d)),
-    )
-
-
-def read_journal(out: Path) -> list[dict]:
-    """The journal's records (lines that do not parse, e.g. one cut short, are skipped)."""
-    path = Path(out) / JOURNAL_FILE
-    if not path.exists():
-        return []
-    recs = []
-    for line in path.read_bytes().split(b"\n"):
-        with contextlib.suppress(ValueError, UnicodeDecodeError):
-            rec = json.loads(line)
-            if isinstance(rec, dict) and isinstance(rec.get("episode"), int):
-                recs.append(rec)
-    return recs
-
-
-def write_index(out: Path, records: list[dict], config: dict) -> Path:
-    """``index.parquet``: one row per episode (sorted), the dataset config in its metadata."""
-    rows = sorted(records, key=lambda r: r["episode"])
-    cols = {name: [r[name] for r in rows] for name in INDEX_SCHEMA.names}
-    meta = {b"vreact.dataset": json.dumps(config).encode()}
-    table = pa.Table.from_pydict(cols, schema=INDEX_SCHEMA.with_metadata(meta))
-    tmp = out / (INDEX_FILE + ".tmp")
-    pq.write_table(table, tmp)
-    os.replace(tmp, out / INDEX_FILE)
-    return out / INDEX_FILE
-
-
-def _aside(path: Path) -> Path:
-    dest = path.with_name(path.name + ".damaged")
-    n = 1
-    while dest.exists():
-        dest = path.with_name(f"{path.name}.damaged.{n}")
-        n += 1
-    os.replace(path, dest)
-    return dest
-
-
-def scan_dataset(
-    out: Path,
-    config: dict | None,
-    writable: bool = False,
-    deep: bool = False,
-    repair: bool = False,
-    expected_throws: dict[int, int] | None = None,
-) -> tuple[list[dict], list[Problem], list[str]]:
-    """(records of the complete episodes, problems, notes on what was repaired) of every
-    shard of ``out``. Unreadable shards are named with the episodes the journal puts there;
-    with ``repair`` (and ``writable``) they are moved aside and damaged episodes deleted."""
-    records: list[dict] = []
-    problems: list[Problem] = []
-    notes: list[str] = []
-    journal = None
-    seen: dict[int, str] = {}
-    for path in shards.shard_paths(out):
-        scan = shards.scan_shard(path, writable=writable, deep=deep, repair=repair)
-        if scan.dropped_incomplete:
-            notes.append(f"{path.name}: dropped {len(scan.dropped_incomplete)} unfinished group(s)")
-        for d in scan.dropped_damaged:
-            notes.append(f"{path.name}: deleted the damaged {d}; it will be recorded again")
-        whole = [p for p in scan.problems if p.episode is None]
-        if whole:
-            journal = read_journal(out) if journal is None else journal
-            eps = sorted({r["episode"] for r in journal if r.get("shard") == path.name})
-            held = (
-                f"it held {len(eps)} episode(s) per {JOURNAL_FILE}: {_short(eps)}"
-                if eps
-                else f"{JOURNAL_FILE} lists no episode in it"
-            )
-            if writable and repair:
-                dest = _aside(path)
-                notes.append(f"{path.name} is unreadable: moved to {dest.name}; {held}, redone")
-                continue
-            problems += [Problem(p.shard, f"{p.message}; {held}") for p in whole]
-            continue
-        problems += scan.problems
-        if config is not None and scan.config is not None:
-            diff = config_diff(scan.config, config)
-            if diff:
-                problems.append(
-                    Problem(path.name, f"holds a different dataset config ({', '.join(diff)})")
-                )
-                continue
-        for rec in scan.records:
-            k = rec["episode"]
-            if (
-                expected_throws is not None
-                and expected_throws.get(k, rec["throw_id"]) != (rec["throw_id"])
-            ):
-                problems.append(
-                    Problem(
-                        path.name,
-                        f"holds throw {rec['throw_id']}, expected {expected_throws[k]}",
-                        k,
-                    )
-                )
-            elif k in seen:
-                if writable and repair:
-                    with contextlib.closing(shards.open_shard(path, "r+")) as f:
-                        del f[rec["group"]]
-                    notes.append(f"{path.name}: deleted a duplicate of episode {k} ({seen[k]})")
-                else:
-                    problems.append(Problem(path.name, f"duplicate (also in {seen[k]})", k))
-            else:
-                seen[k] = path.name
-                records.append(rec)
-    return records, problems, notes
-
-
-def _short(xs: list, n: int = 12) -> str:
-    s = ", ".join(str(x) for x in xs[:n])
-    return s + (f", ... ({len(xs)} in all)" if len(xs) > n else "")
-
-
-def _problem_error(out: Path, problems: list[Problem]) -> CorruptShardError:
-    lines = [str(p) for p in problems[:20]]
-    if len(problems) > 20:
-        lines.append(f"... and {len(problems) - 20} more")
-    return CorruptShardError(
-        f"{out} has {len(problems)} damaged shard(s) or episode(s):\n  "
-        + "\n  ".join(lines)
-        + "\nrerun with --repair to set the damaged files aside, drop the damaged episodes "
-        "and record them again (the intact episodes are kept)"
     )
 
 
@@ -508,10 +129,14 @@ def generate(
     verify: bool = False,
     forecaster: str | None = None,
     camera_offset_deg: float | None = None,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> dict:
     """Record (or resume) a dataset in ``out`` and return its summary. All input is checked
     before any episode runs or any file is written. ``forecaster``: the run the ``learner``
-    policy flies (default: the shipped checkpoint)."""
+    policy flies (default: the shipped checkpoint). ``batch_size``: with the learner
+    policy, episodes each worker records in lockstep (the same episodes for any value; not
+    part of the config); the other policies record one at a time."""
+    batch_size = check_batch_size(batch_size)
     if split not in SPLITS:
         raise ValueError(f"unknown split {split!r}; allowed: {', '.join(SPLITS)}")
     check_policy(policy)
@@ -573,18 +198,24 @@ def generate(
             check_free(out, min_free)
         throws = {k: t.throw(int(ids[k])).to_dict() for k in todo}
         tasks = make_tasks(seed, todo, throws)
-        job = recording_job((policy, agent_config, env_config, mix, out, config, min_free))
+        spec = (policy, agent_config, env_config, mix, out, config, min_free)
+        batch = min(batch_size, max(1, -(-len(tasks) // workers)))
+        if policy in BATCHED_POLICIES and batch > 1:
+            spec, units = spec + (batch,), chunk_tasks(tasks, batch, workers)
+        else:
+            units = tasks
         t0 = time.perf_counter()
         try:
             with contextlib.ExitStack() as stack:
-                stream = run_tasks(job, tasks, workers, backend, ray_address)
+                stream = run_tasks(recording_job(spec), units, workers, backend, ray_address)
                 stack.callback(stream.close)
                 bar = stack.enter_context(progress_bar(len(tasks), f"generate {split}", progress))
-                for rec in stream:
-                    run.append(rec)
-                    records.append(rec)
-                    new += 1
-                    bar.update(1)
+                for result in stream:
+                    for rec in result if isinstance(result, list) else [result]:
+                        run.append(rec)
+                        records.append(rec)
+                        new += 1
+                        bar.update(1)
         except BaseException:
             # the workers are stopped now: index what the shards hold (episodes finished
             # after the error included); never mask the original error
@@ -640,7 +271,8 @@ def format_summary(s: dict) -> str:
 def main(cfg: dict) -> dict:
     """``vreact generate``: cfg keys out (required), split, episodes, policy, workers, seed,
     image_size, n_samples, horizon, movement_noise, categories, table, backend,
-    ray_address, progress, min_free_mb, repair, verify. None values take the defaults."""
+    ray_address, progress, min_free_mb, repair, verify, forecaster, camera_offset_deg,
+    batch_size. None values take the defaults."""
     cfg = {k: v for k, v in cfg.items() if k not in IGNORED_KEYS and v is not None}
     unknown = set(cfg) - set(GENERATE_KEYS)
     if unknown:

@@ -25,7 +25,10 @@ class BehaviorPolicy:
         agent_config: AgentConfig | None = None,
         env_config: EnvConfig | None = None,
         mix: MixConfig | None = None,
+        loaded: dict | None = None,
     ):
+        """``loaded``: shared with other policies' ``make_agent`` calls, so their agents
+        share one set of networks (``vreact.agents.make_agent``)."""
         self.policy = check_policy(policy)
         self.mix = mix or MixConfig()
         agent_config = agent_config or AgentConfig()
@@ -39,7 +42,9 @@ class BehaviorPolicy:
         # "learner" (DAgger-style data): fly the learned ours-uniform agent (the shipped or
         # the given forecaster) so the recordings cover the views it produces itself
         self.learner = (
-            make_agent("ours-uniform", agent_config, env_config) if policy == "learner" else None
+            make_agent("ours-uniform", agent_config, env_config, loaded=loaded)
+            if policy == "learner"
+            else None
         )
         self.mode: str | None = None
         self._rng = np.random.default_rng(0)
@@ -96,7 +101,11 @@ class BehaviorPolicy:
             self._noise = rho * self._noise + np.sqrt(1 - rho**2) * e
         return self._noise * scale
 
-    def act(self, obs: dict, dr: DeadReckoning) -> np.ndarray:
+    def act(
+        self, obs: dict, dr: DeadReckoning, learner_action: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``learner_action``: the learner's action for ``obs`` computed already (in a
+        lockstep batch of learners: ``vreact.data.recorder.BatchRecorder``)."""
         mode = self.mode
         if mode is None:
             raise RuntimeError("call reset() before act()")
@@ -105,7 +114,9 @@ class BehaviorPolicy:
         elif mode == "random":
             a = np.asarray(self.random.act(obs), dtype=np.float64)
         elif mode == "learner":
-            a = np.asarray(self.learner.act(obs), dtype=np.float64)
+            if learner_action is None:
+                learner_action = self.learner.act(obs)
+            a = np.asarray(learner_action, dtype=np.float64)
         elif mode == "still_tracking":
             o = self.oracle
             fc = o.forecast(obs)
