@@ -1,23 +1,29 @@
-"""Steady-state env steps/s of ``vreact evaluate`` (the real episode loop: run_episodes on one
-in-process worker, torch on one thread as in a worker) for oracle, ours-uniform and ours-full
-at N = 1000 and N = 100000 (H = 3, shipped checkpoints), and of the env alone with the
-``still`` agent (zero actions), in the same run, with the ratio of each to the env alone.
-Worker start-up (building the agent and the env) is timed separately, not in steps/s. Each
-of ``--repeats`` repeats times the env alone, then every cell; a record gives the medians
-over the repeats of steps/s and of the within-repeat ratio, and the per-repeat values; the
-``cpu_`` keys are the same per second of this process's CPU time, which other jobs sharing
-the cores disturb much less than wall time (the target is on the wall-time ratio).
+"""Steady-state env steps/s of ``vreact evaluate`` (the real episode loop: the worker that
+``evaluate --workers 1 --batch-size B`` runs in-process, torch on one thread) for oracle,
+ours-uniform and ours-full at N = 1000 and N = 100000 (H = 3, shipped checkpoints), and of
+the env alone with the ``still`` agent (zero actions), in the same run, with the ratio of
+each to the env alone at the same B. ``--batch-size`` B (default: evaluate's default) is
+the lockstep batch (:mod:`vreact.eval.batch`); a comma list (``1,4,8,16``) sweeps it, each
+B with its own env-alone row. Worker start-up (building the agents and the envs) is timed
+separately, not in steps/s; the first B episodes (every slot's first) are warm-up. Each of
+``--repeats`` repeats times, per B, the env alone, then every cell; a record gives the
+medians over the repeats of steps/s and of the within-repeat ratio, and the per-repeat
+values; the ``cpu_`` keys are the same per second of this process's CPU time, which other
+jobs sharing the cores disturb much less than wall time (the target is on the wall-time
+ratio).
 
 ``--profile``: instead, a cProfile of ``ours-full`` at N = 1000 and ``ours-uniform`` at
-N = 100000 (1 worker, ``--profile-episodes`` episodes), broken down in ms per env step into
-render, physics, forecaster forward, MPC, sampler, Python overhead (env, agent, harness),
-IPC (pickling a task and its record, as a process worker does) and worker start-up (a fresh
-interpreter that imports vreact and builds the env and the agent, as a spawned worker does,
-amortised over one worker's share of a default 100-episode, 2-worker evaluate).
+N = 100000 (1 worker, at each ``--batch-size``, ``--profile-episodes`` episodes), broken
+down in ms per env step into render, physics, forecaster forward, MPC, sampler, Python
+overhead (env, agent, harness), IPC (pickling a task and its record, as a process worker
+does) and worker start-up (a fresh interpreter that imports vreact and builds the envs and
+the agents, as a spawned worker does, amortised over one worker's share of a default
+100-episode, 2-worker evaluate).
 
-Usage: python benchmarks/eval_throughput.py [--episodes 12] [--repeats 3] [--warmup 2]
-           [--image-size 64] [--agents oracle,ours-uniform,ours-full] [--n-samples 1000,100000]
-       python benchmarks/eval_throughput.py --profile [--profile-episodes 20]
+Usage: python benchmarks/eval_throughput.py [--episodes 64] [--repeats 3] [--warmup 2]
+           [--batch-size 8 | 1,4,8,16] [--image-size 64] [--agents oracle,ours-uniform,ours-full]
+           [--n-samples 1000,100000]
+       python benchmarks/eval_throughput.py --profile [--profile-episodes 20] [--batch-size 1,8]
 Prints a table, then one JSON line (last line). Target (issue 16): ours-full at N = 1000
 >= 0.6 of the env-alone steps/s in the same run.
 """
@@ -39,10 +45,10 @@ os.environ.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread, as in env_t
 
 import torch  # noqa: E402
 
-from vreact.agents import default_config, make_agent  # noqa: E402
+from vreact.agents import default_config  # noqa: E402
 from vreact.config import EnvConfig  # noqa: E402
 from vreact.eval.batch import DEFAULT_BATCH_SIZE, chunk_tasks  # noqa: E402
-from vreact.eval.evaluate import _runner, make_tasks, run_episodes  # noqa: E402
+from vreact.eval.evaluate import _runner, make_tasks  # noqa: E402
 from vreact.jobs import one_torch_thread  # noqa: E402
 from vreact.task.rules import N_PASSIVE_FRAMES  # noqa: E402
 
@@ -54,20 +60,6 @@ def env_steps(rec: dict) -> int:
     """Env steps (agent decisions) of an episode record: its step count less the passive
     frames rendered at reset."""
     return int(rec["steps"]) - (N_PASSIVE_FRAMES - 1)
-
-
-def start(agent: str, n: int, size: int, seed: int, episodes: int):
-    """Build ``agent`` and the in-process runner of ``episodes`` test episodes, as
-    ``evaluate(..., workers=1, batch_size=1)`` does; returns (stream, start-up seconds)."""
-    env_cfg = EnvConfig(split="test", image_size=size)
-    agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
-    t0 = time.perf_counter()
-    prebuilt = make_agent(agent, agent_cfg, env_cfg)
-    tasks = make_tasks(seed, episodes, 1, env_cfg)
-    stream = run_episodes(
-        agent, agent_cfg, env_cfg, tasks, 1, "process", None, prebuilt, batch_size=1
-    )
-    return stream, time.perf_counter() - t0
 
 
 def measure(
@@ -119,13 +111,18 @@ def measure(
 PARTS = {
     "render": [("mujoco_world.py", "render_ego")],
     "physics": [("mujoco_world.py", "step")],
-    "forecaster": [("learned.py", "estimate")],
-    "sampler": [("learned_sampler.py", "sample"), ("samplers.py", "sample")],
-    "mpc_total": [("mpc.py", "plan")],
+    # one row (B = 1) or the batched forward of act_batch (the prefetched estimate() after it)
+    "forecaster": [("learned.py", "estimate"), ("batch_exact.py", "batched_forward")],
+    "sampler": [
+        ("learned_sampler.py", "sample"),
+        ("samplers.py", "sample"),
+        ("learned_sampler.py", "prefetch_distributions"),
+    ],
+    "mpc_total": [("mpc.py", "plan_context"), ("learned_sampler.py", "prefetch_distributions")],
     "env_total": [("env.py", "step"), ("env.py", "reset")],
     "env_reset": [("env.py", "reset")],
-    "agent_total": [("mpc_agent.py", "act"), ("learned.py", "act")],
-    "run_total": [("evaluate.py", "run")],
+    "agent_total": [("mpc_agent.py", "act"), ("batch.py", "act_batch")],
+    "run_total": [("evaluate.py", "run"), ("batch.py", "run")],
 }
 
 
@@ -137,20 +134,21 @@ def _cum(stats: pstats.Stats, keys: list[tuple[str, str]]) -> tuple[float, dict]
         for file, fn in keys:
             if name == fn and os.path.basename(path) == file:
                 found[(file, fn)] = found.get((file, fn), 0.0) + ct
-    if keys == PARTS["agent_total"]:  # learned.act wraps mpc_agent.act
+    if keys == PARTS["agent_total"]:  # act_batch calls act for a batch of one
         return max(found.values(), default=0.0), found
     return sum(found.values()), found
 
 
-def worker_startup_s(agent: str, n: int, size: int) -> float:
-    """Wall seconds of a fresh interpreter importing vreact and building the env and the
-    agent (what a spawned worker does before its first task)."""
+def worker_startup_s(agent: str, n: int, size: int, batch: int = 1) -> float:
+    """Wall seconds of a fresh interpreter importing vreact and building the envs and the
+    agents (what a spawned worker does before its first task)."""
     code = (
         "from vreact.agents import default_config\n"
         "from vreact.config import EnvConfig\n"
-        "from vreact.eval.evaluate import EpisodeRunner\n"
+        "from vreact.eval.evaluate import _runner\n"
         f"e = EnvConfig(split='test', image_size={size})\n"
-        f"r = EpisodeRunner({agent!r}, default_config({agent!r}, n_samples={n}, horizon=3), e)\n"
+        f"c = default_config({agent!r}, n_samples={n}, horizon=3)\n"
+        f"r = _runner(({agent!r}, c, e, {batch}))\n"
         "r.close()\n"
     )
     t0 = time.perf_counter()
@@ -167,19 +165,30 @@ def ipc_s(rec: dict, task) -> float:
     return (time.perf_counter() - t0) / 200
 
 
-def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
-    stream, startup = start(agent, n, size, seed, episodes + 1)
-    first = next(stream)  # warm-up, not profiled
-    prof, recs = cProfile.Profile(), []
+def profile(agent: str, n: int, size: int, seed: int, episodes: int, batch: int = 1) -> dict:
+    env_cfg = EnvConfig(split="test", image_size=size)
+    agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
+    tasks = make_tasks(seed, episodes + batch, 1, env_cfg)
     t0 = time.perf_counter()
-    prof.enable()
+    runner = _runner((agent, agent_cfg, env_cfg, batch))
+    startup = time.perf_counter() - t0
+    prof = cProfile.Profile()
     try:
-        for rec in stream:
-            recs.append(rec)
+        with one_torch_thread():
+            if batch > 1:  # warm-up, not profiled: every slot's first episode
+                first = runner.run(tasks[:batch])[0]
+            else:
+                first = runner.run(tasks[0])
+            t0 = time.perf_counter()
+            prof.enable()
+            if batch > 1:
+                recs = [r for c in chunk_tasks(tasks[batch:], batch, 1) for r in runner.run(c)]
+            else:
+                recs = [runner.run(t) for t in tasks[1:]]
+            prof.disable()
+            wall = time.perf_counter() - t0
     finally:
-        prof.disable()
-        stream.close()
-    wall = time.perf_counter() - t0
+        runner.close()
     steps = sum(env_steps(r) for r in recs)
     stats = pstats.Stats(prof)
     sec = {k: _cum(stats, v)[0] for k, v in PARTS.items()}
@@ -189,7 +198,7 @@ def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
     agent_py = ms["agent_total"] - ms["forecaster"] - ms["mpc_total"]
     harness_py = ms["run_total"] - ms["env_total"] - ms["agent_total"]
     task = make_tasks(seed, 1, 1, EnvConfig(split="test", image_size=size))[0]
-    w_start = worker_startup_s(agent, n, size)
+    w_start = worker_startup_s(agent, n, size, batch)
     per_worker_steps = 50 * steps / len(recs)  # 100 episodes on 2 workers
     breakdown = {
         "render": ms["render"],
@@ -200,6 +209,7 @@ def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
         "python_env": env_py,
         "python_agent": agent_py,
         "python_harness": harness_py + (wall * 1e3 / steps - ms["run_total"]),
+        # a process worker pickles a task (a chunk of B tasks) and its record(s)
         "ipc": ipc_s(first, task) / (steps / len(recs)) * 1e3,
         "worker_startup": w_start / per_worker_steps * 1e3,
     }
@@ -207,6 +217,7 @@ def profile(agent: str, n: int, size: int, seed: int, episodes: int) -> dict:
     return {
         "agent": agent,
         "n_samples": n,
+        "batch_size": batch,
         "episodes": len(recs),
         "steps": steps,
         "profiled_ms_per_step": wall / steps * 1e3,
@@ -246,9 +257,16 @@ def main() -> None:
     a = ap.parse_args()
     load_before = os.getloadavg()
     if a.profile:
-        rows = [profile(g, n, a.image_size, a.seed, a.profile_episodes) for g, n in PROFILE_CELLS]
+        rows = [
+            profile(g, n, a.image_size, a.seed, a.profile_episodes, int(b))
+            for b in str(a.batch_size).split(",")
+            for g, n in PROFILE_CELLS
+        ]
         for r in rows:
-            print(f"{r['agent']} N={r['n_samples']}: {r['profiled_ms_per_step']:.2f} ms/step")
+            print(
+                f"{r['agent']} N={r['n_samples']} B={r['batch_size']}: "
+                f"{r['profiled_ms_per_step']:.2f} ms/step"
+            )
             for k, v in r["ms_per_step"].items():
                 share = f" ({100 * r['share'][k]:4.1f}%)" if k in r["share"] else " (amortised)"
                 print(f"  {k:>18}: {v:7.3f} ms{share}")

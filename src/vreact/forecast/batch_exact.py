@@ -169,10 +169,13 @@ class BatchExact(nn.Module):
         self.view = _view(net)
 
     def forward(self, *args, **kwargs):
-        b = args[0].shape[0]
-        if b == 1:
+        if args[0].shape[0] == 1:
             return self.net(*args, **kwargs)
-        with _RowFunctions(b):
+        return self.batched_forward(*args, **kwargs)
+
+    def batched_forward(self, *args, **kwargs):
+        """The view's forward (B > 1 rows), with the row functions caught."""
+        with _RowFunctions(args[0].shape[0]):
             return self.view(*args, **kwargs)
 
 
