@@ -56,15 +56,16 @@ def copy_of(reference, tmp_path):
 
 @pytest.fixture
 def count_episodes(monkeypatch):
-    """Counts the episodes actually played in-process."""
+    """Counts the episodes actually played in-process (one at a time or in a lockstep
+    batch: both make each finished episode's record with ``episode_record``)."""
     calls = []
-    original = ev.EpisodeRunner.run
+    original = ev.episode_record
 
-    def counting(self, task):
+    def counting(task, *args):
         calls.append((task.repeat, task.episode))
-        return original(self, task)
+        return original(task, *args)
 
-    monkeypatch.setattr(ev.EpisodeRunner, "run", counting)
+    monkeypatch.setattr(ev, "episode_record", counting)
     return calls
 
 
