@@ -59,13 +59,15 @@ def count_episodes(monkeypatch):
     """Counts the episodes actually played in-process (one at a time or in a lockstep
     batch: both make each finished episode's record with ``episode_record``)."""
     calls = []
-    original = ev.episode_record
+    from vreact.eval import records
+
+    original = records.episode_record
 
     def counting(task, *args):
         calls.append((task.repeat, task.episode))
         return original(task, *args)
 
-    monkeypatch.setattr(ev, "episode_record", counting)
+    monkeypatch.setattr(records, "episode_record", counting)
     return calls
 
 

@@ -25,14 +25,41 @@ episodes at once (the sampler trainer's rollouts, recording).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
 from vreact.agents.base import Agent, AgentConfig
 from vreact.config import EnvConfig
+from vreact.errors import UsageError
 from vreact.forecast.batch_exact import batch_exact
 
-__all__ = ["BatchedAgent", "make_agents"]
+__all__ = ["DEFAULT_BATCH_SIZE", "BatchedAgent", "check_batch_size", "chunk_tasks", "make_agents"]
+
+DEFAULT_BATCH_SIZE = 8  # chosen by benchmarks/eval_throughput.py --batch-sizes (docs/speed.md)
+MAX_BATCH = 256  # episodes in one worker's lockstep batch (each slot owns an env and renderer)
+CHUNKS_PER_WORKER = 2  # a worker's tasks come in at least this many chunks (when there are enough)
+CHUNK_BATCHES = 8  # at most this many batches' worth of episodes in a chunk (what a kill loses)
+
+
+def check_batch_size(value, flag: str = "--batch-size") -> int:
+    """``value`` as a batch size, or a UsageError that names the fix."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_BATCH:
+        raise UsageError(
+            f"{flag} must be an integer from 1 to {MAX_BATCH} (episodes stepped together per "
+            f"worker; 1: one at a time), got {value!r}"
+        )
+    return value
+
+
+def chunk_tasks(tasks: list, batch_size: int, workers: int) -> list[list]:
+    """``tasks`` in chunks for lockstep workers: at most ``CHUNK_BATCHES`` batches' worth
+    each, small enough that every worker gets ``CHUNKS_PER_WORKER`` chunks, never smaller
+    than a batch."""
+    per_worker = math.ceil(len(tasks) / max(1, workers) / CHUNKS_PER_WORKER)
+    size = max(batch_size, min(CHUNK_BATCHES * batch_size, per_worker))
+    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
 
 
 def make_agents(

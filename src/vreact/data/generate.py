@@ -48,6 +48,7 @@ from pathlib import Path
 
 from vreact import checks
 from vreact.agents import AgentConfig
+from vreact.agents.batch import DEFAULT_BATCH_SIZE, check_batch_size, chunk_tasks
 from vreact.config import EnvConfig
 from vreact.data import shards
 from vreact.data.mix import MODES, MixConfig, check_policy
@@ -73,7 +74,6 @@ from vreact.data.store import (  # noqa: F401  (re-exported)
     write_index,
 )
 from vreact.data.writer import ShardWriter, check_free, free_bytes, record_of, writer  # noqa: F401
-from vreact.eval.batch import DEFAULT_BATCH_SIZE, check_batch_size, chunk_tasks
 from vreact.jobs import Job, check_backend, run_tasks
 from vreact.jobs import progress as progress_bar
 from vreact.task.splits import SPLITS

@@ -15,36 +15,17 @@ other episodes (tests/eval/test_batch_eval.py).
 
 from __future__ import annotations
 
-import math
-
 from vreact.agents.base import AgentConfig
+from vreact.agents.batch import (  # noqa: F401  (re-exported: the batch-size settings)
+    CHUNK_BATCHES,
+    CHUNKS_PER_WORKER,
+    DEFAULT_BATCH_SIZE,
+    MAX_BATCH,
+    check_batch_size,
+    chunk_tasks,
+)
 from vreact.config import EnvConfig
-from vreact.errors import UsageError
 from vreact.task.rules import MAX_STEPS
-
-DEFAULT_BATCH_SIZE = 8  # chosen by benchmarks/eval_throughput.py --batch-sizes (docs/speed.md)
-MAX_BATCH = 256  # episodes in one worker's lockstep batch (each slot owns an env and renderer)
-CHUNKS_PER_WORKER = 2  # a worker's tasks come in at least this many chunks (when there are enough)
-CHUNK_BATCHES = 8  # at most this many batches' worth of episodes in a chunk (what a kill loses)
-
-
-def check_batch_size(value, flag: str = "--batch-size") -> int:
-    """``value`` as a batch size, or a UsageError that names the fix."""
-    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_BATCH:
-        raise UsageError(
-            f"{flag} must be an integer from 1 to {MAX_BATCH} (episodes stepped together per "
-            f"worker; 1: one at a time), got {value!r}"
-        )
-    return value
-
-
-def chunk_tasks(tasks: list, batch_size: int, workers: int) -> list[list]:
-    """``tasks`` in chunks for lockstep workers: at most ``CHUNK_BATCHES`` batches' worth
-    each, small enough that every worker gets ``CHUNKS_PER_WORKER`` chunks, never smaller
-    than a batch."""
-    per_worker = math.ceil(len(tasks) / max(1, workers) / CHUNKS_PER_WORKER)
-    size = max(batch_size, min(CHUNK_BATCHES * batch_size, per_worker))
-    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
 
 
 class BatchRunner:
@@ -72,7 +53,8 @@ class BatchRunner:
 
     def run(self, tasks: list) -> list[dict]:
         """The records of ``tasks`` (EpisodeTasks), in completion order."""
-        from vreact.eval.evaluate import _distance, episode_record
+        from vreact.eval import records as rec
+        from vreact.eval.records import _distance
 
         todo = list(reversed(tasks))
         slots: dict[int, dict] = {}  # slot -> the running episode's state
@@ -98,7 +80,8 @@ class BatchRunner:
                 ep["reward"] += float(reward)
                 ep["min"] = min(ep["min"], _distance(info))
                 if terminated or truncated:
-                    records.append(episode_record(ep["task"], info, ep["min"], ep["reward"], agent))
+                    ended = rec.episode_record(ep["task"], info, ep["min"], ep["reward"], agent)
+                    records.append(ended)
                     del slots[i]
                     if todo:
                         start(i)

@@ -29,9 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 from typing import Any
@@ -40,8 +38,10 @@ import numpy as np
 
 from vreact import checks
 from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
+from vreact.agents.batch import DEFAULT_BATCH_SIZE, check_batch_size
 from vreact.config import EnvConfig
-from vreact.eval.batch import DEFAULT_BATCH_SIZE, check_batch_size
+from vreact.eval import records
+from vreact.eval.records import EpisodeTask, _distance
 from vreact.eval.stats import summarize
 from vreact.jobs import (
     ForeignRecordError,
@@ -76,17 +76,6 @@ IGNORED_KEYS = ("command", "fn")  # argparse bookkeeping from the CLI
 
 
 # ---------------------------------------------------------------------------- episodes
-@dataclass(frozen=True)
-class EpisodeTask:
-    """Everything one worker needs to run (repeat, episode)."""
-
-    repeat: int
-    episode: int
-    throw: dict
-    env_seed: int
-    agent_seed: int
-
-
 def episode_throw(seed: int, episode: int, split: str, categories=None) -> dict:
     """Throw ``episode`` of a run with ``seed`` (the same in every repeat), as a dict."""
     return sample_throw(np.random.default_rng([seed, episode]), split, categories).to_dict()
@@ -111,11 +100,6 @@ def make_tasks(
                 throws[i] = episode_throw(seed, i, env_config.split, env_config.categories)
             tasks.append(EpisodeTask(r, i, throws[i], *episode_seeds(seed, r, i)))
     return tasks
-
-
-def _distance(info: dict) -> float:
-    d = np.asarray(info["drone_position"]) - np.asarray(info["object_position"])
-    return float(np.linalg.norm(d))
 
 
 class EpisodeRunner:
@@ -147,39 +131,13 @@ class EpisodeRunner:
                 break
         else:
             raise RuntimeError(f"episode {task} did not end after {10 * MAX_STEPS} steps")
-        return episode_record(task, info, min_distance, total_reward, agent)
+        return records.episode_record(task, info, min_distance, total_reward, agent)
 
     def close(self) -> None:
         if not self._closed:
             self._closed = True
             self.agent.close()
             self.env.close()
-
-
-def episode_record(
-    task: EpisodeTask, info: dict, min_distance: float, total_reward: float, agent
-) -> dict:
-    """The episodes.jsonl record of a finished episode (``info``: the env's last info)."""
-    record = {
-        "repeat": task.repeat,
-        "episode": task.episode,
-        "env_seed": task.env_seed,
-        "agent_seed": task.agent_seed,
-        "throw": info["throw"],
-        "scene": info["throw"]["scene"],
-        "category": info["category"],
-        "difficulty": info["difficulty"],
-        "collisions": info["collisions"],
-        "caught": bool(info["caught"]),
-        "steps": info["step"],
-        "termination_reason": info["termination_reason"],
-        "min_distance": min_distance,
-        "total_reward": total_reward,
-    }
-    for key, value in (agent.episode_stats() or {}).items():
-        record[key if key not in record else f"agent_{key}"] = value
-    # exactly what episodes.jsonl will hold, so in-memory and reloaded summaries agree
-    return json.loads(json.dumps(jsonable(record)))
 
 
 def _runner(spec: tuple):
@@ -221,7 +179,7 @@ def run_episodes(
     worker's share of the tasks."""
     batch_size = min(batch_size, max(1, -(-len(tasks) // max(1, workers))))
     if batch_size > 1:
-        from vreact.eval.batch import chunk_tasks
+        from vreact.agents.batch import chunk_tasks
 
         if agent is not None:
             agent.close()
@@ -231,8 +189,8 @@ def run_episodes(
 
         def flat() -> Iterator[dict]:
             try:
-                for records in stream:
-                    yield from records
+                for chunk in stream:
+                    yield from chunk
             finally:
                 stream.close()
 
