@@ -29,6 +29,11 @@ refused before anything is written.
 **Disk.** Before each episode the free space of ``out`` is checked; below ``min_free_mb``
 the run stops with an error, the shards already written intact.
 
+**Lockstep batches.** With the ``learner`` policy, ``batch_size`` B > 1 (default 8) records
+B episodes per worker at once (:class:`vreact.data.recorder.BatchRecorder`: one batched,
+row-exact forecaster forward per step); the episodes are the same for any B, which is not
+part of the config. The other policies record one at a time.
+
 **Backends.** ``process`` (default): ``workers`` processes started with ``spawn``, each with
 its own env, policy and shard; one worker runs in-process. ``ray``: the episodes run as Ray
 tasks (at most ``workers`` in flight) on ``ray.init(address=ray_address)`` or a local Ray and

@@ -16,6 +16,12 @@ computed from the records sorted by (repeat, episode)).
 with a warning and the file truncated back to its last whole line. A different config is
 refused before anything is written.
 
+**Lockstep batches.** ``batch_size`` B > 1 (default 8): each worker steps B episodes
+together (:mod:`vreact.eval.batch`: B envs, one batched forecaster and sampler forward
+per step), taking the tasks in chunks; the records are bit for bit those of B = 1
+(row-exact batched forwards, :mod:`vreact.forecast.batch_exact`), so B is not part of the
+config, like ``workers``.
+
 **Backends.** ``process`` (default): ``workers`` processes started with ``spawn``, each
 building one env and one agent in its initializer (each owns an EGL renderer); one worker
 runs in-process. ``ray``: the same episode function as Ray tasks, at most ``workers`` in
