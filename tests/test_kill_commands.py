@@ -37,7 +37,9 @@ def test_evaluate_killed_and_resumed_gives_the_uninterrupted_records(tmp_path):
 
 def test_experiment_killed_and_resumed_gives_the_uninterrupted_cell(tmp_path):
     common = ["experiment", "difficulty", "--only", "ours-uniform_N20", "--episodes", "8"]
-    common += ["--n-samples", "20", "--no-progress"]
+    # one episode per journal commit, for the kills to land between (at the default batch
+    # size the 8 episodes commit in 2 chunks; the evaluate test above kills lockstep chunks)
+    common += ["--n-samples", "20", "--no-progress", "--batch-size", "1"]
     ref, killed = tmp_path / "ref", tmp_path / "killed"
     run_to_end(common + ["--out", str(ref)])
     cell = "ours-uniform_N20"

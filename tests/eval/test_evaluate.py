@@ -180,23 +180,33 @@ def test_damage_before_the_last_line_is_an_error(copy_of, count_episodes):
     assert count_episodes == []
 
 
-def test_an_interrupted_run_keeps_its_finished_episodes(reference, tmp_path, monkeypatch):
-    original = ev.EpisodeRunner.run
+@pytest.mark.parametrize("batch_size", [1, 2])
+def test_an_interrupted_run_keeps_its_finished_episodes(
+    reference, tmp_path, monkeypatch, batch_size
+):
+    """One at a time, the finished episodes are kept (a crash on the third); in lockstep
+    chunks (B = 2: two chunks of 3 episodes), the finished chunk is (a crash on the
+    second)."""
+    from vreact.eval.batch import BatchRunner
+
+    cls = ev.EpisodeRunner if batch_size == 1 else BatchRunner
+    original = cls.run
     played = []
 
     def crash_on_third(self, task):
-        if len(played) == 2:
+        if len(played) == (2 if batch_size == 1 else 1):
             raise KeyboardInterrupt
         played.append(task)
         return original(self, task)
 
-    monkeypatch.setattr(ev.EpisodeRunner, "run", crash_on_third)
+    monkeypatch.setattr(cls, "run", crash_on_third)
     out = tmp_path / "crash"
     with pytest.raises(KeyboardInterrupt):
-        run(out)
-    assert len(lines(out)) == 2 and not (out / ev.SUMMARY_FILE).exists()
-    monkeypatch.setattr(ev.EpisodeRunner, "run", original)
-    assert run(out) == reference[1]
+        run(out, batch_size=batch_size)
+    kept = 2 if batch_size == 1 else sum(len(chunk) for chunk in played)
+    assert len(lines(out)) == kept and not (out / ev.SUMMARY_FILE).exists()
+    monkeypatch.setattr(cls, "run", original)
+    assert run(out, batch_size=batch_size) == reference[1]
     assert sorted(lines(out)) == sorted(lines(reference[0]))
 
 

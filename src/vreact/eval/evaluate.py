@@ -44,7 +44,7 @@ import numpy as np
 
 from vreact import checks
 from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
-from vreact.agents.batch import DEFAULT_BATCH_SIZE, check_batch_size
+from vreact.agents.batch import CHUNKS_PER_WORKER, DEFAULT_BATCH_SIZE, check_batch_size
 from vreact.config import EnvConfig
 from vreact.eval import records
 from vreact.eval.records import EpisodeTask, _distance
@@ -181,9 +181,11 @@ def run_episodes(
     """Episode records of ``tasks``, in completion order (``agent``: a prebuilt agent for
     the in-process case; it is closed at the end). ``batch_size`` B > 1: each worker
     steps B episodes in lockstep (:mod:`vreact.eval.batch`; the same records as B = 1),
-    taking the tasks in chunks (records arrive a chunk at a time); never more than a
-    worker's share of the tasks."""
-    batch_size = min(batch_size, max(1, -(-len(tasks) // max(1, workers))))
+    taking the tasks in chunks (records arrive a chunk at a time); never more than half a
+    worker's share of the tasks (at least two chunks per worker)."""
+    # at most a worker's share of the tasks over CHUNKS_PER_WORKER (journal commits)
+    share = -(-len(tasks) // (max(1, workers) * CHUNKS_PER_WORKER))
+    batch_size = min(batch_size, max(1, share))
     if batch_size > 1:
         from vreact.agents.batch import chunk_tasks
 
