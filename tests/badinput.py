@@ -227,6 +227,7 @@ CASES += _count_cases(
         "--categories": ["bogus", ","],
         "--device": ["bogus", "cuda:99", "cpu:x"],
         "--policy-samples": ["-1"],
+        "--batch-size": ["0", "-1", "257", "100000"],
     },
 )
 CASES += [
@@ -285,6 +286,7 @@ CASES += _count_cases(
         "--categories": ["bogus"],
         "--min-free-mb": ["-1", "nan"],
         "--camera-offset-deg": ["-1", "nan"],
+        "--batch-size": ["0", "257"],
     },
 )
 CASES += [
@@ -434,6 +436,7 @@ CASES += _count_cases(
         "--image-size": ["0", "8"],
         "--n-samples": ["0", "1000000000"],
         "--seed": ["-1"],
+        "--batch-size": ["0", "257"],
     },
 )
 CASES += [

@@ -135,6 +135,7 @@ def _add_data_commands(sub) -> None:
         help="behavior policy (default mixed, see below)",
     )
     s.add_argument("--workers", type=int, default=1, help="parallel recorders (1: in-process)")
+    _add_batch_size(s, "learner policy: ")
     s.add_argument("--out", required=True, help="dataset directory (resumed if it exists)")
     s.add_argument("--seed", type=int, default=0, help="env and policy seeds of every episode")
     s.add_argument("--image-size", dest="image_size", type=int, default=64)
@@ -200,6 +201,17 @@ def _evaluate_forecaster(args) -> None:
     from vreact.eval import forecaster as evaluate
 
     evaluate.main(vars(args))
+
+
+def _add_batch_size(s, what: str = "") -> None:
+    s.add_argument(
+        "--batch-size",
+        dest="batch_size",
+        type=int,
+        default=None,
+        help=f"{what}episodes each worker steps in lockstep (one batched forecaster forward "
+        "per step; the same results for any value; default 8)",
+    )
 
 
 def _add_backend(s, default: str | None = "process", help: str | None = None) -> None:
@@ -448,6 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")
     s.add_argument("--workers", type=int, default=1, help="parallel episodes (1: in-process)")
+    _add_batch_size(s)
     s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
     _add_backend(s)
     s.add_argument("--mobility", type=float, default=1.0)
