@@ -176,3 +176,41 @@ def test_ray_forecaster_trains_its_heatmap_on_the_projected_object(data, tmp_pat
     summary = train(_cfg(data, tmp_path / "ray", iterations=20, frame="ray"))
     assert "val_keypoint_px" in summary and summary["val_keypoint_px"] >= 0
     assert load_forecaster(tmp_path / "ray").cfg.frame == "ray"
+
+
+def test_the_window_cache_serves_the_batches_the_per_sample_reader_collates(data, tmp_path):
+    import numpy as np
+    import torch
+    from torch.utils.data import ConcatDataset, Subset, default_collate
+
+    from vreact.data.cache import cache_windows
+    from vreact.data.dataset import ThrowWindows
+
+    ds = ThrowWindows(data)
+    held = Subset(ds, list(range(len(ds) - 1, 0, -3)))  # out of order, as a held-out split
+    for d in (ds, held, ConcatDataset([held, ds])):
+        cache = cache_windows(d)
+        assert len(cache) == len(d)
+        idx = np.random.default_rng(0).choice(len(d), 24)
+        ref, got = default_collate([d[int(i)] for i in idx]), cache.batch(idx)
+        assert set(got) == set(ref)
+        for k in ref:
+            assert got[k].dtype == ref[k].dtype and torch.equal(got[k], ref[k]), k
+    part = cache_windows(ds, range(5))  # only the windows validation reads
+    assert len(part) == 5 and part.frames.shape[0] < cache_windows(ds).frames.shape[0]
+    assert cache_windows(ds, max_bytes=10) is None  # too big: the caller keeps the reader
+
+
+def test_cached_and_per_sample_pipelines_train_the_same_weights(data, tmp_path, monkeypatch):
+    import torch
+    from safetensors.torch import load_file
+
+    from vreact.data import cache
+
+    train(_cfg(data, tmp_path / "cached", iterations=20))
+    monkeypatch.setattr(cache, "MAX_BYTES", 0)  # nothing fits: the DataLoader over the shards
+    train(_cfg(data, tmp_path / "reader", iterations=20))
+    a, b = (load_file(tmp_path / r / "last.safetensors") for r in ("cached", "reader"))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    logs = [(tmp_path / r / "log.jsonl").read_text() for r in ("cached", "reader")]
+    assert logs[0] == logs[1]

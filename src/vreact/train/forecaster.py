@@ -228,6 +228,30 @@ class EpochBatches(torch.utils.data.Sampler):
         return 2**62
 
 
+def _loaders(cfg: TrainConfig, train_set, val_set, start: int):
+    """(iterator of the training batches from iteration ``start`` on, the validation
+    batches). The windows are decoded once into memory (:mod:`vreact.data.cache`: the same
+    batches as the per-sample reader, bit for bit, at a fraction of the cost) when their
+    frames fit; otherwise a ``DataLoader`` over the HDF5 shards (``cfg.workers`` workers)."""
+    from vreact.data.cache import CachedLoader, cache_windows
+
+    order = EpochBatches(len(train_set), cfg.batch_size, cfg.seed, start)
+    n_val = min(len(val_set), cfg.val_batches * cfg.batch_size)  # all validation reads
+    cache = cache_windows(train_set)
+    val_cache = cache_windows(val_set, range(n_val)) if cache is not None else None
+    if cache is not None and val_cache is not None:
+        return (cache.batch(idx) for idx in order), CachedLoader(val_cache, cfg.batch_size)
+    loader = DataLoader(
+        train_set,
+        batch_sampler=order,
+        generator=torch.Generator().manual_seed(cfg.seed),  # worker seeds; not the global RNG
+        num_workers=cfg.workers,
+        persistent_workers=cfg.workers > 0,
+    )
+    val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
+    return iter(loader), val_loader
+
+
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     from vreact import checks
 
@@ -266,14 +290,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
             f"({cfg.batch_size}); record more episodes or lower --batch-size"
         )
     start = int(st["iteration"]) if st is not None else 0
-    loader = DataLoader(
-        train_set,
-        batch_sampler=EpochBatches(len(train_set), cfg.batch_size, cfg.seed, start),
-        generator=torch.Generator().manual_seed(cfg.seed),  # worker seeds; not the global RNG
-        num_workers=cfg.workers,
-        persistent_workers=cfg.workers > 0,
-    )
-    val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
+    batches, val_loader = _loaders(cfg, train_set, val_set, start)
     model = Forecaster(
         ForecasterConfig(
             cfg.backbone, cfg.image_size, tuple(cfg.heads), cfg.frame, cfg.state_inputs
@@ -315,7 +332,6 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     tb = SummaryWriter(str(out / "tb"), purge_step=start)
     write_rows(out / "log.jsonl", rows)  # the rows of the checkpoint (a kill may have cut the file)
     model.train()
-    batches = iter(loader)
     bar = tqdm(
         range(start, cfg.iterations),
         initial=start,
