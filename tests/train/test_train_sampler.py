@@ -248,3 +248,46 @@ def test_in_process_and_pooled_rollouts_train_the_same_sampler(forecaster_run, t
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     la, lb = ((p / "log.jsonl").read_text() for p in (one, two))
     assert la == lb
+
+
+def test_lockstep_rollouts_play_the_episodes_one_by_one_would(forecaster_run):
+    from dataclasses import asdict
+
+    from vreact.train import sampler as ts
+
+    cfg = _cfg(forecaster_run, "-")
+    torch.manual_seed(0)
+    net = Forecaster(ForecasterConfig(image_size=SIZE))
+    policy = SamplerPolicy(ts._sampler_config(cfg, net))
+    tasks = ts._episode_tasks(cfg, ts._weights(policy), "train", [0, 1, 2], 0, True)
+    worker = ts.Rollouts(asdict(cfg))
+    try:
+        single = [worker.run(t) for t in tasks]
+        alone = worker.run(tasks[:1])  # a group of one: the same forward as one by one
+        group = worker.run(tasks)
+        again = worker.run(tasks)
+    finally:
+        worker.close()
+    assert alone[0].keys() == single[0].keys()
+    assert all(np.array_equal(alone[0][k], single[0][k]) for k in single[0])
+    assert [len(e["rewards"]) for e in group] == [len(e["rewards"]) for e in again]
+    for a, b in zip(group, again, strict=True):
+        assert all(np.array_equal(a[k], b[k]) for k in a)  # reproducible
+    for g, s in zip(group, single, strict=True):  # the same episodes (batched forwards
+        assert g.keys() == s.keys()  # may differ in the last bits, then in the actions)
+        assert np.allclose(g["inputs"][0], s["inputs"][0], atol=1e-4)
+        assert np.allclose(g["teacher"][0], s["teacher"][0], atol=0.2)
+
+
+def test_lockstep_groups_do_not_depend_on_the_worker_count(forecaster_run, tmp_path, monkeypatch):
+    from safetensors.torch import load_file
+
+    from vreact.train import sampler as ts
+
+    monkeypatch.setattr(ts, "LOCKSTEP", 2)  # 4 episodes: 2 groups, one per worker
+    runs = {w: tmp_path / f"w{w}" for w in (1, 2)}
+    for w, out in runs.items():
+        train(_cfg(forecaster_run, out, updates=1, val_every=1, episodes_per_update=4, workers=w))
+    a, b = (load_file(p / "last.safetensors") for p in runs.values())
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert (runs[1] / "log.jsonl").read_text() == (runs[2] / "log.jsonl").read_text()

@@ -252,6 +252,35 @@ def _loaders(cfg: TrainConfig, train_set, val_set, start: int):
     return iter(loader), val_loader
 
 
+# the layout of the network's weights and activations while it trains: on this CPU the
+# convolutions run ~1.3x faster channels-last than NCHW (benchmarks/train_throughput.py); the
+# sums run in another order, so the weights differ from an NCHW run in the last bits and then
+# more (the same seed still gives the same weights); saved weights are layout-free
+MEMORY_FORMAT = torch.channels_last
+
+
+def prepare(model: Forecaster) -> Forecaster:
+    """``model`` in the training layout (:data:`MEMORY_FORMAT`), in place."""
+    return model.to(memory_format=MEMORY_FORMAT)
+
+
+def train_step(model: Forecaster, opt, batch: dict, weights: dict) -> tuple[torch.Tensor, dict]:
+    """One gradient step on ``batch``: (the loss, its terms)."""
+    pred = model(batch["frames"], batch["drone_state"].float())
+    heads = {h: pred[h] for h in model.cfg.heads}
+    if model.cfg.frame == "ray" and "position" in heads:
+        heads["position"] = pred["position_reg"]  # the blend is not trained directly
+    loss, terms = loss_fn(heads, _targets(batch), weights)
+    if model.cfg.frame == "ray":
+        extra = ray_losses(model, pred, batch)
+        loss = loss + sum(RAY_WEIGHTS[k] * v for k, v in extra.items())
+        terms.update({k: float(v.detach()) for k, v in extra.items()})
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    return loss, terms
+
+
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     from vreact import checks
 
@@ -300,6 +329,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         if start_net.cfg != model.cfg:
             raise ValueError(f"--init {cfg.init} is a {start_net.cfg} forecaster, not {model.cfg}")
         model.load_state_dict(start_net.state_dict())
+    prepare(model)
     if cfg.optimizer == "sgd":
         opt = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=0.9)
         sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_step, gamma=0.1)
@@ -342,19 +372,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     )
     t0, metrics = time.time(), {}
     for it in bar:
-        batch = next(batches)
-        pred = model(batch["frames"], batch["drone_state"].float())
-        heads = {h: pred[h] for h in model.cfg.heads}
-        if model.cfg.frame == "ray" and "position" in heads:
-            heads["position"] = pred["position_reg"]  # the blend is not trained directly
-        loss, terms = loss_fn(heads, _targets(batch), cfg.weights)
-        if model.cfg.frame == "ray":
-            extra = ray_losses(model, pred, batch)
-            loss = loss + sum(RAY_WEIGHTS[k] * v for k, v in extra.items())
-            terms.update({k: float(v.detach()) for k, v in extra.items()})
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        loss, terms = train_step(model, opt, next(batches), cfg.weights)
         sched.step()
         if it % 25 == 0:
             tb.add_scalar("train/loss", float(loss.detach()), it)

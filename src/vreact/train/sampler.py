@@ -153,28 +153,46 @@ class SamplerTrainConfig:
 
 
 # ---------------------------------------------------------------------------- rollouts
+# episodes a rollout worker plays in lockstep (one task): their forecaster forwards run as
+# one batch. Which episodes share a group is fixed by their ids (:func:`group_tasks`), so
+# the rollouts do not depend on the worker count; a batched forward differs from a single
+# one in the last bits, so the trained sampler depends on this number
+LOCKSTEP = 8
+
+
 class Rollouts:
-    """The rollout worker of the job engine (:mod:`vreact.jobs.engine`): per split an env,
-    an ``ours-full`` agent and a teacher planner, built on first use; :meth:`run` plays
-    one episode. Built without touching the caller's torch RNG (an in-process worker must
-    leave the trainer's random stream as a worker process would)."""
+    """The rollout worker of the job engine (:mod:`vreact.jobs.engine`): per split envs,
+    ``ours-full`` agents (sharing one forecaster and one policy) and teacher planners,
+    built on first use; :meth:`run` plays one episode (a task tuple) or a lockstep group
+    of them (a list of task tuples, see :func:`rollout_group`). Built without touching the
+    caller's torch RNG (an in-process worker must leave the trainer's random stream as a
+    worker process would)."""
 
     def __init__(self, cfg_dict: dict):
         self.cfg = SamplerTrainConfig(**cfg_dict)
         self._state: dict = {}
 
     def state(self, split: str):
-        if split not in self._state:
-            with torch.random.fork_rng():
-                self._state[split] = _build_state(self.cfg, split)
-        return self._state[split]
+        return self.states(split, 1)[0]
 
-    def run(self, task: tuple) -> dict:
+    def states(self, split: str, n: int) -> list:
+        """``n`` (env, agent, teacher) slots of ``split``."""
+        slots = self._state.setdefault(split, [])
+        while len(slots) < n:
+            with torch.random.fork_rng():
+                shared = (slots[0][1].net, slots[0][1].sampler.policy) if slots else None
+                slots.append(_build_state(self.cfg, split, shared))
+        return slots[:n]
+
+    def run(self, task: tuple | list) -> dict | list[dict]:
+        if isinstance(task, list):
+            return rollout_group(self, task)
         return _rollout(self, task)
 
     def close(self) -> None:
-        for env, *_ in self._state.values():
-            env.close()
+        for slots in self._state.values():
+            for env, *_ in slots:
+                env.close()
         self._state.clear()
 
 
@@ -182,8 +200,9 @@ def rollout_job(cfg: SamplerTrainConfig) -> Job:
     return Job("sampler rollouts", Rollouts, asdict(cfg))
 
 
-def _build_state(cfg: SamplerTrainConfig, split: str):
-    """An env, agent and teacher for ``split``."""
+def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = None):
+    """An env, agent and teacher for ``split``; ``shared``: the (forecaster, policy) of
+    another slot, used instead of loading new ones."""
     from vreact.agents.base import AgentConfig
     from vreact.agents.learned import OursFullAgent
     from vreact.env import DroneCatchEnv
@@ -193,8 +212,11 @@ def _build_state(cfg: SamplerTrainConfig, split: str):
     from vreact.plan.samplers import UniformSampler
 
     env_cfg = cfg.env_config(split)
-    net = load_forecaster(cfg.forecaster)
-    policy = SamplerPolicy(_sampler_config(cfg, net))
+    if shared is None:
+        net = load_forecaster(cfg.forecaster)
+        policy = SamplerPolicy(_sampler_config(cfg, net))
+    else:
+        net, policy = shared
     agent_cfg = AgentConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
     agent = OursFullAgent(agent_cfg, env_cfg, net, policy)
     teacher = MPC(
@@ -252,6 +274,80 @@ def _rollout(worker: Rollouts, task: tuple) -> dict:
     return out
 
 
+def group_tasks(tasks: list[tuple], size: int | None = None) -> list[list[tuple]]:
+    """``tasks`` in consecutive groups of ``size`` (default :data:`LOCKSTEP`; the last
+    may be smaller)."""
+    size = size or LOCKSTEP
+    return [list(tasks[i : i + size]) for i in range(0, len(tasks), size)]
+
+
+def _batched_estimate(agent, out: dict, i: int):
+    """A stand-in for ``agent.estimate`` that returns row ``i`` of a batched forward."""
+
+    def estimate(obs: dict) -> dict:
+        agent.features = out["features"][i]
+        return {k: v[i].numpy().astype(np.float64) for k, v in out.items() if k != "features"}
+
+    return estimate
+
+
+def rollout_group(worker: Rollouts, tasks: list[tuple]) -> list[dict]:
+    """The episodes of ``tasks`` (one weights and split) played in lockstep: per step one
+    batched forecaster forward over the episodes still running, then each agent's MPC (its
+    own sampler stream), its teacher and its env step, exactly as :func:`_rollout` does."""
+    weights, split = tasks[0][0], tasks[0][1]
+    slots = worker.states(split, len(tasks))
+    policy = slots[0][1].sampler.policy  # shared by the slots
+    policy.load_state_dict({k: torch.tensor(v) for k, v in weights.items()})
+    net = slots[0][1].net
+    obs_of, recs, results = [], [], [None] * len(tasks)
+    for (env, agent, teacher), task in zip(slots, tasks, strict=True):
+        _, _, throw, env_seed, agent_seed, teach = task
+        obs, info = env.reset(seed=env_seed, options={"throw": throw})
+        agent.reset(obs, info, seed=agent_seed)
+        teacher.sampler.seed(agent_seed + 1)
+        obs_of.append(obs)
+        recs.append({"inputs": [], "features": [], "actions": [], "rewards": [], "teacher": []})
+    active = list(range(len(tasks)))
+    try:
+        while active:
+            frames = torch.stack([torch.as_tensor(obs_of[i]["frames"]) for i in active])
+            state = torch.stack(
+                [torch.as_tensor(slots[i][1].state_vector(obs_of[i])) for i in active]
+            )
+            with torch.no_grad():
+                out = net(frames, state)
+            still = []
+            for j, i in enumerate(active):
+                env, agent, teacher = slots[i]
+                rec, obs, teach = recs[i], obs_of[i], tasks[i][5]
+                pos, vel = (np.array(x, dtype=np.float64) for x in agent.drone_state(obs))
+                agent.estimate = _batched_estimate(agent, out, j)
+                action = agent.act(obs)
+                d = agent.sampler.last
+                rec["inputs"].append(d["inputs"].numpy())
+                rec["features"].append(d["features"].numpy())
+                rec["actions"].append(action[:3].astype(np.float32))
+                if teach:
+                    plan = teacher.plan(pos, vel, agent.last_forecast)
+                    max_acc = agent.model.max_acceleration
+                    rec["teacher"].append((plan.acceleration / max_acc).astype(np.float32))
+                obs, reward, terminated, truncated, info = env.step(action)
+                obs_of[i] = obs
+                rec["rewards"].append(float(reward))
+                if terminated or truncated:
+                    res = {k: np.asarray(v, dtype=np.float32) for k, v in rec.items() if v}
+                    res["caught"] = bool(info["caught"])
+                    results[i] = res
+                else:
+                    still.append(i)
+            active = still
+    finally:
+        for _, agent, _ in slots:
+            agent.__dict__.pop("estimate", None)  # the agent's own method again
+    return results
+
+
 def _episode_tasks(cfg, weights, split: str, ids: list[int], stream: int, teach: bool):
     from vreact.task.throws import sample_throw
 
@@ -262,6 +358,18 @@ def _episode_tasks(cfg, weights, split: str, ids: list[int], stream: int, teach:
         throw = sample_throw(rng, split).to_dict()
         tasks.append((weights, split, throw, int(ss[0]), int(ss[1]), teach))
     return tasks
+
+
+def _play(pool, tasks: list[tuple]) -> list[dict]:
+    """The episodes of ``tasks``, in order, played in lockstep groups on the pool."""
+    return [e for group in pool.map(group_tasks(tasks)) for e in group]
+
+
+def default_forecaster() -> str:
+    """The shipped forecaster (what the benchmark trains a sampler against)."""
+    from vreact.agents import DEFAULT_RUNS
+
+    return str(DEFAULT_RUNS["forecaster"])
 
 
 def _discounted(rewards: np.ndarray, gamma: float) -> np.ndarray:
@@ -413,7 +521,7 @@ def train(
         for u in range(start, cfg.updates):
             ids = list(range(u * cfg.episodes_per_update, (u + 1) * cfg.episodes_per_update))
             tasks = _episode_tasks(cfg, _weights(policy), "train", ids, 0, cfg.imitation_weight > 0)
-            episodes = pool.map(tasks)
+            episodes = _play(pool, tasks)
             terms = update(policy, optimizer, episodes, cfg)
             success = float(np.mean([e["caught"] for e in episodes]))
             reward = float(np.mean([e["rewards"].sum() for e in episodes]))
@@ -422,7 +530,7 @@ def train(
                 val_tasks = _episode_tasks(
                     cfg, _weights(policy), "val", list(range(cfg.val_episodes)), 1, False
                 )
-                val = float(np.mean([e["caught"] for e in pool.map(val_tasks)]))
+                val = float(np.mean([e["caught"] for e in _play(pool, val_tasks)]))
                 metrics["val_success"] = val
                 tb.add_scalar("val/success", val, u + 1)
                 if val > best:
