@@ -129,10 +129,12 @@ def _sampler_block(variant: str, episodes: int, group: int) -> dict:
     policy = SamplerPolicy(ts._sampler_config(cfg, net))
     opt = torch.optim.Adam(policy.parameters(), lr=cfg.lr)
     worker = ts.Rollouts(asdict(cfg))
-    ids = list(range(episodes))
+    ids = list(range(episodes + group))
     tasks = ts._episode_tasks(cfg, ts._weights(policy), "train", ids, 0, True)
+    warm, tasks = tasks[episodes:], tasks[:episodes]
     with one_torch_thread():
-        worker.run(tasks[0] if variant == "old" else ts.group_tasks(tasks[:2], 2)[0])  # warm-up
+        # warm-up, untimed: builds the worker's env(s) and renderer(s), as once per training
+        worker.run(warm[0]) if variant == "old" else worker.run(warm)
         w0, c0 = time.perf_counter(), time.process_time()
         if variant == "old":
             eps = [worker.run(t) for t in tasks]
