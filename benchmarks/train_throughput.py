@@ -178,6 +178,7 @@ def main(argv: list[str] | None = None) -> dict:
     if a.quick:
         a.episodes, a.iterations, a.repeats, a.sampler_episodes = 6, 1, 1, 1
         a.image_size = 16  # the sampler still plays at 64 px (the shipped forecaster)
+        a.group = a.group or 2
     from vreact.train import sampler as ts
 
     group = a.group or ts.LOCKSTEP

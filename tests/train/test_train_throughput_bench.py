@@ -24,5 +24,5 @@ def test_train_throughput_quick_json_keys():
     assert f["ratio_per_repeat"] == [f["ratio_new_old"]]
     assert f["ratio_new_old"] == f["new"]["it_per_s"] / f["old"]["it_per_s"]
     assert f["preset_minutes"]["old"] == 4000 / f["old"]["it_per_s"] / 60
-    assert s["group"] == 8 and s["ratio_per_repeat"] == [s["ratio_new_old"]]
+    assert s["group"] == 2 and s["ratio_per_repeat"] == [s["ratio_new_old"]]
     assert len(res["load_avg"]["before"]) == 3

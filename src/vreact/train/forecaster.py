@@ -1,6 +1,7 @@
 """``vreact train forecaster``: supervised training of the forecaster (or the CPP baseline).
 
-Reads top to bottom: data -> model -> optimizer -> loop (L1 on position, velocity and
+Reads top to bottom: data (decoded once into memory, :mod:`vreact.data.cache`, when it
+fits) -> model (channels-last while it trains) -> optimizer -> loop (L1 on position, velocity and
 acceleration with weights 1 / 0.1 / 0.1) -> validation every ``val_every`` iterations
 (best checkpoint kept) -> checkpoint (resume from it after an interruption).
 
@@ -8,7 +9,8 @@ Presets: ``paper``: SGD lr 0.1 (momentum 0.9), divided by 10 every 15K iteration
 128, MobileNetV2, 300 px, the paper's world-frame heads. ``cpu``: Adam lr 1e-3 with cosine
 decay, batch 64, the small CNN, 64 px, 4,000 iterations, and the ``ray`` heads (the object
 detected by a heatmap and placed on its viewing ray: the paper's form reached 8-10 % success
-here, the ray heads 57 %; docs/results.md): it trains in about 16 minutes on 2 cores.
+here, the ray heads 57 %; docs/results.md): it trained in about 16 minutes on 2 cores
+before the in-memory windows and channels-last layout, about half that now (docs/speed.md).
 
 With ``frame="ray"`` the loss adds the heatmap's cross-entropy and the ray position's L1
 (in-view samples only) and the visibility BCE (``RAY_WEIGHTS``); the ``position`` L1 then

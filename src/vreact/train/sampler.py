@@ -1,8 +1,9 @@
 """``vreact train sampler``: the learned action sampler, trained with actor-critic.
 
 Reads top to bottom: frozen forecaster -> policy (plan.learned_sampler) -> a persistent pool
-of rollout workers (each: env + ``ours-full`` agent + a teacher planner) -> per update,
-``episodes_per_update`` train-split episodes with the current weights -> returns
+of rollout workers (each: envs + ``ours-full`` agents + teacher planners, playing groups of
+:data:`LOCKSTEP` episodes in lockstep with one batched forecaster forward per step) -> per
+update, ``episodes_per_update`` train-split episodes with the current weights -> returns
 (gamma-discounted reward R = 1{success} - 0.01 * distance per step, the env's reward) ->
 loss = policy gradient with advantage (R - V) + value loss + entropy bonus (+ imitation)
 -> Adam, gradient clipping -> checkpoint every update (resume continues at the next
