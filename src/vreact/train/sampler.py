@@ -159,6 +159,13 @@ class SamplerTrainConfig:
 # the rollouts do not depend on the worker count; a batched forward differs from a single
 # one in the last bits, so the trained sampler depends on this number
 LOCKSTEP = 8
+# presets that play fewer: the paper's 16 episodes per update spread over its 16 workers
+PRESET_LOCKSTEP = {"paper": 1}
+
+
+def lockstep(cfg: SamplerTrainConfig) -> int:
+    """The lockstep group size of ``cfg``'s rollouts (a function of its preset only)."""
+    return PRESET_LOCKSTEP.get(cfg.preset, LOCKSTEP)
 
 
 class Rollouts:
@@ -361,9 +368,10 @@ def _episode_tasks(cfg, weights, split: str, ids: list[int], stream: int, teach:
     return tasks
 
 
-def _play(pool, tasks: list[tuple]) -> list[dict]:
-    """The episodes of ``tasks``, in order, played in lockstep groups on the pool."""
-    return [e for group in pool.map(group_tasks(tasks)) for e in group]
+def _play(pool, tasks: list[tuple], size: int) -> list[dict]:
+    """The episodes of ``tasks``, in order, played in lockstep groups of ``size`` on the
+    pool."""
+    return [e for group in pool.map(group_tasks(tasks, size)) for e in group]
 
 
 def default_forecaster() -> str:
@@ -522,7 +530,7 @@ def train(
         for u in range(start, cfg.updates):
             ids = list(range(u * cfg.episodes_per_update, (u + 1) * cfg.episodes_per_update))
             tasks = _episode_tasks(cfg, _weights(policy), "train", ids, 0, cfg.imitation_weight > 0)
-            episodes = _play(pool, tasks)
+            episodes = _play(pool, tasks, lockstep(cfg))
             terms = update(policy, optimizer, episodes, cfg)
             success = float(np.mean([e["caught"] for e in episodes]))
             reward = float(np.mean([e["rewards"].sum() for e in episodes]))
@@ -531,7 +539,7 @@ def train(
                 val_tasks = _episode_tasks(
                     cfg, _weights(policy), "val", list(range(cfg.val_episodes)), 1, False
                 )
-                val = float(np.mean([e["caught"] for e in _play(pool, val_tasks)]))
+                val = float(np.mean([e["caught"] for e in _play(pool, val_tasks, lockstep(cfg))]))
                 metrics["val_success"] = val
                 tb.add_scalar("val/success", val, u + 1)
                 if val > best:
