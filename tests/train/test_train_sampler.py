@@ -291,3 +291,13 @@ def test_lockstep_groups_do_not_depend_on_the_worker_count(forecaster_run, tmp_p
     a, b = (load_file(p / "last.safetensors") for p in runs.values())
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert (runs[1] / "log.jsonl").read_text() == (runs[2] / "log.jsonl").read_text()
+
+
+def test_lockstep_group_size_comes_from_the_preset(forecaster_run):
+    from vreact.train import sampler as ts
+
+    cpu = _cfg(forecaster_run, "-")
+    paper = SamplerTrainConfig.for_preset("paper", forecaster=str(forecaster_run), out="-")
+    assert ts.lockstep(cpu) == 8 and ts.lockstep(paper) == 1  # paper: one per worker
+    groups = ts.group_tasks(list(range(19)), ts.lockstep(cpu))
+    assert [len(g) for g in groups] == [8, 8, 3] and sum(groups, []) == list(range(19))
