@@ -1,6 +1,7 @@
 """``vreact train forecaster``: supervised training of the forecaster (or the CPP baseline).
 
-Reads top to bottom: data -> model -> optimizer -> loop (L1 on position, velocity and
+Reads top to bottom: data (decoded once into memory, :mod:`vreact.data.cache`, when it
+fits) -> model (channels-last while it trains) -> optimizer -> loop (L1 on position, velocity and
 acceleration with weights 1 / 0.1 / 0.1) -> validation every ``val_every`` iterations
 (best checkpoint kept) -> checkpoint (resume from it after an interruption).
 
@@ -8,7 +9,8 @@ Presets: ``paper``: SGD lr 0.1 (momentum 0.9), divided by 10 every 15K iteration
 128, MobileNetV2, 300 px, the paper's world-frame heads. ``cpu``: Adam lr 1e-3 with cosine
 decay, batch 64, the small CNN, 64 px, 4,000 iterations, and the ``ray`` heads (the object
 detected by a heatmap and placed on its viewing ray: the paper's form reached 8-10 % success
-here, the ray heads 57 %; docs/results.md): it trains in about 16 minutes on 2 cores.
+here, the ray heads 57 %; docs/results.md): it trained in about 16 minutes on 2 cores
+before the in-memory windows and channels-last layout, about half that now (docs/speed.md).
 
 With ``frame="ray"`` the loss adds the heatmap's cross-entropy and the ray position's L1
 (in-view samples only) and the visibility BCE (``RAY_WEIGHTS``); the ``position`` L1 then
@@ -228,6 +230,59 @@ class EpochBatches(torch.utils.data.Sampler):
         return 2**62
 
 
+def _loaders(cfg: TrainConfig, train_set, val_set, start: int):
+    """(iterator of the training batches from iteration ``start`` on, the validation
+    batches). The windows are decoded once into memory (:mod:`vreact.data.cache`: the same
+    batches as the per-sample reader, bit for bit, at a fraction of the cost) when their
+    frames fit; otherwise a ``DataLoader`` over the HDF5 shards (``cfg.workers`` workers)."""
+    from vreact.data.cache import CachedLoader, cache_windows
+
+    order = EpochBatches(len(train_set), cfg.batch_size, cfg.seed, start)
+    n_val = min(len(val_set), cfg.val_batches * cfg.batch_size)  # all validation reads
+    cache = cache_windows(train_set)
+    val_cache = cache_windows(val_set, range(n_val)) if cache is not None else None
+    if cache is not None and val_cache is not None:
+        return (cache.batch(idx) for idx in order), CachedLoader(val_cache, cfg.batch_size)
+    loader = DataLoader(
+        train_set,
+        batch_sampler=order,
+        generator=torch.Generator().manual_seed(cfg.seed),  # worker seeds; not the global RNG
+        num_workers=cfg.workers,
+        persistent_workers=cfg.workers > 0,
+    )
+    val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
+    return iter(loader), val_loader
+
+
+# the layout of the network's weights and activations while it trains: on this CPU the
+# convolutions run ~1.3x faster channels-last than NCHW (benchmarks/train_throughput.py); the
+# sums run in another order, so the weights differ from an NCHW run in the last bits and then
+# more (the same seed still gives the same weights); saved weights are layout-free
+MEMORY_FORMAT = torch.channels_last
+
+
+def prepare(model: Forecaster) -> Forecaster:
+    """``model`` in the training layout (:data:`MEMORY_FORMAT`), in place."""
+    return model.to(memory_format=MEMORY_FORMAT)
+
+
+def train_step(model: Forecaster, opt, batch: dict, weights: dict) -> tuple[torch.Tensor, dict]:
+    """One gradient step on ``batch``: (the loss, its terms)."""
+    pred = model(batch["frames"], batch["drone_state"].float())
+    heads = {h: pred[h] for h in model.cfg.heads}
+    if model.cfg.frame == "ray" and "position" in heads:
+        heads["position"] = pred["position_reg"]  # the blend is not trained directly
+    loss, terms = loss_fn(heads, _targets(batch), weights)
+    if model.cfg.frame == "ray":
+        extra = ray_losses(model, pred, batch)
+        loss = loss + sum(RAY_WEIGHTS[k] * v for k, v in extra.items())
+        terms.update({k: float(v.detach()) for k, v in extra.items()})
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    opt.step()
+    return loss, terms
+
+
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     from vreact import checks
 
@@ -266,14 +321,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
             f"({cfg.batch_size}); record more episodes or lower --batch-size"
         )
     start = int(st["iteration"]) if st is not None else 0
-    loader = DataLoader(
-        train_set,
-        batch_sampler=EpochBatches(len(train_set), cfg.batch_size, cfg.seed, start),
-        generator=torch.Generator().manual_seed(cfg.seed),  # worker seeds; not the global RNG
-        num_workers=cfg.workers,
-        persistent_workers=cfg.workers > 0,
-    )
-    val_loader = DataLoader(val_set, batch_size=cfg.batch_size, shuffle=False, num_workers=0)
+    batches, val_loader = _loaders(cfg, train_set, val_set, start)
     model = Forecaster(
         ForecasterConfig(
             cfg.backbone, cfg.image_size, tuple(cfg.heads), cfg.frame, cfg.state_inputs
@@ -283,6 +331,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         if start_net.cfg != model.cfg:
             raise ValueError(f"--init {cfg.init} is a {start_net.cfg} forecaster, not {model.cfg}")
         model.load_state_dict(start_net.state_dict())
+    prepare(model)
     if cfg.optimizer == "sgd":
         opt = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=0.9)
         sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_step, gamma=0.1)
@@ -315,7 +364,6 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     tb = SummaryWriter(str(out / "tb"), purge_step=start)
     write_rows(out / "log.jsonl", rows)  # the rows of the checkpoint (a kill may have cut the file)
     model.train()
-    batches = iter(loader)
     bar = tqdm(
         range(start, cfg.iterations),
         initial=start,
@@ -326,19 +374,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     )
     t0, metrics = time.time(), {}
     for it in bar:
-        batch = next(batches)
-        pred = model(batch["frames"], batch["drone_state"].float())
-        heads = {h: pred[h] for h in model.cfg.heads}
-        if model.cfg.frame == "ray" and "position" in heads:
-            heads["position"] = pred["position_reg"]  # the blend is not trained directly
-        loss, terms = loss_fn(heads, _targets(batch), cfg.weights)
-        if model.cfg.frame == "ray":
-            extra = ray_losses(model, pred, batch)
-            loss = loss + sum(RAY_WEIGHTS[k] * v for k, v in extra.items())
-            terms.update({k: float(v.detach()) for k, v in extra.items()})
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
+        loss, terms = train_step(model, opt, next(batches), cfg.weights)
         sched.step()
         if it % 25 == 0:
             tb.add_scalar("train/loss", float(loss.detach()), it)
