@@ -22,7 +22,6 @@ setup(
     ],
     package_dir={"": "src", "vreact.checkpoints": "checkpoints"},
     package_data={
-        "vreact": ["presets/*.yaml"],
         "vreact.checkpoints": ["README.md"],
         **{f"vreact.checkpoints.{d}": ["*.json", "*.safetensors"] for d in CKPT_DIRS},
     },

@@ -7,10 +7,11 @@ a dependency, only a later one). ``from vreact.pkg import name`` counts as an im
 
 The layer order, lowest first (a module may import its own layer or a lower one):
 
-0. infrastructure: ``vreact`` (package root), ``errors``, ``checks``, ``extras``, ``jobs``
+0. infrastructure: ``vreact`` (package root), ``errors``, ``checks``, ``extras``, ``jobs``,
+   ``configs`` (the config machinery and the presets as data)
 1. ``world``: physical things (rooms, furniture, objects, drone, launcher mechanics, rendering)
 2. ``task``: throws, placements, splits, the throw table, catch rules, calibration, ``vreact
-   scenes``; ``config`` and ``presets`` (the env and run settings)
+   scenes``, the task jobs' configs; ``config`` (the env's settings)
 3. ``env``: the gymnasium environment
 4. ``plan``: dynamics, samplers, MPC
 5. policy packages: ``forecast``, ``modelfree``
@@ -36,9 +37,9 @@ SRC = Path(__file__).resolve().parent.parent / "src"
 PKG = SRC / "vreact"
 
 LAYERS: list[tuple[str, ...]] = [
-    ("vreact", "errors", "checks", "extras", "jobs"),
+    ("vreact", "errors", "checks", "extras", "jobs", "configs"),
     ("world",),
-    ("task", "config", "presets"),
+    ("task", "config"),
     ("env",),
     ("plan",),
     ("forecast", "modelfree"),

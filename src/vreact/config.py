@@ -1,24 +1,26 @@
-"""Typed, validated configuration and the named presets (``cpu`` default, ``paper``).
-
-A preset is a YAML file under ``vreact/presets/`` that loads into these dataclasses; any
-field can be overridden from Python or the command line. Validation happens at
+"""The env's typed, validated configuration (:class:`EnvConfig`). Validation happens at
 construction, so a bad value fails early with the allowed range in the message.
+
+The jobs' configs and the named presets (``cpu``, ``paper``) are in :mod:`vreact.configs`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass, field
-from importlib import resources
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
-import yaml
 
 CAMERA_MODES = ("agent", "fixed", "oracle")
 IMAGE_SIZE_RANGE = (16, 480)  # px (the offscreen framebuffer is 640 x 480)
+
+
+def check_image_size(size) -> int:
+    """An ego frame size (px) the renderer can make, else a ValueError naming it."""
+    lo, hi = IMAGE_SIZE_RANGE
+    if isinstance(size, bool) or not isinstance(size, int) or not lo <= size <= hi:
+        raise ValueError(f"image_size must be an integer in [{lo}, {hi}] px, got {size!r}")
+    return size
 
 
 @dataclass(frozen=True)
@@ -39,15 +41,7 @@ class EnvConfig:
 
         if self.split not in SPLITS:
             raise ValueError(f"unknown split {self.split!r}; allowed: {', '.join(SPLITS)}")
-        lo, hi = IMAGE_SIZE_RANGE
-        if (
-            isinstance(self.image_size, bool)
-            or not isinstance(self.image_size, int)
-            or not lo <= self.image_size <= hi
-        ):
-            raise ValueError(
-                f"image_size must be an integer in [{lo}, {hi}] px, got {self.image_size!r}"
-            )
+        check_image_size(self.image_size)
         if self.camera_mode not in CAMERA_MODES:
             raise ValueError(
                 f"unknown camera_mode {self.camera_mode!r}; allowed: {', '.join(CAMERA_MODES)}"
@@ -77,52 +71,3 @@ class EnvConfig:
         object.__setattr__(self, "proprioception", bool(self.proprioception))
         if self.categories is not None:
             object.__setattr__(self, "categories", resolve_categories(self.categories))
-
-
-@dataclass(frozen=True)
-class Preset:
-    name: str
-    env: EnvConfig = field(default_factory=EnvConfig)
-    backbone: str = "small_cnn"
-
-
-PRESETS = ("cpu", "paper")
-
-
-def _from_dict(cls, d: dict[str, Any], where: str):
-    known = {f.name for f in dataclasses.fields(cls)}
-    unknown = set(d) - known
-    if unknown:
-        raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed: {sorted(known)}")
-    if "categories" in d and isinstance(d["categories"], list):
-        d = {**d, "categories": tuple(d["categories"])}
-    return cls(**d)
-
-
-def load_preset(name_or_path: str = "cpu") -> Preset:
-    """A named preset (``cpu``, ``paper``) or a YAML file with the same layout."""
-    if name_or_path in PRESETS:
-        text = resources.files("vreact.presets").joinpath(f"{name_or_path}.yaml").read_text()
-        where = f"preset {name_or_path}"
-    else:
-        path = Path(name_or_path)
-        if not path.is_file():
-            raise ValueError(
-                f"unknown preset {name_or_path!r}: not one of {PRESETS} and no such file"
-            )
-        text, where = path.read_text(), str(path)
-    try:
-        raw = yaml.safe_load(text) or {}
-    except yaml.YAMLError as e:
-        raise ValueError(
-            f"{where}: malformed YAML ({e}); fix the file or use a named preset"
-        ) from e
-    if not isinstance(raw, dict):
-        raise ValueError(f"{where}: expected a mapping at the top level, got {type(raw).__name__}")
-    env_raw = raw.pop("env", {}) or {}
-    if not isinstance(env_raw, dict):
-        raise ValueError(f"{where}: 'env' must be a mapping of EnvConfig fields, got {env_raw!r}")
-    env = _from_dict(EnvConfig, env_raw, f"{where} [env]")
-    return _from_dict(
-        Preset, {"name": raw.pop("name", str(name_or_path)), "env": env, **raw}, where
-    )

@@ -8,12 +8,14 @@ agent's forecast in red).
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 
 from vreact.agents import AgentConfig, default_config, make_agent
 from vreact.agents.long import LONG_AGENTS
-from vreact.config import EnvConfig
+from vreact.config import EnvConfig, check_image_size
+from vreact.configs import arg, from_dict
 from vreact.env import DroneCatchEnv
 from vreact.errors import UsageError
 from vreact.jobs import one_torch_thread
@@ -24,28 +26,51 @@ from vreact.task.throws import sample_throw
 DEFAULT_AGENTS = "ours-full,ours-uniform,cpp-kf,oracle,ours-long,oracle-long"
 
 
-def main(cfg: dict) -> list[dict]:
+@dataclass(frozen=True)
+class DemoConfig:
+    """ours-full, ours-uniform, cpp-kf, the oracle and the long-horizon agents (ours-long,
+    oracle-long) on a few dozen test throws: success table + videos of a catch and a miss"""
+
+    out: str = arg("runs/demo")
+    throws: int = arg(24)
+    agents: str = arg(
+        DEFAULT_AGENTS,
+        "comma-separated agent names (the long-horizon agents use their own N and H)",
+    )
+    n_samples: int = arg(AgentConfig.n_samples)
+    seed: int = arg(0)
+    image_size: int | None = arg(
+        None, "ego frame size (px; default: the learned agents' checkpoints', else 64)"
+    )
+
+    def __post_init__(self) -> None:
+        if self.image_size is not None:
+            check_image_size(self.image_size)
+
+
+def main(cfg: dict | DemoConfig) -> list[dict]:
     """Run each agent on the same ``throws`` test throws (no video: fast), print the
     success table, then replay one catch and one miss per agent with video (the same
-    seeds reproduce the same episode exactly)."""
+    seeds reproduce the same episode exactly). ``cfg``: :class:`DemoConfig` or a dict of
+    its fields."""
     from vreact import checks
     from vreact.agents import AGENT_NAMES
+    from vreact.agents.models import image_size_for, model_runs
 
-    def get(key, default):
-        v = cfg.get(key)
-        return default if v is None else v  # 0 is a value (refused below), not the default
-
-    throws, _, _, seed = run_counts("test", get("throws", 24), 1, 1, get("seed", 0), "--throws")
-    agents = [a for a in str(get("agents", DEFAULT_AGENTS)).split(",") if a]
+    c = from_dict(DemoConfig, cfg, "demo")
+    throws, _, _, seed = run_counts("test", c.throws, 1, 1, c.seed, "--throws")
+    agents = [a for a in str(c.agents).split(",") if a]
     unknown = [a for a in agents if a not in AGENT_NAMES]
     if unknown or not agents:
         raise UsageError(
-            f"--agents {get('agents', DEFAULT_AGENTS)!r}: unknown agent(s) {unknown}; "
+            f"--agents {c.agents!r}: unknown agent(s) {unknown}; "
             f"use a comma list of {', '.join(AGENT_NAMES)}"
         )
-    env_cfg = EnvConfig(split="test", image_size=get("image_size", 64))
-    agent_cfg = AgentConfig(n_samples=get("n_samples", 1000), seed=seed)
-    out = checks.out_dir(get("out", "runs/demo"), create=False)
+    runs = {k: v for name in agents for k, v in model_runs(name).items()}
+    image_size = image_size_for(c.image_size, runs)
+    env_cfg = EnvConfig(split="test", **({} if image_size is None else {"image_size": image_size}))
+    agent_cfg = AgentConfig(n_samples=c.n_samples, seed=seed)
+    out = checks.out_dir(c.out, create=False)
     out.mkdir(parents=True, exist_ok=True)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=(384, 288))
     tasks = [(i, sample_throw(np.random.default_rng([seed, i]), "test")) for i in range(throws)]

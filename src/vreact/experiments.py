@@ -61,7 +61,6 @@ states N = 1e5; its mobility, difficulty and camera numbers match its N = 1e5 co
 
 from __future__ import annotations
 
-import argparse
 import copy
 import fnmatch
 import time
@@ -69,7 +68,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from vreact.jobs import BACKENDS, RunDir, check_backend, jsonable, read_json_dict, write_json
+from vreact.configs import (
+    PRESET_NAMES,
+    arg,
+    backend_arg,
+    check_keys,
+    field_names,
+    presets,
+    ray_address_arg,
+)
+from vreact.configs import settings as given_settings
+from vreact.jobs import RunDir, check_backend, jsonable, read_json_dict, write_json
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.graph import run_steps
 from vreact.jobs.rundir import LOCK_FILE
@@ -80,7 +89,6 @@ EXPERIMENT_FILE, CELL_FILE = "experiment.json", "cell.json"
 STATUS_KEYS = ("experiments", "cells", "retrain_steps", "updated", "forecast_data")
 STEP_SUFFIX = ".step.json"  # OUT/models/<condition>/<step>.step.json: the step finished
 FORMAT = 1
-PRESET_NAMES = ("cpu", "paper")
 N_VALUES = (10, 100, 1000, 10000, 100000)
 NO_N_METHODS = ("modelfree",)  # no action sampler: one cell, whatever the N axis
 RETRAINABLE_METHODS = ("ours-uniform", "ours-full")
@@ -97,34 +105,9 @@ METHOD_LABELS = {
 }
 
 # What each preset fixes. Overridable from cfg (recorded in experiment.json).
-PRESET_SETTINGS: dict[str, dict[str, Any]] = {
-    "cpu": {
-        "episodes": 500,
-        "image_size": 64,
-        "n_samples": 1000,
-        "seed": 0,
-        "record_episodes": 200,  # forecast-error test recording, when none is given
-        "forecast_max_samples": 4000,
-        "train_episodes": 2000,  # --retrain: recorded training episodes per condition
-        "val_episodes": 300,
-        "retrain_options": {"forecaster": {}, "sampler": {}},  # extra trainer options
-        "train_camera_offset_deg": 12.0,  # --retrain: as the shipped models' recordings
-    },
-    "paper": {
-        "episodes": 5000,
-        "image_size": 300,
-        "n_samples": 100000,
-        "seed": 0,
-        "record_episodes": 1000,
-        "forecast_max_samples": None,
-        "train_episodes": 20000,
-        "val_episodes": 5000,
-        "retrain_options": {"forecaster": {}, "sampler": {}},
-        "train_camera_offset_deg": 12.0,
-    },
-}
+PRESET_SETTINGS: dict[str, dict[str, Any]] = presets.EXPERIMENT  # vreact.configs.presets
 SETTING_KEYS = tuple(PRESET_SETTINGS["cpu"])
-DEFAULT_FORECAST_DATA = {"cpu": "runs/data/val2", "paper": None}
+DEFAULT_FORECAST_DATA = presets.EXPERIMENT_FORECAST_DATA
 
 # Evaluate defaults of a cell (what an axis changes).
 BASE = {"horizon": 3, "camera_mode": "agent", "mobility": 1.0, "movement_noise": 0.0}
@@ -890,23 +873,58 @@ def experiment_plan(
 
 
 # ---------------------------------------------------------------------------- entry point
-CFG_KEYS = ("name", "preset", "out", "workers", "backend", "ray_address", "retrain", "only")
-CFG_KEYS += ("device",)
-CFG_KEYS += ("progress", "forecaster", "cpp", "sampler_run", "model", "data") + SETTING_KEYS
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """run one experiment of the paper (all its evaluation cells, resumable)
+
+    The settings left None (episodes, image_size, n_samples, seed, ...) are the preset's
+    (``vreact.configs.presets.EXPERIMENT``)."""
+
+    name: str = arg(help=", ".join(EXPERIMENT_NAMES), positional=True, choices=EXPERIMENT_NAMES)
+    out: str = arg(help="experiment directory (resumed if it exists)")
+    preset: str = arg("cpu", choices=PRESET_NAMES)
+    workers: int = arg(1, "episode workers per cell")
+    backend: str = backend_arg()
+    ray_address: str | None = ray_address_arg()
+    device: str | None = arg(None, "planner device of the cells (cpu, cuda)")
+    retrain: bool = arg(
+        False, "mobility, noise, unseen: retrain the models under each condition first"
+    )
+    only: list[str] | None = arg(None, "cell names/patterns", nargs="+", metavar="CELL")
+    episodes: int | None = arg(None, "override the preset's episodes")
+    image_size: int | None = arg(None, "frame size (px; default: the preset's)")
+    n_samples: int | None = arg(None, "default N")
+    seed: int | None = arg(None)
+    forecaster: str | None = arg(None, "forecaster run (default: the preset's)")
+    cpp: str | None = arg(None, "CPP run (default: the preset's)")
+    sampler_run: str | None = arg(None, "sampler run")
+    model: str | None = arg(None, "model-free run (default: the preset's)")
+    data: str | None = arg(None, "forecast-error: recordings (vreact generate)")
+    progress: bool = arg(True, flag="--no-progress")
+    record_episodes: int | None = arg(None, "forecast-error: test episodes to record", cli=False)
+    forecast_max_samples: int | None = arg(None, "forecast-error: samples", cli=False)
+    train_episodes: int | None = arg(None, "--retrain: episodes per condition", cli=False)
+    val_episodes: int | None = arg(None, "--retrain: sampler validation episodes", cli=False)
+    retrain_options: dict | None = arg(None, "--retrain: extra trainer options", cli=False)
+    train_camera_offset_deg: float | None = arg(
+        None, "--retrain: the recordings' camera offset (deg)", cli=False
+    )
 
 
-def main(cfg: dict) -> dict:
-    """``vreact experiment``: cfg keys name (or experiment), preset (cpu), out (required),
+CFG_KEYS = field_names(ExperimentConfig)
+
+
+def main(cfg: dict | ExperimentConfig) -> dict:
+    """``vreact experiment``: ``cfg`` an :class:`ExperimentConfig` or a dict of its fields:
+    name (or experiment), preset (cpu), out (required),
     workers, backend, ray_address, retrain, only (cell names / patterns), progress; model
     runs forecaster, cpp, sampler_run, model (default: the preset's); data (forecast-error
     recordings); settings overrides episodes, image_size, n_samples, seed, ... (see
     PRESET_SETTINGS). Returns {experiment, out, cells: {name: status}}."""
-    cfg = {k: v for k, v in cfg.items() if k not in ("command", "fn") and v is not None}
+    cfg = given_settings(cfg)
     if "experiment" in cfg:
         cfg.setdefault("name", cfg.pop("experiment"))
-    unknown = set(cfg) - set(CFG_KEYS)
-    if unknown:
-        raise ValueError(f"unknown experiment options {sorted(unknown)}; allowed: {CFG_KEYS}")
+    check_keys(cfg, field_names(ExperimentConfig), "experiment")
     name = cfg.get("name")
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENT_NAMES)}")
@@ -1039,42 +1057,10 @@ def main(cfg: dict) -> dict:
 
 
 # ---------------------------------------------------------------------------- CLI
-def add_parser(sub) -> argparse.ArgumentParser:
-    """Add ``experiment`` to the ``vreact`` subcommands (``sub``: argparse subparsers)."""
-    s = sub.add_parser(
-        "experiment",
-        help="run one experiment of the paper (all its evaluation cells, resumable)",
-        description=__doc__.split("\n\n")[0],
-        epilog="experiments: " + "; ".join(f"{e.name}: {e.title}" for e in EXPERIMENTS.values()),
-    )
-    s.add_argument(
-        "name", metavar="NAME", choices=EXPERIMENT_NAMES, help=", ".join(EXPERIMENT_NAMES)
-    )
-    s.add_argument("--preset", default="cpu", choices=PRESET_NAMES)
-    s.add_argument("--out", required=True, help="experiment directory (resumed if it exists)")
-    s.add_argument("--workers", type=int, default=1, help="episode workers per cell")
-    s.add_argument("--backend", default="process", choices=BACKENDS)
-    s.add_argument("--ray-address", dest="ray_address", default=None)
-    s.add_argument("--device", default=None, help="planner device of the cells (cpu, cuda)")
-    s.add_argument(
-        "--retrain",
-        action="store_true",
-        help="mobility, noise, unseen: retrain the models under each condition first",
-    )
-    s.add_argument("--only", nargs="+", metavar="CELL", default=None, help="cell names/patterns")
-    s.add_argument("--episodes", type=int, default=None, help="override the preset's episodes")
-    s.add_argument("--image-size", dest="image_size", type=int, default=None)
-    s.add_argument("--n-samples", dest="n_samples", type=int, default=None, help="default N")
-    s.add_argument("--seed", type=int, default=None)
-    s.add_argument("--forecaster", default=None, help="forecaster run (default: the preset's)")
-    s.add_argument("--cpp", default=None, help="CPP run (default: the preset's)")
-    s.add_argument("--sampler-run", dest="sampler_run", default=None, help="sampler run")
-    s.add_argument("--model", default=None, help="model-free run (default: the preset's)")
-    s.add_argument("--data", default=None, help="forecast-error: recordings (vreact generate)")
-    s.add_argument("--no-progress", dest="progress", action="store_false", default=None)
-    s.set_defaults(fn=_cli)
-    return s
-
-
-def _cli(args) -> None:
-    main(vars(args))
+def parser_options() -> dict:
+    """The ``experiment`` subcommand's description and epilog (its options are
+    :class:`ExperimentConfig`'s fields)."""
+    return {
+        "description": __doc__.split("\n\n")[0],
+        "epilog": "experiments: " + "; ".join(f"{e.name}: {e.title}" for e in EXPERIMENTS.values()),
+    }

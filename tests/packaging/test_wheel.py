@@ -1,5 +1,5 @@
 """The wheel runs everything: built from a copy of the source, installed into a fresh venv
-and run from outside the repository, it finds its checkpoints and presets as package data.
+and run from outside the repository, it finds its checkpoints as package data.
 
 The fresh venv gets the wheel with ``--no-deps``; its dependencies come from this test's own
 interpreter through a path (.pth) entry, so nothing is downloaded and torch is not
@@ -58,7 +58,7 @@ def test_the_wheel_carries_checkpoints_presets_license_and_extras(wheel):
         if p.is_file()
     }
     assert shipped and shipped <= names, shipped - names
-    assert {"vreact/presets/cpu.yaml", "vreact/presets/paper.yaml"} <= names
+    assert "vreact/configs/presets.py" in names  # the presets, as data
     assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
     assert "License-Expression: MIT" in meta
     requires = [line for line in meta.splitlines() if line.startswith("Requires-Dist:")]

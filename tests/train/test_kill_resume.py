@@ -64,7 +64,7 @@ def _tiny_forecaster(path: Path) -> Path:
 
 def test_sampler_training_killed_and_resumed_is_exact(tmp_path):
     fc = _tiny_forecaster(tmp_path / "fc")
-    common = ["train", "sampler", "--forecaster", str(fc), "--image-size", "32"]
+    common = ["train", "sampler", "--forecaster", str(fc)]  # 32 px: read from its JSON
     common += ["--updates", "6", "--episodes-per-update", "2", "--workers", "1"]
     common += ["--n-samples", "4", "--teacher-samples", "16", "--val-every", "3"]
     common += ["--val-episodes", "2"]

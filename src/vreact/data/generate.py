@@ -58,6 +58,7 @@ from vreact import checks
 from vreact.agents import AgentConfig
 from vreact.config import EnvConfig
 from vreact.data import shards
+from vreact.data.configs import GenerateConfig
 from vreact.data.mix import MODES, MixConfig, check_policy
 from vreact.data.policy import BehaviorPolicy
 from vreact.data.shards import CorruptShardError, DiskFullError, Problem
@@ -86,11 +87,6 @@ CONFIG_FILE, JOURNAL_FILE, INDEX_FILE, LOCK_FILE = (
 )
 DEFAULT_MIN_FREE_MB = 1024
 
-GENERATE_KEYS = ("split", "episodes", "policy", "workers", "out", "seed", "image_size")
-GENERATE_KEYS += ("n_samples", "horizon", "movement_noise", "categories", "table", "backend")
-GENERATE_KEYS += ("ray_address", "progress", "min_free_mb", "repair", "verify", "forecaster")
-GENERATE_KEYS += ("camera_offset_deg",)
-IGNORED_KEYS = ("command", "fn")
 
 INDEX_SCHEMA = pa.schema(
     [
@@ -637,20 +633,20 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-def main(cfg: dict) -> dict:
-    """``vreact generate``: cfg keys out (required), split, episodes, policy, workers, seed,
-    image_size, n_samples, horizon, movement_noise, categories, table, backend,
-    ray_address, progress, min_free_mb, repair, verify. None values take the defaults."""
-    cfg = {k: v for k, v in cfg.items() if k not in IGNORED_KEYS and v is not None}
-    unknown = set(cfg) - set(GENERATE_KEYS)
-    if unknown:
-        raise ValueError(
-            f"unknown generate options {sorted(unknown)}; allowed: {sorted(GENERATE_KEYS)}"
-        )
-    if "out" not in cfg:
-        raise ValueError("generate needs 'out' (--out DIR)")
-    checks.out_dir(cfg["out"], create=False)
+def main(cfg: dict | GenerateConfig) -> dict:
+    """``vreact generate``: ``cfg`` a :class:`~vreact.data.configs.GenerateConfig` or a dict
+    of its fields (out required; None values take the defaults). The learner policy's
+    frames are its forecaster's size (its checkpoint JSON)."""
+    from vreact.agents.models import image_size_for, model_runs
+    from vreact.configs import as_dict, from_dict
+
+    c = from_dict(GenerateConfig, cfg, "generate")
+    checks.out_dir(c.out, create=False)
+    cfg = as_dict(c)
+    if c.policy == "learner":
+        cfg["image_size"] = image_size_for(c.image_size, model_runs("ours-uniform", c.forecaster))
+    cfg = {k: v for k, v in cfg.items() if v is not None}
     summary = generate(**cfg)
     print(format_summary(summary))
-    print(f"wrote {Path(cfg['out']) / INDEX_FILE}")
+    print(f"wrote {Path(c.out) / INDEX_FILE}")
     return summary

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vreact.data import shards
+from vreact.data.configs import StatsConfig
 from vreact.data.shards import CorruptShardError
 from vreact.task.rules import DIFFICULTIES
 from vreact.world.objects import CATEGORIES, CATEGORY_NAMES
@@ -202,8 +203,13 @@ def dataset_stats(root: str | Path, out: str | Path | None = None) -> dict:
     return s
 
 
-def main(cfg: dict) -> dict:
-    """``vreact stats DIR``: cfg keys ``dir`` (required), ``out``."""
+def main(cfg: dict | StatsConfig) -> dict:
+    """``vreact stats DIR``: ``cfg`` a :class:`~vreact.data.configs.StatsConfig` or a dict of
+    its fields ``dir`` (required), ``out``."""
+    from vreact.configs import check_keys, field_names, settings
+
+    cfg = settings(cfg)
+    check_keys(cfg, field_names(StatsConfig), "stats")
     if not cfg.get("dir"):
         raise ValueError("stats needs a dataset directory")
     s = dataset_stats(cfg["dir"], cfg.get("out"))

@@ -41,6 +41,8 @@ import numpy as np
 from vreact import checks
 from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
 from vreact.config import EnvConfig
+from vreact.configs import from_dict
+from vreact.eval.configs import EvaluateConfig
 from vreact.eval.stats import summarize
 from vreact.jobs import (
     ForeignRecordError,
@@ -63,15 +65,6 @@ __all__ = ["code_version", "config_diff", "episode_seeds", "evaluate", "main"]
 
 PROTOCOL = 1  # version of the throw/seed derivation above (part of the config)
 CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE = "config.json", "episodes.jsonl", "summary.json"
-
-EVAL_KEYS = ("agent", "split", "episodes", "repeats", "seed", "workers", "out", "backend")
-EVAL_KEYS += ("ray_address", "progress")
-AGENT_KEYS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
-AGENT_KEYS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
-AGENT_KEYS += ("iterations", "time_weight", "fit_window")
-ENV_KEYS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
-ENV_KEYS += ("proprioception", "launch_tau")
-IGNORED_KEYS = ("command", "fn")  # argparse bookkeeping from the CLI
 
 
 # ---------------------------------------------------------------------------- episodes
@@ -347,44 +340,38 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-def main(cfg: dict) -> dict:
-    """``vreact evaluate``: cfg keys agent, out (required), split, episodes, repeats, seed,
-    workers, backend, ray_address, progress; AgentConfig fields (n_samples, horizon, cost,
-    sampler, height_offset, position_model, device); EnvConfig fields (image_size,
-    camera_mode, mobility, movement_noise, categories, proprioception, launch_tau).
-    None values take the defaults. Returns the summary."""
-    cfg = {k: v for k, v in cfg.items() if k not in IGNORED_KEYS and v is not None}
-    unknown = set(cfg) - set(EVAL_KEYS + AGENT_KEYS + ENV_KEYS)
-    if unknown:
-        raise ValueError(
-            f"unknown evaluate options {sorted(unknown)}; allowed: "
-            f"{sorted(EVAL_KEYS + AGENT_KEYS + ENV_KEYS)}"
-        )
-    for key in ("agent", "out"):
-        if key not in cfg:
-            raise ValueError(f"evaluate needs {key!r}")
-    seed = checks.count(cfg.get("seed", 0), "--seed", 0)
-    run_counts(cfg.get("split", "test"), cfg.get("episodes", 100), cfg.get("repeats", 1))
-    checks.out_dir(cfg["out"], create=False)
-    agent_config = default_config(
-        cfg["agent"], **{k: cfg[k] for k in AGENT_KEYS if k in cfg}, seed=seed
+def main(cfg: dict | EvaluateConfig) -> dict:
+    """``vreact evaluate``: ``cfg`` an :class:`~vreact.eval.configs.EvaluateConfig` or a dict
+    of its fields (agent and out required; None values take the defaults: the agent's
+    planner settings, the env's, and the frame size its model's checkpoint records).
+    Returns the summary."""
+    from vreact.agents.models import image_size_for, model_runs
+
+    c = from_dict(EvaluateConfig, cfg, "evaluate")
+    seed = checks.count(c.seed, "--seed", 0)
+    run_counts(c.split, c.episodes, c.repeats)
+    checks.out_dir(c.out, create=False)
+    agent_config = default_config(c.agent, **c.agent_overrides(), seed=seed)
+    env = c.env_overrides()
+    image_size = image_size_for(
+        c.image_size, model_runs(c.agent, agent_config.forecaster, agent_config.model)
     )
-    env_config = EnvConfig(
-        split=cfg.get("split", "test"), **{k: cfg[k] for k in ENV_KEYS if k in cfg}
-    )
+    if image_size is not None:
+        env["image_size"] = image_size
+    env_config = EnvConfig(split=c.split, **env)
     summary = evaluate(
-        cfg["agent"],
+        c.agent,
         agent_config,
         env_config,
-        episodes=cfg.get("episodes", 100),
-        repeats=cfg.get("repeats", 1),
+        episodes=c.episodes,
+        repeats=c.repeats,
         seed=seed,
-        workers=cfg.get("workers", 1),
-        out=cfg["out"],
-        backend=cfg.get("backend", "process"),
-        ray_address=cfg.get("ray_address"),
-        progress=cfg.get("progress", True),
+        workers=c.workers,
+        out=c.out,
+        backend=c.backend,
+        ray_address=c.ray_address,
+        progress=c.progress,
     )
     print(format_summary(summary))
-    print(f"wrote {Path(cfg['out']) / SUMMARY_FILE}")
+    print(f"wrote {Path(c.out) / SUMMARY_FILE}")
     return summary

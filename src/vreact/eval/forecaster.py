@@ -13,6 +13,7 @@ from torch.utils.data import DataLoader
 from tqdm import tqdm
 
 from vreact.errors import UsageError
+from vreact.eval.configs import EvaluateForecasterConfig
 from vreact.forecast.checkpoint import load_forecaster
 
 HEADS = {"position": "object_pos", "velocity": "object_vel", "acceleration": "object_acc"}
@@ -84,8 +85,14 @@ def plot_forecasts(
     return out_png
 
 
-def main(cfg: dict) -> dict:
-    """cfg: run, data, out (dir for errors.json and forecast.png), max_samples, plot_episodes."""
+def main(cfg: dict | EvaluateForecasterConfig) -> dict:
+    """``vreact evaluate-forecaster``; ``cfg`` an
+    :class:`~vreact.eval.configs.EvaluateForecasterConfig` or a dict of its fields: run,
+    data, out (dir for errors.json and forecast.png), max_samples, plot_episodes."""
+    from vreact.configs import check_keys, field_names, settings
+
+    cfg = settings(cfg)
+    check_keys(cfg, field_names(EvaluateForecasterConfig), "evaluate-forecaster")
     run, data = cfg.get("run"), cfg.get("data")
     if not data or not Path(data).exists():
         raise FileNotFoundError(

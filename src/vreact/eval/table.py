@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from vreact.config import EnvConfig
+from vreact.eval.configs import TableConfig
 from vreact.eval.evaluate import EPISODES_FILE, SUMMARY_FILE, config_diff
 
 _DEFAULT_ENV = EnvConfig()
@@ -101,8 +102,13 @@ def make_table(runs: list[tuple[str, dict]]) -> str:
     return "\n".join(lines) + "\n\n" + caption + "\n"
 
 
-def main(cfg: dict) -> str:
-    """``vreact table``: cfg key ``dirs`` (run directories). Prints and returns the markdown."""
+def main(cfg: dict | TableConfig) -> str:
+    """``vreact table``: ``cfg`` a :class:`~vreact.eval.configs.TableConfig` or a dict with
+    ``dirs`` (run directories). Prints and returns the markdown."""
+    from vreact.configs import check_keys, field_names, settings
+
+    cfg = settings(cfg)
+    check_keys(cfg, field_names(TableConfig), "table")
     dirs = cfg.get("dirs")
     if isinstance(dirs, str | Path):
         dirs = [dirs]

@@ -5,24 +5,52 @@ which also aligns each frame with the action taken on it."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
+from vreact.configs import arg, from_dict
 from vreact.errors import UsageError
 
 FORMATS = ("robomimic", "lerobot")
 
 
-def main(cfg: dict) -> Path:
-    """Export ``cfg["data"]`` (a ``vreact generate`` directory) to ``cfg["out"]`` in
-    ``cfg["format"]``; returns what was written."""
-    fmt = cfg.get("format")
-    if fmt not in FORMATS:
-        raise UsageError(f"unknown export format {fmt!r}; allowed: {', '.join(FORMATS)}")
-    valid = float(cfg.get("valid_fraction", 0.1))
-    if not 0.0 <= valid < 1.0:
-        raise UsageError(f"--valid-fraction must be in [0, 1), got {valid}")
-    out = Path(cfg["out"])
-    if out.exists() and not cfg.get("overwrite", False):
+@dataclass(frozen=True)
+class ExportConfig:
+    """recorded episodes (vreact generate) as a robomimic HDF5 or a LeRobot dataset
+
+    Export the HDF5 shards of `vreact generate` for other tools: robomimic (one HDF5 file:
+    data/demo_N, mask/train and mask/valid, loads with robomimic's SequenceDataset) or
+    lerobot (a LeRobot v3.0 dataset directory: meta/, parquet, one mp4 per episode at 50
+    fps; loads with lerobot's LeRobotDataset). Each frame is the one the drone saw when it
+    chose the action beside it."""
+
+    format: str = arg(choices=FORMATS, required=True)
+    data: str = arg(help="dataset directory (vreact generate --out)", positional=True)
+    out: str = arg(help="robomimic: the .hdf5 file; lerobot: a directory", positional=True)
+    valid_fraction: float = arg(
+        0.1, "share of episodes in the validation split (every k-th episode)"
+    )
+    overwrite: bool = arg(False, "replace OUT if it exists")
+
+    def __post_init__(self) -> None:
+        if self.format not in FORMATS:
+            raise UsageError(
+                f"unknown export format {self.format!r}; allowed: {', '.join(FORMATS)}"
+            )
+        valid = float(self.valid_fraction)
+        if not 0.0 <= valid < 1.0:
+            raise UsageError(f"--valid-fraction must be in [0, 1), got {valid}")
+
+
+def main(cfg: dict | ExportConfig) -> Path:
+    """Export ``data`` (a ``vreact generate`` directory) to ``out`` in ``format``
+    (:class:`ExportConfig`, or a dict of its fields); returns what was written."""
+    c = from_dict(ExportConfig, cfg, "export")
+    valid = float(c.valid_fraction)
+    out = Path(c.out)
+    cfg = {"data": c.data}
+    fmt = c.format
+    if out.exists() and not c.overwrite:
         raise UsageError(f"{out} exists; remove it or pass --overwrite")
     if fmt == "robomimic":
         from vreact.export.robomimic import export_robomimic

@@ -25,10 +25,10 @@ from torch import nn
 
 from vreact.checks import HASH_KEY, check_hash
 from vreact.config import EnvConfig
+from vreact.configs import PRESET_NAMES, arg, preset_values
 from vreact.errors import UsageError
 
 ALGOS = ("a2c", "ppo")
-PRESETS = ("cpu", "paper")
 BACKBONES = ("small_cnn", "mobilenet_v2")
 NORMS = ("group", "batch")
 START_METHODS = ("spawn", "forkserver")  # fork: unsafe after torch/GL initialisation
@@ -61,28 +61,28 @@ class ModelFreeConfig:
     ``n_steps``, ``learning_rate`` and ``gae_lambda`` left None take the algorithm's
     default (``ALGO_DEFAULTS``); ``batch_size`` and ``n_epochs`` are PPO's only."""
 
-    out: str
-    algo: str = "a2c"
-    preset: str = "cpu"
-    total_timesteps: int = 300_000  # env steps (= ego frames seen), all envs together
-    n_envs: int = 2
-    n_steps: int | None = None  # rollout length per env and update
-    learning_rate: float | None = None
-    gamma: float = 0.99
-    gae_lambda: float | None = None
-    ent_coef: float = 0.01
-    vf_coef: float = 0.5
-    max_grad_norm: float = 0.5
-    batch_size: int | None = None  # ppo minibatch; None: a quarter of the rollout
-    n_epochs: int = 4  # ppo epochs per rollout
-    backbone: str = "small_cnn"
-    norm: str = "group"
-    image_size: int = 64
-    split: str = "train"
-    seed: int = 0
-    checkpoint_every: int = 10_000  # env steps between checkpoints (and curve rows)
-    start_method: str = "spawn"
-    device: str = "auto"  # torch device of the policy (auto: cuda if available)
+    out: str = arg(help="run directory (resumed if it exists)")
+    algo: str = arg("a2c", choices=ALGOS)
+    preset: str = arg("cpu", choices=PRESET_NAMES)
+    total_timesteps: int = arg(300_000, "env steps (= ego frames seen), all envs together")
+    n_envs: int = arg(2, "env processes")
+    n_steps: int | None = arg(None, "rollout length per env and update")
+    learning_rate: float | None = arg(None, flag="--lr")
+    gamma: float = arg(0.99, "discount", cli=False)
+    gae_lambda: float | None = arg(None, "GAE lambda", cli=False)
+    ent_coef: float = arg(0.01)
+    vf_coef: float = arg(0.5, "value loss coefficient", cli=False)
+    max_grad_norm: float = arg(0.5, "gradient norm clip", cli=False)
+    batch_size: int | None = arg(None, "ppo minibatch; None: a quarter of the rollout", cli=False)
+    n_epochs: int = arg(4, "ppo epochs per rollout", cli=False)
+    backbone: str = arg("small_cnn", choices=BACKBONES)
+    norm: str = arg("group", choices=NORMS)
+    image_size: int = arg(64)
+    split: str = arg("train", "the split of the training scenes", cli=False)
+    seed: int = arg(0)
+    checkpoint_every: int = arg(10_000, "env steps between checkpoints and learning-curve rows")
+    start_method: str = arg("spawn", choices=START_METHODS)
+    device: str = arg("auto", "policy device (auto, cpu, cuda)")
 
     def __post_init__(self) -> None:
         def fail(msg: str) -> None:
@@ -93,8 +93,8 @@ class ModelFreeConfig:
         object.__setattr__(self, "out", str(self.out))
         if self.algo not in ALGOS:
             fail(f"unknown algo {self.algo!r}; allowed: {', '.join(ALGOS)}")
-        if self.preset not in PRESETS:
-            fail(f"unknown preset {self.preset!r}; allowed: {', '.join(PRESETS)}")
+        if self.preset not in PRESET_NAMES:
+            fail(f"unknown preset {self.preset!r}; allowed: {', '.join(PRESET_NAMES)}")
         if self.backbone not in BACKBONES:
             fail(f"unknown backbone {self.backbone!r}; allowed: {', '.join(BACKBONES)}")
         if self.norm not in NORMS:
@@ -147,24 +147,9 @@ class ModelFreeConfig:
 
     @classmethod
     def for_preset(cls, preset: str, **overrides) -> ModelFreeConfig:
-        """``cpu``: small CNN, 64 px, 2 envs, 300K env steps; ``paper``: MobileNetV2, 300 px,
-        16 envs, 12M env steps, lr 7e-4. ``overrides`` (None values ignored) win."""
-        if preset == "cpu":
-            base: dict[str, Any] = dict(
-                backbone="small_cnn", image_size=64, n_envs=2, total_timesteps=300_000
-            )
-        elif preset == "paper":
-            base = dict(
-                backbone="mobilenet_v2",
-                image_size=300,
-                n_envs=16,
-                total_timesteps=12_000_000,
-                checkpoint_every=200_000,
-            )
-            if overrides.get("algo", "a2c") == "a2c":
-                base["learning_rate"] = 7e-4  # the paper's (A3C); ppo keeps its own default
-        else:
-            raise ValueError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
+        """The config of ``preset`` (``vreact.configs.presets.MODELFREE`` over the field
+        defaults); ``overrides`` (None values ignored) win."""
+        base: dict[str, Any] = preset_values("modelfree", preset)
         base.update({k: v for k, v in overrides.items() if v is not None})
         return cls(preset=preset, **base)
 

@@ -13,7 +13,6 @@ tables are not statistically meaningful; the report says so rather than hiding a
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -22,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from vreact.configs import arg, check_keys, field_names, settings
 from vreact.errors import UsageError
 from vreact.experiments import (
     CAMERA_LABELS,
@@ -1197,9 +1197,27 @@ def render(
     }
 
 
-def main(cfg: dict) -> dict:
-    """``vreact report``: cfg keys dir (required: a directory or a list of them), out
-    (default: the first DIR/results.md), figures, strips, preamble."""
+@dataclass(frozen=True)
+class ReportConfig:
+    """Markdown results of every experiment under DIR, beside the paper's numbers"""
+
+    dir: list[str] = arg(
+        help="experiment directories, or folders of them", positional=True, nargs="+"
+    )
+    out: str | None = arg(None, "Markdown file (default: DIR/results.md)")
+    figures: str | None = arg(None, "PNG folder (default: next to --out)")
+    strips: bool = arg(
+        False, "replay a caught and a missed throw of the full model into frame strips"
+    )
+    preamble: str | None = arg(None, "Markdown file put after the title (e.g. methods)")
+
+
+def main(cfg: dict | ReportConfig) -> dict:
+    """``vreact report``: ``cfg`` a :class:`ReportConfig` or a dict of its fields: dir
+    (required: a directory or a list of them), out (default: the first DIR/results.md),
+    figures, strips, preamble."""
+    cfg = settings(cfg)
+    check_keys(cfg, field_names(ReportConfig), "report")
     root = cfg.get("dir")
     if not root:
         raise ValueError("report needs DIR (an experiment directory or a folder of them)")
@@ -1207,25 +1225,6 @@ def main(cfg: dict) -> dict:
     return render(root, out, cfg.get("figures"), bool(cfg.get("strips")), cfg.get("preamble"))
 
 
-def add_parser(sub) -> argparse.ArgumentParser:
-    """Add ``report`` to the ``vreact`` subcommands."""
-    s = sub.add_parser(
-        "report",
-        help="Markdown results of every experiment under DIR, beside the paper's numbers",
-        description=__doc__.split("\n\n")[0],
-    )
-    s.add_argument(
-        "dir", metavar="DIR", nargs="+", help="experiment directories, or folders of them"
-    )
-    s.add_argument("--out", default=None, help="Markdown file (default: DIR/results.md)")
-    s.add_argument("--figures", default=None, help="PNG folder (default: next to --out)")
-    s.add_argument(
-        "--strips",
-        action="store_true",
-        help="replay a caught and a missed throw of the full model into frame strips",
-    )
-    s.add_argument(
-        "--preamble", default=None, help="Markdown file put after the title (e.g. methods)"
-    )
-    s.set_defaults(fn=lambda args: main(vars(args)))
-    return s
+def parser_options() -> dict:
+    """The ``report`` subcommand's description (its options are :class:`ReportConfig`'s)."""
+    return {"description": __doc__.split("\n\n")[0]}

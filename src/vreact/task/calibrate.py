@@ -33,6 +33,7 @@ from vreact.jobs import (
 )
 from vreact.jobs import progress as progress_bar
 from vreact.task import rules
+from vreact.task.configs import CalibrateConfig
 from vreact.task.splits import SPLITS, run_counts
 from vreact.task.throws import sample_throw
 from vreact.world.drone import BASKET_HEIGHT, DRONE_HALF, MAX_ACCELERATION
@@ -221,10 +222,14 @@ def format_report(s: dict) -> str:
     return "\n".join(lines)
 
 
-def main(cfg: dict) -> dict:
-    """``vreact calibrate``: cfg keys split, throws, seed, launch_tau, out, workers,
-    backend, ray_address."""
+def main(cfg: dict | CalibrateConfig) -> dict:
+    """``vreact calibrate``: ``cfg`` a :class:`~vreact.task.configs.CalibrateConfig` or a
+    dict of its fields (split, throws, seed, launch_tau, out, workers, backend,
+    ray_address)."""
     from vreact import checks
+    from vreact.configs import as_dict, from_dict
+
+    cfg = as_dict(from_dict(CalibrateConfig, cfg, "calibrate"))
 
     split = cfg.get("split") or "test"
     if split not in SPLITS:

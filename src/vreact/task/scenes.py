@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from vreact.task.configs import ScenesConfig
 from vreact.task.splits import split_of_scene
 from vreact.task.throws import sample_throw
 from vreact.world.room import N_SCENES, generate_room
 
 
-def main(cfg: dict) -> None:
-    """``vreact scenes``: one line per room; with ``render`` a PNG preview of each."""
+def main(cfg: dict | ScenesConfig) -> None:
+    """``vreact scenes``: one line per room; with ``render`` a PNG preview of each
+    (``cfg``: a :class:`~vreact.task.configs.ScenesConfig` or a dict of its fields)."""
+    from vreact.configs import as_dict, from_dict
+
+    cfg = as_dict(from_dict(ScenesConfig, cfg, "scenes"))
     if cfg.get("render"):
         from vreact.checks import out_dir
 

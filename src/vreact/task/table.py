@@ -49,6 +49,7 @@ import pyarrow.parquet as pq
 
 import vreact
 from vreact.task import throws as throw_sampler
+from vreact.task.configs import ThrowsConfig
 from vreact.task.splits import (
     SPLIT_SIZES,
     SPLITS,
@@ -372,12 +373,16 @@ def summary_lines(t: ThrowTable) -> list[str]:
     return lines
 
 
-def main(cfg: dict) -> Path:
-    """``vreact throws``: cfg keys ``out`` (required), ``seed`` (default 0)."""
-    out = cfg.get("out")
-    if not out:
-        raise ValueError("throws needs --out PATH (a .parquet file)")
+def main(cfg: dict | ThrowsConfig) -> Path:
+    """``vreact throws``: ``cfg`` a :class:`~vreact.task.configs.ThrowsConfig` or a dict of
+    its fields ``out`` (required), ``seed`` (default: the canonical table's)."""
     from vreact import checks
+    from vreact.configs import as_dict, from_dict
+
+    if not (cfg.out if isinstance(cfg, ThrowsConfig) else cfg.get("out")):
+        raise ValueError("throws needs --out PATH (a .parquet file)")
+    cfg = as_dict(from_dict(ThrowsConfig, cfg, "throws"))
+    out = cfg["out"]
 
     seed = cfg.get("seed")
     seed = CANONICAL_SEED if seed is None else checks.count(seed, "--seed", 0)

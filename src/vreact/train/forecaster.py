@@ -21,7 +21,7 @@ import json
 import math
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,9 +29,10 @@ import torch
 from torch.utils.data import ConcatDataset, DataLoader, Subset
 from tqdm import tqdm
 
+from vreact.configs import PRESET_NAMES, RunOn, arg, check_keys, field_names, preset_values
 from vreact.errors import UsageError
 from vreact.forecast.checkpoint import save_forecaster
-from vreact.forecast.model import Forecaster, ForecasterConfig
+from vreact.forecast.model import BACKBONES, FRAMES, STATE_INPUTS, Forecaster, ForecasterConfig
 from vreact.jobs import RunDir, write_json
 from vreact.train.remote import run_training
 from vreact.train.state import read_state, write_rows, write_state
@@ -43,28 +44,51 @@ HEADS_ALL = ("position", "velocity", "acceleration")
 
 @dataclass(frozen=True)
 class TrainConfig:
-    data: str
-    out: str
-    val_data: str | None = None  # default: hold out 10% of the episodes of ``data``
-    preset: str = "cpu"
-    heads: tuple[str, ...] = HEADS_ALL  # ("position",) trains the CPP baseline
-    iterations: int = 3000
-    batch_size: int = 64
-    lr: float = 1e-3
-    optimizer: str = "adam"  # adam (cosine decay) | sgd (step decay, the paper's)
-    lr_step: int = 15000  # sgd: divide the lr by 10 every lr_step iterations
-    weights: dict = field(
-        default_factory=lambda: {"position": 1.0, "velocity": 0.1, "acceleration": 0.1}
+    """the forecaster (or the CPP baseline)
+
+    Field defaults are the base; a preset (``vreact.configs.presets.FORECASTER``) changes
+    some of them, and a value given explicitly wins over both."""
+
+    data: str = arg(help="training recordings (vreact generate)")
+    out: str = arg(help="run directory (resumed if it exists)")
+    val_data: str | None = arg(
+        None, "validation recordings (default: hold out 10%% of the episodes of --data)"
     )
-    val_every: int = 250
-    val_batches: int = 20
-    seed: int = 0
-    workers: int = 0
-    backbone: str = "small_cnn"
-    image_size: int = 64
-    init: str | None = None  # start from this forecaster run's weights (fine-tuning)
-    frame: str = "world"  # output frame of the heads (forecast.model): world | camera
-    state_inputs: str = "pose"  # drone-state entries the network sees: pose | full
+    preset: str = arg("cpu", choices=PRESET_NAMES)
+    heads: tuple[str, ...] = arg(
+        HEADS_ALL, "'position' trains the CPP baseline (a comma list)", type=str
+    )
+    iterations: int = arg(3000)
+    batch_size: int = arg(64)
+    lr: float = arg(1e-3)
+    optimizer: str = arg("adam", "adam (cosine decay) | sgd (step decay, the paper's)", cli=False)
+    lr_step: int = arg(15000, "sgd: divide the lr by 10 every lr_step iterations", cli=False)
+    weights: dict = arg(
+        help="loss weight of each head",
+        cli=False,
+        default_factory=lambda: {"position": 1.0, "velocity": 0.1, "acceleration": 0.1},
+    )
+    val_every: int = arg(250)
+    val_batches: int = arg(20, "batches per validation", cli=False)
+    seed: int = arg(0)
+    workers: int = arg(0, "DataLoader workers")
+    backbone: str = arg("small_cnn", choices=BACKBONES)
+    image_size: int = arg(64, "frame size (px; must be the recordings')")
+    init: str | None = arg(None, "start from this forecaster run (fine-tune)")
+    frame: str = arg(
+        "world",
+        "output frame of the heads: world (the paper's direct regression), camera "
+        "(regressed ray + depth on the known camera pose) or ray (a heatmap detects the "
+        "object in the image; its ray + a regressed depth, blended with a world regression "
+        "by a visibility logit)",
+        choices=FRAMES,
+    )
+    state_inputs: str = arg(
+        "pose",
+        "drone-state entries the forecaster sees: pose (position, camera angles) or "
+        "full (+ velocity, acceleration: the paper's)",
+        choices=STATE_INPUTS,
+    )
 
     def __post_init__(self) -> None:
         from vreact import checks
@@ -87,20 +111,9 @@ class TrainConfig:
 
     @classmethod
     def for_preset(cls, preset: str, **kw) -> TrainConfig:
-        if preset == "paper":
-            base = dict(
-                iterations=45000,
-                batch_size=128,
-                lr=0.1,
-                optimizer="sgd",
-                backbone="mobilenet_v2",
-                image_size=300,
-                val_every=1000,
-            )
-        elif preset == "cpu":  # what trained best here (docs/results.md): the ray heads
-            base = dict(frame="ray", iterations=4000, val_every=500)
-        else:
-            raise ValueError(f"unknown preset {preset!r}; allowed: cpu, paper")
+        """The config of ``preset`` (its values over the field defaults); ``kw`` (None
+        values ignored) wins."""
+        base = preset_values("forecaster", preset)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(preset=preset, **base)
 
@@ -384,18 +397,17 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     return summary
 
 
-def main(cfg: dict) -> dict:
-    """``vreact train forecaster``; cfg keys as :class:`TrainConfig` fields plus ``preset``."""
-    cfg = dict(cfg)
+def main(cfg: dict | TrainConfig) -> dict:
+    """``vreact train forecaster``; ``cfg``: a :class:`TrainConfig`, or a dict of its fields
+    (``preset``'s values fill the ones not given) plus ``backend`` / ``ray_address``."""
+    if isinstance(cfg, TrainConfig):
+        cfg = {f: getattr(cfg, f) for f in field_names(TrainConfig)}
+    cfg = {k: v for k, v in dict(cfg).items() if k not in ("command", "fn", "what", "train_fn")}
     preset = cfg.pop("preset", "cpu") or "cpu"
-    backend = cfg.pop("backend", None) or "process"  # where to run, not part of the config
-    ray_address = cfg.pop("ray_address", None)
+    run_on = RunOn.pop(cfg)
     if cfg.get("heads") and isinstance(cfg["heads"], str):
         cfg["heads"] = tuple(h for h in cfg["heads"].split(",") if h)
-    known = set(TrainConfig.__dataclass_fields__)
-    unknown = set(cfg) - known
-    if unknown:
-        raise ValueError(f"unknown training options {sorted(unknown)}; allowed: {sorted(known)}")
+    check_keys(cfg, field_names(TrainConfig), "training")
     missing = [d for d in str(cfg.get("data") or "").split(",") if d and not Path(d).is_dir()]
     if cfg.get("val_data") and not Path(cfg["val_data"]).is_dir():
         missing.append(cfg["val_data"])
@@ -405,6 +417,6 @@ def main(cfg: dict) -> dict:
             "one with `vreact generate --split train --episodes 2000 --out DIR`"
         )
     tcfg = TrainConfig.for_preset(preset, **cfg)
-    summary = run_training(train, (tcfg,), backend, ray_address, procs=tcfg.workers)
+    summary = run_training(train, (tcfg,), run_on.backend, run_on.ray_address, procs=tcfg.workers)
     print(json.dumps(summary))
     return summary

@@ -64,6 +64,8 @@ from tqdm import tqdm
 
 from vreact.checks import HASH_KEY, record_hash
 from vreact.config import EnvConfig
+from vreact.configs import RunOn, arg, check_keys, field_names
+from vreact.configs.base import CLI_KEYS
 from vreact.jobs import RunDir
 from vreact.modelfree.policy import (
     CONFIG,
@@ -465,20 +467,25 @@ def init_run(cfg: ModelFreeConfig) -> Path:
     return run
 
 
-def main(cfg: dict) -> dict:
-    """``vreact train modelfree``; cfg keys as :class:`ModelFreeConfig` fields plus
-    ``preset`` and ``progress``; None values take the preset's defaults."""
-    cfg = {k: v for k, v in dict(cfg).items() if v is not None}
+@dataclasses.dataclass(frozen=True)
+class Progress:
+    """Whether training shows a progress bar (not part of the config)."""
+
+    progress: bool = arg(True, flag="--no-progress")
+
+
+def main(cfg: dict | ModelFreeConfig) -> dict:
+    """``vreact train modelfree``; ``cfg``: a :class:`ModelFreeConfig`, or a dict of its
+    fields (``preset``'s values fill the ones not given; None: the preset's) plus
+    ``progress``, ``backend`` and ``ray_address``."""
+    if isinstance(cfg, ModelFreeConfig):
+        cfg = cfg.to_dict()
+    cfg = {k: v for k, v in dict(cfg).items() if v is not None and k not in CLI_KEYS}
     preset = cfg.pop("preset", "cpu") or "cpu"
     show = bool(cfg.pop("progress", True))
-    backend = cfg.pop("backend", "process")  # where to run, not part of the config
-    ray_address = cfg.pop("ray_address", None)
-    known = {f.name for f in dataclasses.fields(ModelFreeConfig)} - {"preset"}
-    unknown = set(cfg) - known
-    if unknown:
-        raise ValueError(
-            f"unknown model-free training options {sorted(unknown)}; allowed: {sorted(known)}"
-        )
+    run_on = RunOn.pop(cfg)
+    backend, ray_address = run_on.backend, run_on.ray_address
+    check_keys(cfg, set(field_names(ModelFreeConfig)) - {"preset"}, "model-free training")
     if not cfg.get("out"):
         raise ValueError("train modelfree needs --out (the run directory)")
     mcfg = ModelFreeConfig.for_preset(preset, **cfg)

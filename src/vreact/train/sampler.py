@@ -30,6 +30,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from vreact.configs import (
+    PRESET_NAMES,
+    RunOn,
+    arg,
+    check_keys,
+    check_preset,
+    field_names,
+    preset_values,
+)
 from vreact.jobs import Job, Pool, RunDir, check_backend, jsonable, one_torch_thread, write_json
 from vreact.train.state import (
     STATE,
@@ -43,63 +52,47 @@ from vreact.train.state import (
 
 STATE_KEYS = ("policy", "optimizer", "update", "best", "rng", "log")
 
-PRESETS = {
-    # the paper / release: Adam 1e-4, gamma 0.99, entropy 0.5, value 0.5, clip 0.5
-    "paper": dict(
-        lr=1e-4,
-        entropy_weight=0.5,
-        imitation_weight=0.0,
-        updates=5000,
-        episodes_per_update=16,
-        workers=16,
-        val_episodes=500,
-        val_every=100,
-    ),
-    "cpu": dict(
-        lr=1e-3,
-        epochs=4,
-        entropy_weight=0.001,
-        imitation_weight=1.0,
-        updates=150,
-        episodes_per_update=16,
-        workers=2,
-        val_episodes=100,
-        val_every=25,
-    ),
-}
-
 
 @dataclass(frozen=True)
 class SamplerTrainConfig:
-    forecaster: str  # run directory of the frozen forecaster
-    out: str
-    preset: str = "cpu"
-    updates: int = 150
-    episodes_per_update: int = 16
-    workers: int = 2
-    n_samples: int = 10  # N while training (the learned sampler matters most at small N)
-    horizon: int = 3
-    lr: float = 1e-3
-    gamma: float = 0.99
-    entropy_weight: float = 0.001
-    value_weight: float = 0.5
-    grad_clip: float = 0.5
-    imitation_weight: float = 1.0
-    teacher_samples: int = 10000
-    epochs: int = 1  # gradient steps per batch of episodes
-    std_floor: float = 0.05
-    uniform_share: float = 0.1
-    val_every: int = 25
-    val_episodes: int = 100
-    mobility: float = 1.0
-    movement_noise: float = 0.0  # m, std of the drone's per-step displacement noise
-    categories: str | None = None  # comma list, "seen" or "unseen"; None: all 20
-    image_size: int = 64
-    seed: int = 0
+    """the learned action sampler (actor-critic)
+
+    Field defaults are the base; a preset (``vreact.configs.presets.SAMPLER``) changes some
+    of them, and a value given explicitly wins over both. ``image_size`` is the frozen
+    forecaster's (its checkpoint records it): :func:`main` reads it from there."""
+
+    forecaster: str = arg(help="frozen forecaster run directory")
+    out: str = arg(help="run directory (resumed if it exists)")
+    preset: str = arg("cpu", choices=PRESET_NAMES)
+    updates: int = arg(150)
+    episodes_per_update: int = arg(16)
+    workers: int = arg(2, "rollout worker processes")
+    n_samples: int = arg(10, "N in training (the learned sampler matters most at small N)")
+    horizon: int = arg(3)
+    lr: float = arg(1e-3)
+    gamma: float = arg(0.99, "discount", cli=False)
+    entropy_weight: float = arg(0.001)
+    value_weight: float = arg(0.5, "weight of the value loss", cli=False)
+    grad_clip: float = arg(0.5, "gradient norm clip", cli=False)
+    imitation_weight: float = arg(1.0)
+    teacher_samples: int = arg(10000, "N of the uniform teacher planner (imitation term)")
+    epochs: int = arg(1, "gradient steps per batch of episodes", cli=False)
+    std_floor: float = arg(0.05, "least std of the policy's mixture components", cli=False)
+    uniform_share: float = arg(0.1, "share of the N sequences drawn uniformly", cli=False)
+    val_every: int = arg(25)
+    val_episodes: int = arg(100)
+    mobility: float = arg(1.0)
+    movement_noise: float = arg(
+        0.0, "std of the drone's per-step displacement noise in the rollouts (m)"
+    )
+    categories: str | None = arg(
+        None, "rollout categories: comma list, seen or unseen (None: all 20)"
+    )
+    image_size: int = arg(64, "ego frame size of the rollouts (px): the forecaster's", cli=False)
+    seed: int = arg(0)
 
     def __post_init__(self) -> None:
-        if self.preset not in PRESETS:
-            raise ValueError(f"unknown preset {self.preset!r}; allowed: {', '.join(PRESETS)}")
+        check_preset(self.preset)
         for name in (
             "updates",
             "episodes_per_update",
@@ -145,9 +138,9 @@ class SamplerTrainConfig:
 
     @classmethod
     def for_preset(cls, preset: str, **kw) -> SamplerTrainConfig:
-        if preset not in PRESETS:
-            raise ValueError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
-        base = dict(PRESETS[preset])
+        """The config of ``preset`` (its values over the field defaults); ``kw`` (None
+        values ignored) wins."""
+        base = preset_values("sampler", preset)
         base.update({k: v for k, v in kw.items() if v is not None})
         return cls(preset=preset, **base)
 
@@ -466,18 +459,25 @@ def train(
     return summary
 
 
-def main(cfg: dict) -> dict:
-    """``vreact train sampler``; cfg keys as :class:`SamplerTrainConfig` fields."""
-    cfg = dict(cfg)
+def main(cfg: dict | SamplerTrainConfig) -> dict:
+    """``vreact train sampler``; ``cfg``: a :class:`SamplerTrainConfig`, or a dict of its
+    fields (``preset``'s values fill the ones not given) plus ``backend`` /
+    ``ray_address``. The rollouts' frame size is the forecaster's (its checkpoint JSON);
+    a different ``image_size`` is refused."""
+    from vreact.agents.models import image_size_for
+
+    if isinstance(cfg, SamplerTrainConfig):
+        cfg = {f: getattr(cfg, f) for f in field_names(SamplerTrainConfig)}
+    cfg = {k: v for k, v in dict(cfg).items() if k not in ("command", "fn", "what", "train_fn")}
     preset = cfg.pop("preset", "cpu") or "cpu"
-    backend = cfg.pop("backend", None) or "process"  # how to run, not part of the config
-    ray_address = cfg.pop("ray_address", None)
-    known = set(SamplerTrainConfig.__dataclass_fields__)
-    unknown = set(cfg) - known
-    if unknown:
-        raise ValueError(f"unknown sampler options {sorted(unknown)}; allowed: {sorted(known)}")
+    run_on = RunOn.pop(cfg)
+    check_keys(cfg, field_names(SamplerTrainConfig), "sampler")
     if not cfg.get("forecaster"):
         raise ValueError("--forecaster RUN is required (a trained forecaster run directory)")
-    summary = train(SamplerTrainConfig.for_preset(preset, **cfg), True, backend, ray_address)
+    cfg["image_size"] = image_size_for(
+        cfg.get("image_size"), {"forecaster": Path(cfg["forecaster"])}, "image_size"
+    )
+    scfg = SamplerTrainConfig.for_preset(preset, **cfg)
+    summary = train(scfg, True, run_on.backend, run_on.ray_address)
     print(json.dumps(summary))
     return summary

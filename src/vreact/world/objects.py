@@ -554,6 +554,9 @@ def format_table() -> str:
     return "\n".join(rows)
 
 
-def main(cfg: dict) -> None:
-    """``vreact objects``."""
+def main(cfg: dict | None = None) -> None:
+    """``vreact objects`` (no options)."""
+    from vreact.configs import NoOptions, from_dict
+
+    from_dict(NoOptions, cfg or {}, "objects")
     print(format_table())

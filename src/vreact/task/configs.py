@@ -1,0 +1,43 @@
+"""The configs of the task jobs ``vreact calibrate``, ``vreact scenes`` and ``vreact
+throws`` (fields, help and defaults: the command line is generated from them, see
+:mod:`vreact.configs`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vreact.configs import arg, backend_arg, ray_address_arg
+from vreact.task.splits import SPLITS
+
+
+@dataclass(frozen=True)
+class CalibrateConfig:
+    """collision shares and reachability with a still drone"""
+
+    split: str = arg("test", choices=SPLITS)
+    throws: int = arg(1000)
+    seed: int = arg(0)
+    launch_tau: float | None = arg(None, "launcher force duration (s; default: the env's)")
+    out: str | None = arg(None, "directory for calibration.json (resumable)")
+    workers: int = arg(1, "parallel throws (1: in-process)")
+    backend: str = backend_arg()
+    ray_address: str | None = ray_address_arg()
+
+
+@dataclass(frozen=True)
+class ScenesConfig:
+    """print the 30 rooms (size, furniture) or render previews"""
+
+    render: str | None = arg(None, "write a PNG preview of each room here", metavar="DIR")
+
+
+@dataclass(frozen=True)
+class ThrowsConfig:
+    """write the canonical throw table (30K throws, parquet)
+
+    Write the throw table: 20K train / 5K val / 5K test throws (ids 0-19999, 20000-24999,
+    25000-29999), uniform over the 20 categories, plus the unseen-category split (column
+    unseen_split). Deterministic from --seed (0: the canonical table)."""
+
+    out: str = arg(help="parquet file to write")
+    seed: int | None = arg(None, "default: the canonical table's (0)")
