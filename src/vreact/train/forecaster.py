@@ -69,7 +69,7 @@ class TrainConfig:
         default_factory=lambda: {"position": 1.0, "velocity": 0.1, "acceleration": 0.1},
     )
     val_every: int = arg(250)
-    val_batches: int = arg(20, "batches per validation", cli=False)
+    val_batches: int = arg(20, "batches of each validation")
     seed: int = arg(0)
     workers: int = arg(0, "DataLoader workers")
     backbone: str = arg("small_cnn", choices=BACKBONES)
