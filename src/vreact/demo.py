@@ -44,8 +44,20 @@ class DemoConfig:
     )
 
     def __post_init__(self) -> None:
+        from vreact.agents import AGENT_NAMES
+
+        run_counts("test", self.throws, 1, 1, self.seed, "--throws")
+        unknown = [a for a in self.agent_names() if a not in AGENT_NAMES]
+        if unknown or not self.agent_names():
+            raise UsageError(
+                f"--agents {self.agents!r}: unknown agent(s) {unknown}; "
+                f"use a comma list of {', '.join(AGENT_NAMES)}"
+            )
         if self.image_size is not None:
             check_image_size(self.image_size)
+
+    def agent_names(self) -> list[str]:
+        return [a for a in str(self.agents).split(",") if a]
 
 
 def main(cfg: dict | DemoConfig) -> list[dict]:
@@ -54,18 +66,10 @@ def main(cfg: dict | DemoConfig) -> list[dict]:
     seeds reproduce the same episode exactly). ``cfg``: :class:`DemoConfig` or a dict of
     its fields."""
     from vreact import checks
-    from vreact.agents import AGENT_NAMES
     from vreact.agents.models import image_size_for, model_runs
 
-    c = from_dict(DemoConfig, cfg, "demo")
-    throws, _, _, seed = run_counts("test", c.throws, 1, 1, c.seed, "--throws")
-    agents = [a for a in str(c.agents).split(",") if a]
-    unknown = [a for a in agents if a not in AGENT_NAMES]
-    if unknown or not agents:
-        raise UsageError(
-            f"--agents {c.agents!r}: unknown agent(s) {unknown}; "
-            f"use a comma list of {', '.join(AGENT_NAMES)}"
-        )
+    c = from_dict(DemoConfig, cfg, "demo")  # validates the counts and names
+    throws, seed, agents = c.throws, c.seed, c.agent_names()
     runs = {k: v for name in agents for k, v in model_runs(name).items()}
     image_size = image_size_for(c.image_size, runs)
     env_cfg = EnvConfig(split="test", **({} if image_size is None else {"image_size": image_size}))

@@ -58,10 +58,11 @@ SAMPLER: dict[str, dict[str, Any]] = {
     },
 }
 
-# ``vreact train modelfree`` (ModelFreeConfig). cpu: small CNN, 64 px, 2 envs, 300K env
-# steps; paper: MobileNetV2, 300 px, 16 envs, 12M env steps (a2c's lr is the paper's 7e-4).
+# ``vreact train modelfree`` (ModelFreeConfig). cpu: its field defaults (small CNN, 64 px, 2
+# envs, 300K env steps); paper: MobileNetV2, 300 px, 16 envs, 12M env steps (a2c keeps its
+# default lr, the paper's 7e-4).
 MODELFREE: dict[str, dict[str, Any]] = {
-    "cpu": {"backbone": "small_cnn", "image_size": 64, "n_envs": 2, "total_timesteps": 300_000},
+    "cpu": {},
     "paper": {
         "backbone": "mobilenet_v2",
         "image_size": 300,

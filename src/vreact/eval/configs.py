@@ -87,6 +87,11 @@ class EvaluateConfig:
     launch_tau: float | None = arg(None, "launcher force duration (s)", cli=False)
 
     def __post_init__(self) -> None:
+        from vreact import checks
+        from vreact.task.splits import run_counts
+
+        checks.count(self.seed, "--seed", 0)
+        run_counts(self.split, self.episodes, self.repeats)
         if self.image_size is not None:
             check_image_size(self.image_size)
 

@@ -347,9 +347,8 @@ def main(cfg: dict | EvaluateConfig) -> dict:
     Returns the summary."""
     from vreact.agents.models import image_size_for, model_runs
 
-    c = from_dict(EvaluateConfig, cfg, "evaluate")
-    seed = checks.count(c.seed, "--seed", 0)
-    run_counts(c.split, c.episodes, c.repeats)
+    c = from_dict(EvaluateConfig, cfg, "evaluate")  # validates the counts and sizes
+    seed = c.seed
     checks.out_dir(c.out, create=False)
     agent_config = default_config(c.agent, **c.agent_overrides(), seed=seed)
     env = c.env_overrides()

@@ -77,7 +77,7 @@ class ModelFreeConfig:
     n_epochs: int = arg(4, "ppo epochs per rollout", cli=False)
     backbone: str = arg("small_cnn", choices=BACKBONES)
     norm: str = arg("group", choices=NORMS)
-    image_size: int = arg(64)
+    image_size: int = arg(EnvConfig.image_size)
     split: str = arg("train", "the split of the training scenes", cli=False)
     seed: int = arg(0)
     checkpoint_every: int = arg(10_000, "env steps between checkpoints and learning-curve rows")

@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-from vreact.errors import UsageError
 from vreact.jobs import (
     ForeignRecordError,
     Job,
@@ -34,7 +33,6 @@ from vreact.jobs import (
 from vreact.jobs import progress as progress_bar
 from vreact.task import rules
 from vreact.task.configs import CalibrateConfig
-from vreact.task.splits import SPLITS, run_counts
 from vreact.task.throws import sample_throw
 from vreact.world.drone import BASKET_HEIGHT, DRONE_HALF, MAX_ACCELERATION
 from vreact.world.launcher import LAUNCH_IMPULSE_DURATION
@@ -227,28 +225,18 @@ def main(cfg: dict | CalibrateConfig) -> dict:
     dict of its fields (split, throws, seed, launch_tau, out, workers, backend,
     ray_address)."""
     from vreact import checks
-    from vreact.configs import as_dict, from_dict
+    from vreact.configs import from_dict
 
-    cfg = as_dict(from_dict(CalibrateConfig, cfg, "calibrate"))
-
-    split = cfg.get("split") or "test"
-    if split not in SPLITS:
-        raise UsageError(f"--split {split!r} is not a split; use one of {', '.join(SPLITS)}")
-    throws, _, _, seed = run_counts(
-        split, cfg.get("throws", 1000), 1, 1, cfg.get("seed", 0), "--throws"
-    )
-    tau = cfg.get("launch_tau")
-    if tau is not None:
-        tau = checks.number(tau, "--launch-tau", 0, 1, lo_open=True, unit="s")
-    out = checks.out_dir(cfg["out"], create=False) if cfg.get("out") else None
+    c = from_dict(CalibrateConfig, cfg, "calibrate")  # validates the counts
+    out = checks.out_dir(c.out, create=False) if c.out else None
     s = calibrate(
-        split,
-        throws,
-        seed,
-        tau,
-        workers=checks.workers(cfg.get("workers") or 1),
-        backend=cfg.get("backend") or "process",
-        ray_address=cfg.get("ray_address"),
+        c.split,
+        c.throws,
+        c.seed,
+        c.launch_tau,
+        workers=c.workers,
+        backend=c.backend,
+        ray_address=c.ray_address,
         out=out,
     )
     print(format_report(s))

@@ -23,6 +23,20 @@ class CalibrateConfig:
     backend: str = backend_arg()
     ray_address: str | None = ray_address_arg()
 
+    def __post_init__(self) -> None:
+        from vreact import checks
+        from vreact.errors import UsageError
+        from vreact.task.splits import run_counts
+
+        if self.split not in SPLITS:
+            raise UsageError(
+                f"--split {self.split!r} is not a split; use one of {', '.join(SPLITS)}"
+            )
+        run_counts(self.split, self.throws, 1, 1, self.seed, "--throws")
+        if self.launch_tau is not None:
+            checks.number(self.launch_tau, "--launch-tau", 0, 1, lo_open=True, unit="s")
+        checks.workers(self.workers)
+
 
 @dataclass(frozen=True)
 class ScenesConfig:

@@ -29,6 +29,7 @@ import torch
 from torch.utils.data import ConcatDataset, DataLoader, Subset
 from tqdm import tqdm
 
+from vreact.config import EnvConfig
 from vreact.configs import PRESET_NAMES, RunOn, arg, check_keys, field_names, preset_values
 from vreact.errors import UsageError
 from vreact.forecast.checkpoint import save_forecaster
@@ -73,7 +74,7 @@ class TrainConfig:
     seed: int = arg(0)
     workers: int = arg(0, "DataLoader workers")
     backbone: str = arg("small_cnn", choices=BACKBONES)
-    image_size: int = arg(64, "frame size (px; must be the recordings')")
+    image_size: int = arg(EnvConfig.image_size, "frame size (px; must be the recordings')")
     init: str | None = arg(None, "start from this forecaster run (fine-tune)")
     frame: str = arg(
         "world",

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from vreact.config import EnvConfig
 from vreact.configs import (
     PRESET_NAMES,
     RunOn,
@@ -88,7 +89,9 @@ class SamplerTrainConfig:
     categories: str | None = arg(
         None, "rollout categories: comma list, seen or unseen (None: all 20)"
     )
-    image_size: int = arg(64, "ego frame size of the rollouts (px): the forecaster's", cli=False)
+    image_size: int = arg(
+        EnvConfig.image_size, "ego frame size of the rollouts (px): the forecaster's", cli=False
+    )
     seed: int = arg(0)
 
     def __post_init__(self) -> None:
@@ -126,8 +129,6 @@ class SamplerTrainConfig:
 
     def env_config(self, split: str):
         """The env the rollouts of ``split`` run in (the training condition)."""
-        from vreact.config import EnvConfig
-
         return EnvConfig(
             split=split,
             image_size=self.image_size,
