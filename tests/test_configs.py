@@ -59,15 +59,30 @@ def test_from_dict_refuses_unknown_keys_naming_the_allowed_ones():
     assert c.seed == 0 and from_dict(EvaluateConfig, c, "evaluate") is c
 
 
-@pytest.mark.parametrize(
-    "module", ["vreact.eval.evaluate", "vreact.data.generate", "vreact.demo", "vreact.export"]
-)
-def test_every_main_refuses_an_unknown_key(module, tmp_path):
-    import importlib
+def _specs():
+    from vreact.cli import COMMANDS, TRAIN
 
-    main = importlib.import_module(module).main
-    with pytest.raises(ValueError, match="bogus_key"):
-        main({"out": str(tmp_path / "x"), "agent": "still", "bogus_key": 1})
+    return {**COMMANDS, **{f"train {k}": v for k, v in TRAIN.items()}}
+
+
+@pytest.mark.parametrize("command", sorted(_specs()))
+def test_every_main_refuses_an_unknown_key_naming_the_allowed_ones(command, tmp_path):
+    from vreact.cli import _load
+
+    refs, main_ref, _ = _specs()[command]
+    allowed = [f.name for f in dataclasses.fields(_load(refs[0]))]
+    with pytest.raises(ValueError, match="bogus_key") as e:
+        _load(main_ref)({"out": str(tmp_path / "x"), "bogus_key": 1})
+    assert all(repr(k) in str(e.value) for k in allowed if k != "preset"), str(e.value)
+
+
+def test_every_subcommand_has_a_help_page():
+    from vreact.cli import build_parser
+
+    for command in _specs():
+        with pytest.raises(SystemExit) as e:
+            build_parser().parse_args([*command.split(), "--help"])
+        assert e.value.code == 0
 
 
 def test_main_takes_the_dataclass_or_a_dict_alike(tmp_path):

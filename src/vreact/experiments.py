@@ -941,6 +941,13 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         checks.count(cfg["seed"], "--seed", 0)
     out = checks.out_dir(cfg["out"], create=False)
     check_backend(backend, cfg.get("ray_address"), connect=True)
+    if cfg.get("image_size") is None:  # the frame size of the models given, if they agree
+        from vreact.agents.models import image_size_for
+
+        given = (("forecaster", "forecaster"), ("cpp", "cpp"), ("modelfree", "model"))
+        runs = {role: Path(cfg[key]) for role, key in given if cfg.get(key)}
+        if (size := image_size_for(None, runs)) is not None:
+            cfg["image_size"] = size
     settings = resolve_settings(preset, cfg)
     models = default_models(preset)
     for role, key in (("forecaster", "forecaster"), ("cpp", "cpp"), ("sampler", "sampler_run")):

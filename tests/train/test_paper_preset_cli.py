@@ -92,3 +92,12 @@ def test_train_sampler_takes_any_forecasters_size_and_backbone(tmp_path):
     ts += ["--episodes-per-update", 1, "--workers", 1, "--val-every", 1, "--val-episodes", 1]
     _run(ts + ["--n-samples", 4, "--teacher-samples", 4])
     assert _json(sp / "train_config.json")["image_size"] == 96
+
+
+def test_experiment_renders_at_the_size_of_the_models_given(paper_runs):
+    tmp, fc, _ = paper_runs
+    out = tmp / "exp"
+    ex = ["experiment", "horizon", "--forecaster", fc, "--only", "ours-uniform_N8_H1"]
+    _run(ex + ["--episodes", 1, "--n-samples", 8, "--out", out, "--no-progress"])
+    assert _json(out / "experiment.json")["settings"]["image_size"] == 300  # not cpu's 64
+    assert _json(out / "ours-uniform_N8_H1" / "summary.json")["episodes_done"] == 1

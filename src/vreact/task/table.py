@@ -379,10 +379,10 @@ def main(cfg: dict | ThrowsConfig) -> Path:
     from vreact import checks
     from vreact.configs import as_dict, from_dict
 
-    if not (cfg.out if isinstance(cfg, ThrowsConfig) else cfg.get("out")):
-        raise ValueError("throws needs --out PATH (a .parquet file)")
     cfg = as_dict(from_dict(ThrowsConfig, cfg, "throws"))
     out = cfg["out"]
+    if not out:
+        raise ValueError("throws needs --out PATH (a .parquet file)")
 
     seed = cfg.get("seed")
     seed = CANONICAL_SEED if seed is None else checks.count(seed, "--seed", 0)
