@@ -159,10 +159,12 @@ def main(argv: list[str] | None = None) -> int:
     from vreact.extras import extras_required
 
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv).parse_args(argv)
-    command = args.command if getattr(args, "what", None) is None else f"train {args.what}"
+    command = _wanted(argv) or ""
     try:
-        with extras_required(f"vreact {args.command}"):
+        with extras_required(f"vreact {command}".strip()):  # building its parser imports it
+            args = build_parser(argv).parse_args(argv)
+            if getattr(args, "what", None) is not None:
+                command = f"train {args.what}"
             args.fn(args)
     except (ValueError, FileNotFoundError) as e:
         print(f"vreact {command}: error: {e}", file=sys.stderr)
