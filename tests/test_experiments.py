@@ -3,7 +3,6 @@
 The evaluation and training entry points are replaced by fast fakes (monkeypatch), so
 nothing here runs an episode or trains a model."""
 
-import argparse
 import json
 from pathlib import Path
 
@@ -431,8 +430,9 @@ def test_forecast_error_records_test_episodes_when_none_exist(fakes, tmp_path, m
 
 # ---------------------------------------------------------------------------- CLI
 def test_cli_parser_builds_the_cfg(tmp_path):
-    p = argparse.ArgumentParser(prog="vreact")
-    E.add_parser(p.add_subparsers(dest="command"))
+    from vreact.cli import build_parser
+
+    p = build_parser()  # the experiment subcommand, generated from E.ExperimentConfig
     args = p.parse_args(
         ["experiment", "mobility", "--preset", "paper", "--out", "D", "--retrain"]
         + ["--only", "a", "b", "--workers", "3", "--backend", "ray", "--episodes", "9"]
@@ -440,7 +440,7 @@ def test_cli_parser_builds_the_cfg(tmp_path):
     cfg = vars(args)
     assert cfg["name"] == "mobility" and cfg["preset"] == "paper" and cfg["retrain"] is True
     assert cfg["only"] == ["a", "b"] and cfg["workers"] == 3 and cfg["backend"] == "ray"
-    assert cfg["episodes"] == 9 and args.fn is E._cli
+    assert cfg["episodes"] == 9 and "seed" not in cfg  # the preset's (no default repeated)
     with pytest.raises(SystemExit):
         p.parse_args(["experiment", "nope", "--out", "D"])
 

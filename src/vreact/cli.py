@@ -82,10 +82,10 @@ def _load(ref: str):
 
 
 def _runner(ref: str) -> Callable:
-    def run(args: argparse.Namespace) -> None:
+    def run(args: argparse.Namespace):
         from vreact.configs import settings
 
-        _load(ref)(settings(vars(args)))
+        return _load(ref)(settings(vars(args)))
 
     return run
 

@@ -299,11 +299,10 @@ def test_spearman():
 
 
 def test_report_cli_parser(fake_runs, tmp_path):
-    import argparse
+    from vreact.cli import build_parser
 
     exp = make_experiments(tmp_path, ["difficulty"])
-    p = argparse.ArgumentParser(prog="vreact")
-    R.add_parser(p.add_subparsers(dest="command"))
+    p = build_parser()  # the report subcommand, generated from R.ReportConfig
     args = p.parse_args(["report", str(exp), "--out", str(tmp_path / "out" / "r.md")])
     res = args.fn(args)
     assert res["experiments"] == ["difficulty"]

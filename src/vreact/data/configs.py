@@ -5,8 +5,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from vreact.agents.base import AgentConfig
 from vreact.configs import arg, backend_arg, ray_address_arg
 from vreact.data.mix import POLICIES
+
+DEFAULT_MIN_FREE_MB = 1024  # MB: generate stops when the disk has less free space
 
 
 @dataclass(frozen=True)
@@ -26,8 +29,8 @@ class GenerateConfig:
     image_size: int | None = arg(
         None, "ego frame size (px; default 64; the learner policy: its forecaster's)"
     )
-    n_samples: int = arg(1000, "oracle MPC N")
-    horizon: int = arg(3, "oracle MPC H")
+    n_samples: int = arg(AgentConfig.n_samples, "oracle MPC N")
+    horizon: int = arg(AgentConfig.horizon, "oracle MPC H")
     forecaster: str | None = arg(None, "forecaster run the learner policy flies")
     camera_offset_deg: float | None = arg(
         None, "mixed policy: std (deg) of the camera's angular offset from the object"
@@ -37,7 +40,9 @@ class GenerateConfig:
     table: str | None = arg(None, "throw table parquet (default: canonical)")
     backend: str = backend_arg()
     ray_address: str | None = ray_address_arg()
-    min_free_mb: float = arg(1024, "stop when the disk has less free space than this (MB)")
+    min_free_mb: float = arg(
+        DEFAULT_MIN_FREE_MB, "stop when the disk has less free space than this (MB)"
+    )
     repair: bool = arg(False, "set damaged shards/episodes aside")
     verify: bool = arg(False, "check every array's CRC on resume")
     progress: bool = arg(True, flag="--no-progress")

@@ -58,7 +58,7 @@ from vreact import checks
 from vreact.agents import AgentConfig
 from vreact.config import EnvConfig
 from vreact.data import shards
-from vreact.data.configs import GenerateConfig
+from vreact.data.configs import DEFAULT_MIN_FREE_MB, GenerateConfig
 from vreact.data.mix import MODES, MixConfig, check_policy
 from vreact.data.policy import BehaviorPolicy
 from vreact.data.shards import CorruptShardError, DiskFullError, Problem
@@ -85,7 +85,6 @@ CONFIG_FILE, JOURNAL_FILE, INDEX_FILE, LOCK_FILE = (
     "index.parquet",
     ".lock",
 )
-DEFAULT_MIN_FREE_MB = 1024
 
 
 INDEX_SCHEMA = pa.schema(
