@@ -308,7 +308,15 @@ def test_missing_model_run_names_it_and_the_command(fakes, tmp_path):
 def test_model_of_another_image_size_is_refused(fakes, tmp_path):
     models = fake_models(tmp_path / "m", size=64)
     with pytest.raises(ValueError, match="trained on 64 px.*renders 300 px"):
-        run(tmp_path, models, name="horizon", preset="paper")
+        run(tmp_path, models, name="horizon", preset="paper", image_size=300)
+
+
+def test_the_models_given_set_the_frame_size(fakes, tmp_path):
+    models = fake_models(tmp_path / "m", size=64)  # the paper preset renders 300 px
+    run(tmp_path, models, name="horizon", preset="paper", only=["ours-uniform_N100000_H1"])
+    rec = json.loads((tmp_path / "exp" / "experiment.json").read_text())
+    assert rec["settings"]["image_size"] == 64
+    assert {c["image_size"] for c in fakes["evaluate"]} == {64}
 
 
 def test_shipped_sampler_cannot_fly_another_mobility(fakes, tmp_path):
