@@ -74,7 +74,8 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     ``path``; None when the cell has no such episode. Raises if the replay's outcome differs
     from the recorded one (the models changed since the cell ran)."""
     from vreact.agents import make_agent
-    from vreact.config import EnvConfig, _from_dict
+    from vreact.config import EnvConfig
+    from vreact.configs import from_dict
     from vreact.env import DroneCatchEnv
     from vreact.report.replay import run_episode
     from vreact.task.throws import Throw
@@ -84,7 +85,10 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     if rec is None:
         return None
     cfg = json.loads((cell_dir / "config.json").read_text())
-    env_cfg = _from_dict(EnvConfig, dict(cfg["env_config"]), f"{cell_dir}/config.json [env]")
+    env = dict(cfg["env_config"])
+    if isinstance(env.get("categories"), list):
+        env["categories"] = tuple(env["categories"])
+    env_cfg = from_dict(EnvConfig, env, f"{cell_dir}/config.json [env]")
     agent = make_agent(cfg["agent"], recorded_agent_config(cfg, cell_dir.parent), env_cfg)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=RENDER_SIZE)
     frames: list[np.ndarray] = []
