@@ -3,7 +3,6 @@
 The evaluation and training entry points are replaced by fast fakes (monkeypatch), so
 nothing here runs an episode or trains a model."""
 
-import argparse
 import json
 from pathlib import Path
 
@@ -310,7 +309,15 @@ def test_missing_model_run_names_it_and_the_command(fakes, tmp_path):
 def test_model_of_another_image_size_is_refused(fakes, tmp_path):
     models = fake_models(tmp_path / "m", size=64)
     with pytest.raises(ValueError, match="trained on 64 px.*renders 300 px"):
-        run(tmp_path, models, name="horizon", preset="paper")
+        run(tmp_path, models, name="horizon", preset="paper", image_size=300)
+
+
+def test_the_models_given_set_the_frame_size(fakes, tmp_path):
+    models = fake_models(tmp_path / "m", size=64)  # the paper preset renders 300 px
+    run(tmp_path, models, name="horizon", preset="paper", only=["ours-uniform_N100000_H1"])
+    rec = json.loads((tmp_path / "exp" / "experiment.json").read_text())
+    assert rec["settings"]["image_size"] == 64
+    assert {c["image_size"] for c in fakes["evaluate"]} == {64}
 
 
 def test_shipped_sampler_cannot_fly_another_mobility(fakes, tmp_path):
@@ -432,8 +439,9 @@ def test_forecast_error_records_test_episodes_when_none_exist(fakes, tmp_path, m
 
 # ---------------------------------------------------------------------------- CLI
 def test_cli_parser_builds_the_cfg(tmp_path):
-    p = argparse.ArgumentParser(prog="vreact")
-    E.add_parser(p.add_subparsers(dest="command"))
+    from vreact.cli import build_parser
+
+    p = build_parser()  # the experiment subcommand, generated from E.ExperimentConfig
     args = p.parse_args(
         ["experiment", "mobility", "--preset", "paper", "--out", "D", "--retrain"]
         + ["--only", "a", "b", "--workers", "3", "--backend", "ray", "--episodes", "9"]
@@ -441,7 +449,7 @@ def test_cli_parser_builds_the_cfg(tmp_path):
     cfg = vars(args)
     assert cfg["name"] == "mobility" and cfg["preset"] == "paper" and cfg["retrain"] is True
     assert cfg["only"] == ["a", "b"] and cfg["workers"] == 3 and cfg["backend"] == "ray"
-    assert cfg["episodes"] == 9 and args.fn is E._cli
+    assert cfg["episodes"] == 9 and "seed" not in cfg  # the preset's (no default repeated)
     with pytest.raises(SystemExit):
         p.parse_args(["experiment", "nope", "--out", "D"])
 

@@ -33,11 +33,30 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from vreact.configs import PRESET_NAMES, arg, backend_arg, ray_address_arg
 from vreact.errors import UsageError
 from vreact.jobs import ForeignRecordError, RunDir, write_json
 
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """the whole pipeline: data, models, every experiment, the report (resumable)
+
+    Runs every step of the reproduction into --out, one vreact command per step (--plan
+    prints them with the time each takes here); rerun to resume after a kill."""
+
+    out: str = arg(help="directory of the whole reproduction")
+    preset: str = arg("cpu", choices=PRESET_NAMES)
+    only: list[str] | None = arg(None, "steps or patterns (e.g. exp-*)", nargs="+", metavar="STEP")
+    plan: bool = arg(False, "print the steps, their commands and times; run nothing")
+    verbose: bool = arg(False, "--plan: where each time estimate comes from")
+    workers: int | None = arg(None, "workers of the parallel steps (default: each command's)")
+    backend: str = backend_arg()
+    ray_address: str | None = ray_address_arg()
+
+
 JOURNAL = "reproduce.jsonl"  # one line per finished step
-PRESETS = ("cpu", "paper")
+PRESETS = PRESET_NAMES
 # experiments the paper retrains under each condition (`vreact experiment NAME --retrain`)
 RETRAINED = ("mobility", "noise", "unseen")
 
@@ -216,7 +235,7 @@ def format_plan(steps: list[Step], done: dict[str, dict]) -> str:
             total += s.minutes
         lines.append(f"{s.name:<22} {t:<18} {s.what}")
         lines.append(f"{'':<22} {s.command()}")
-    lines.append(f"left: ~{total / 60:.1f} h here (2 cores; the estimates' sources: --plan -v)")
+    lines.append(f"left: ~{total / 60:.1f} h here (2 cores; sources: --plan --verbose)")
     return "\n".join(lines)
 
 
@@ -303,7 +322,11 @@ def main(cfg: dict) -> dict:
     """``vreact reproduce``: cfg keys out, preset, only, plan, verbose, workers, backend,
     ray_address."""
     from vreact import checks
+    from vreact.configs import check_keys, field_names
+    from vreact.configs import settings as given_settings
 
+    cfg = given_settings(cfg)
+    check_keys(cfg, field_names(ReproduceConfig), "reproduce")
     if not cfg.get("out"):
         raise UsageError("--out is required: the directory of the whole reproduction")
     workers = checks.workers(cfg["workers"]) if cfg.get("workers") is not None else None

@@ -80,7 +80,7 @@ from vreact.experiments.catalogue import (
     Plot,
 )
 from vreact.experiments.cells import Cell, build_cells, cell_label, cell_name, select_cells
-from vreact.experiments.command import CFG_KEYS, _cli, add_parser, main
+from vreact.experiments.command import CFG_KEYS, ExperimentConfig, main, parser_options
 from vreact.experiments.models import (
     MODEL_FILES,
     check_models,
@@ -138,8 +138,8 @@ __all__ = [
     "Experiment",
     "Plot",
     "Step",
-    "_cli",
-    "add_parser",
+    "ExperimentConfig",
+    "parser_options",
     "build_cells",
     "cell_done",
     "cell_label",

@@ -1,12 +1,14 @@
-"""``vreact experiment NAME``: the command (:func:`main`, :func:`add_parser`). It checks
+"""``vreact experiment NAME``: the command (:func:`main`, its :class:`ExperimentConfig`). It checks
 the options, plans the experiment's cells (and retrain steps), records them in
 ``OUT/experiment.json`` and runs the plan (:mod:`vreact.experiments.runner`)."""
 
 from __future__ import annotations
 
-import argparse
+from dataclasses import dataclass
 from pathlib import Path
 
+from vreact.configs import PRESET_NAMES, arg, backend_arg, check_keys, field_names, ray_address_arg
+from vreact.configs import settings as given_settings
 from vreact.experiments import runner
 from vreact.experiments.catalogue import EXPERIMENT_NAMES, EXPERIMENTS
 from vreact.experiments.cells import build_cells, select_cells
@@ -22,30 +24,70 @@ from vreact.experiments.records import (
     register_experiment,
 )
 from vreact.experiments.retrain import forecast_data_plan, steps_of
-from vreact.experiments.settings import PRESET_NAMES, SETTING_KEYS, resolve_settings
-from vreact.jobs import BACKENDS, check_backend, jsonable, write_json
+from vreact.experiments.settings import SETTING_KEYS, resolve_settings
+from vreact.jobs import check_backend, jsonable, write_json
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.graph import run_steps
 
 DESCRIPTION = "``vreact experiment NAME``: every experiment of the paper, one command each."
 
-CFG_KEYS = ("name", "preset", "out", "workers", "backend", "ray_address", "retrain", "only")
-CFG_KEYS += ("device",)
-CFG_KEYS += ("progress", "forecaster", "cpp", "sampler_run", "model", "data") + SETTING_KEYS
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """run one experiment of the paper (all its evaluation cells, resumable)
+
+    The settings left None (episodes, image_size, n_samples, seed, ...) are the preset's
+    (``vreact.configs.presets.EXPERIMENT``)."""
+
+    name: str = arg(help=", ".join(EXPERIMENT_NAMES), positional=True, choices=EXPERIMENT_NAMES)
+    out: str = arg(help="experiment directory (resumed if it exists)")
+    preset: str = arg("cpu", choices=PRESET_NAMES)
+    workers: int = arg(1, "episode workers per cell")
+    batch_size: int | None = arg(
+        None, "episodes each worker steps in lockstep (the same results for any value)"
+    )
+    backend: str = backend_arg()
+    ray_address: str | None = ray_address_arg()
+    device: str | None = arg(None, "planner device of the cells (cpu, cuda)")
+    retrain: bool = arg(
+        False, "mobility, noise, unseen: retrain the models under each condition first"
+    )
+    only: list[str] | None = arg(None, "cell names/patterns", nargs="+", metavar="CELL")
+    episodes: int | None = arg(None, "override the preset's episodes")
+    image_size: int | None = arg(None, "frame size (px; default: the preset's)")
+    n_samples: int | None = arg(None, "default N")
+    seed: int | None = arg(None)
+    forecaster: str | None = arg(None, "forecaster run (default: the preset's)")
+    cpp: str | None = arg(None, "CPP run (default: the preset's)")
+    sampler_run: str | None = arg(None, "sampler run")
+    model: str | None = arg(None, "model-free run (default: the preset's)")
+    data: str | None = arg(None, "forecast-error: recordings (vreact generate)")
+    progress: bool = arg(True, flag="--no-progress")
+    record_episodes: int | None = arg(None, "forecast-error: test episodes to record", cli=False)
+    forecast_max_samples: int | None = arg(None, "forecast-error: samples", cli=False)
+    train_episodes: int | None = arg(None, "--retrain: episodes per condition", cli=False)
+    val_episodes: int | None = arg(None, "--retrain: sampler validation episodes", cli=False)
+    retrain_options: dict | None = arg(None, "--retrain: extra trainer options", cli=False)
+    train_camera_offset_deg: float | None = arg(
+        None, "--retrain: the recordings' camera offset (deg)", cli=False
+    )
 
 
-def main(cfg: dict) -> dict:
-    """``vreact experiment``: cfg keys name (or experiment), preset (cpu), out (required),
+CFG_KEYS = field_names(ExperimentConfig)
+assert set(SETTING_KEYS) <= set(CFG_KEYS), "every preset setting is an ExperimentConfig field"
+
+
+def main(cfg: dict | ExperimentConfig) -> dict:
+    """``vreact experiment``: ``cfg`` an :class:`ExperimentConfig` or a dict of its fields:
+    name (or experiment), preset (cpu), out (required),
     workers, backend, ray_address, retrain, only (cell names / patterns), progress; model
     runs forecaster, cpp, sampler_run, model (default: the preset's); data (forecast-error
     recordings); settings overrides episodes, image_size, n_samples, seed, ... (see
     PRESET_SETTINGS). Returns {experiment, out, cells: {name: status}}."""
-    cfg = {k: v for k, v in cfg.items() if k not in ("command", "fn") and v is not None}
+    cfg = given_settings(cfg)
     if "experiment" in cfg:
         cfg.setdefault("name", cfg.pop("experiment"))
-    unknown = set(cfg) - set(CFG_KEYS)
-    if unknown:
-        raise ValueError(f"unknown experiment options {sorted(unknown)}; allowed: {CFG_KEYS}")
+    check_keys(cfg, CFG_KEYS, "experiment")
     name = cfg.get("name")
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENT_NAMES)}")
@@ -58,10 +100,21 @@ def main(cfg: dict) -> dict:
     from vreact import checks
 
     workers = checks.workers(cfg.get("workers", 1))
+    if cfg.get("batch_size") is not None:
+        from vreact.eval.batch import check_batch_size
+
+        check_batch_size(cfg["batch_size"])
     if cfg.get("seed") is not None:
         checks.count(cfg["seed"], "--seed", 0)
     out = checks.out_dir(cfg["out"], create=False)
     check_backend(backend, cfg.get("ray_address"), connect=True)
+    if cfg.get("image_size") is None:  # the frame size of the models given, if they agree
+        from vreact.agents.models import image_size_for
+
+        given = (("forecaster", "forecaster"), ("cpp", "cpp"), ("modelfree", "model"))
+        runs = {role: Path(cfg[key]) for role, key in given if cfg.get(key)}
+        if (size := image_size_for(None, runs)) is not None:
+            cfg["image_size"] = size
     settings = resolve_settings(preset, cfg)
     models = default_models(preset)
     for role, key in (("forecaster", "forecaster"), ("cpp", "cpp"), ("sampler", "sampler_run")):
@@ -106,6 +159,8 @@ def main(cfg: dict) -> dict:
         run_opts["ray_address"] = cfg["ray_address"]
     if cfg.get("device"):
         run_opts["device"] = cfg["device"]
+    if cfg.get("batch_size") is not None:  # lockstep episodes per worker: speed only
+        run_opts["batch_size"] = cfg["batch_size"]
     runtime = {"backend": backend, "ray_address": cfg.get("ray_address")}
     if workers > 1:  # the sampler's rollout workers too (the records do not change)
         runtime["workers"] = workers
@@ -158,42 +213,10 @@ def main(cfg: dict) -> dict:
     return {"experiment": name, "retrain": retrain, "out": str(out), "cells": statuses}
 
 
-def add_parser(sub) -> argparse.ArgumentParser:
-    """Add ``experiment`` to the ``vreact`` subcommands (``sub``: argparse subparsers)."""
-    s = sub.add_parser(
-        "experiment",
-        help="run one experiment of the paper (all its evaluation cells, resumable)",
-        description=DESCRIPTION,
-        epilog="experiments: " + "; ".join(f"{e.name}: {e.title}" for e in EXPERIMENTS.values()),
-    )
-    s.add_argument(
-        "name", metavar="NAME", choices=EXPERIMENT_NAMES, help=", ".join(EXPERIMENT_NAMES)
-    )
-    s.add_argument("--preset", default="cpu", choices=PRESET_NAMES)
-    s.add_argument("--out", required=True, help="experiment directory (resumed if it exists)")
-    s.add_argument("--workers", type=int, default=1, help="episode workers per cell")
-    s.add_argument("--backend", default="process", choices=BACKENDS)
-    s.add_argument("--ray-address", dest="ray_address", default=None)
-    s.add_argument("--device", default=None, help="planner device of the cells (cpu, cuda)")
-    s.add_argument(
-        "--retrain",
-        action="store_true",
-        help="mobility, noise, unseen: retrain the models under each condition first",
-    )
-    s.add_argument("--only", nargs="+", metavar="CELL", default=None, help="cell names/patterns")
-    s.add_argument("--episodes", type=int, default=None, help="override the preset's episodes")
-    s.add_argument("--image-size", dest="image_size", type=int, default=None)
-    s.add_argument("--n-samples", dest="n_samples", type=int, default=None, help="default N")
-    s.add_argument("--seed", type=int, default=None)
-    s.add_argument("--forecaster", default=None, help="forecaster run (default: the preset's)")
-    s.add_argument("--cpp", default=None, help="CPP run (default: the preset's)")
-    s.add_argument("--sampler-run", dest="sampler_run", default=None, help="sampler run")
-    s.add_argument("--model", default=None, help="model-free run (default: the preset's)")
-    s.add_argument("--data", default=None, help="forecast-error: recordings (vreact generate)")
-    s.add_argument("--no-progress", dest="progress", action="store_false", default=None)
-    s.set_defaults(fn=_cli)
-    return s
-
-
-def _cli(args) -> None:
-    main(vars(args))
+def parser_options() -> dict:
+    """The ``experiment`` subcommand's description and epilog (its options are
+    :class:`ExperimentConfig`'s fields)."""
+    return {
+        "description": DESCRIPTION,
+        "epilog": "experiments: " + "; ".join(f"{e.name}: {e.title}" for e in EXPERIMENTS.values()),
+    }

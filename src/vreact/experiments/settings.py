@@ -6,39 +6,20 @@ from __future__ import annotations
 import copy
 from typing import Any
 
+from vreact.configs import PRESET_NAMES, presets
 from vreact.task.splits import run_counts
 
-PRESET_NAMES = ("cpu", "paper")
-
-# What each preset fixes. Overridable from cfg (recorded in experiment.json).
-PRESET_SETTINGS: dict[str, dict[str, Any]] = {
-    "cpu": {
-        "episodes": 500,
-        "image_size": 64,
-        "n_samples": 1000,
-        "seed": 0,
-        "record_episodes": 200,  # forecast-error test recording, when none is given
-        "forecast_max_samples": 4000,
-        "train_episodes": 2000,  # --retrain: recorded training episodes per condition
-        "val_episodes": 300,
-        "retrain_options": {"forecaster": {}, "sampler": {}},  # extra trainer options
-        "train_camera_offset_deg": 12.0,  # --retrain: as the shipped models' recordings
-    },
-    "paper": {
-        "episodes": 5000,
-        "image_size": 300,
-        "n_samples": 100000,
-        "seed": 0,
-        "record_episodes": 1000,
-        "forecast_max_samples": None,
-        "train_episodes": 20000,
-        "val_episodes": 5000,
-        "retrain_options": {"forecaster": {}, "sampler": {}},
-        "train_camera_offset_deg": 12.0,
-    },
-}
+# What each preset fixes (vreact.configs.presets). Overridable from cfg (in experiment.json).
+PRESET_SETTINGS: dict[str, dict[str, Any]] = presets.EXPERIMENT
 SETTING_KEYS = tuple(PRESET_SETTINGS["cpu"])
-DEFAULT_FORECAST_DATA = {"cpu": "runs/data/val2", "paper": None}
+DEFAULT_FORECAST_DATA = presets.EXPERIMENT_FORECAST_DATA
+__all__ = [
+    "DEFAULT_FORECAST_DATA",
+    "PRESET_NAMES",
+    "PRESET_SETTINGS",
+    "SETTING_KEYS",
+    "resolve_settings",
+]
 
 
 def resolve_settings(preset: str, cfg: dict) -> dict:

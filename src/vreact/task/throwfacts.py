@@ -190,7 +190,12 @@ def main(cfg: dict) -> dict:
     """``vreact throw-facts``: cfg keys split, throws (None: the whole split), out, workers,
     backend, ray_address."""
     from vreact import checks
+    from vreact.configs import check_keys, field_names
+    from vreact.configs import settings as given_settings
+    from vreact.task.configs import ThrowFactsConfig
 
+    cfg = given_settings(cfg)
+    check_keys(cfg, field_names(ThrowFactsConfig), "throw-facts")
     split = cfg.get("split") or "test"
     if split not in SPLITS:
         raise UsageError(f"--split {split!r} is not a split; use one of {', '.join(SPLITS)}")

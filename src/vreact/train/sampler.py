@@ -25,13 +25,23 @@ from __future__ import annotations
 import contextlib
 import json
 import time
-from dataclasses import MISSING, asdict, dataclass
+from dataclasses import MISSING, asdict
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from vreact.configs import (
+    RunOn,
+    check_keys,
+    field_names,
+)
 from vreact.jobs import Job, Pool, RunDir, check_backend, jsonable, one_torch_thread, write_json
+from vreact.train.sampler_config import (  # re-exported
+    LOCKSTEP,
+    SamplerTrainConfig,
+    lockstep,
+)
 from vreact.train.state import (
     STATE,
     read_json,
@@ -44,130 +54,8 @@ from vreact.train.state import (
 
 STATE_KEYS = ("policy", "optimizer", "update", "best", "rng", "log")
 
-PRESETS = {
-    # the paper / release: Adam 1e-4, gamma 0.99, entropy 0.5, value 0.5, clip 0.5
-    "paper": dict(
-        lr=1e-4,
-        entropy_weight=0.5,
-        imitation_weight=0.0,
-        updates=5000,
-        episodes_per_update=16,
-        workers=16,
-        val_episodes=500,
-        val_every=100,
-    ),
-    "cpu": dict(
-        lr=1e-3,
-        epochs=4,
-        entropy_weight=0.001,
-        imitation_weight=1.0,
-        updates=150,
-        episodes_per_update=16,
-        workers=2,
-        val_episodes=100,
-        val_every=25,
-    ),
-}
-
-
-@dataclass(frozen=True)
-class SamplerTrainConfig:
-    forecaster: str  # run directory of the frozen forecaster
-    out: str
-    preset: str = "cpu"
-    updates: int = 150
-    episodes_per_update: int = 16
-    workers: int = 2
-    n_samples: int = 10  # N while training (the learned sampler matters most at small N)
-    horizon: int = 3
-    lr: float = 1e-3
-    gamma: float = 0.99
-    entropy_weight: float = 0.001
-    value_weight: float = 0.5
-    grad_clip: float = 0.5
-    imitation_weight: float = 1.0
-    teacher_samples: int = 10000
-    epochs: int = 1  # gradient steps per batch of episodes
-    std_floor: float = 0.05
-    uniform_share: float = 0.1
-    val_every: int = 25
-    val_episodes: int = 100
-    mobility: float = 1.0
-    movement_noise: float = 0.0  # m, std of the drone's per-step displacement noise
-    categories: str | None = None  # comma list, "seen" or "unseen"; None: all 20
-    image_size: int = 64
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.preset not in PRESETS:
-            raise ValueError(f"unknown preset {self.preset!r}; allowed: {', '.join(PRESETS)}")
-        for name in (
-            "updates",
-            "episodes_per_update",
-            "workers",
-            "n_samples",
-            "horizon",
-            "teacher_samples",
-            "epochs",
-            "val_every",
-            "val_episodes",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
-        from vreact import checks
-
-        for name in ("lr", "grad_clip"):
-            checks.number(getattr(self, name), name, 0, lo_open=True)
-        for name in ("entropy_weight", "value_weight", "imitation_weight"):
-            checks.number(getattr(self, name), name, 0)
-        checks.number(self.gamma, "gamma", 0, 1, lo_open=True)
-        checks.count(self.seed, "seed", 0)
-        checks.workers(self.workers)
-        checks.horizon(self.horizon)
-        checks.planner_memory(self.n_samples, self.horizon, "n_samples", self.workers)
-        checks.planner_memory(self.teacher_samples, self.horizon, "teacher_samples", self.workers)
-        checks.count(self.val_episodes, "val_episodes", 1, 5000, " (the val split's 5000 throws)")
-        if not 0 < self.mobility <= 1:
-            raise ValueError(f"mobility must be in (0, 1], got {self.mobility!r}")
-        self.env_config("train")  # movement noise, categories: EnvConfig's checks and errors
-
-    def env_config(self, split: str):
-        """The env the rollouts of ``split`` run in (the training condition)."""
-        from vreact.config import EnvConfig
-
-        return EnvConfig(
-            split=split,
-            image_size=self.image_size,
-            mobility=self.mobility,
-            movement_noise=self.movement_noise,
-            categories=self.categories,
-        )
-
-    @classmethod
-    def for_preset(cls, preset: str, **kw) -> SamplerTrainConfig:
-        if preset not in PRESETS:
-            raise ValueError(f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
-        base = dict(PRESETS[preset])
-        base.update({k: v for k, v in kw.items() if v is not None})
-        return cls(preset=preset, **base)
-
 
 # ---------------------------------------------------------------------------- rollouts
-# episodes a rollout worker plays in lockstep (one task): their forecaster forwards run as
-# one batch. Which episodes share a group is fixed by their ids (:func:`group_tasks`), so
-# the rollouts do not depend on the worker count; a batched forward differs from a single
-# one in the last bits, so the trained sampler depends on this number
-LOCKSTEP = 8
-# presets that play fewer: the paper's 16 episodes per update spread over its 16 workers
-PRESET_LOCKSTEP = {"paper": 1}
-
-
-def lockstep(cfg: SamplerTrainConfig) -> int:
-    """The lockstep group size of ``cfg``'s rollouts (a function of its preset only)."""
-    return PRESET_LOCKSTEP.get(cfg.preset, LOCKSTEP)
-
-
 class Rollouts:
     """The rollout worker of the job engine (:mod:`vreact.jobs.engine`): per split envs,
     ``ours-full`` agents (sharing one forecaster and one policy) and teacher planners,
@@ -583,18 +471,25 @@ def train(
     return summary
 
 
-def main(cfg: dict) -> dict:
-    """``vreact train sampler``; cfg keys as :class:`SamplerTrainConfig` fields."""
-    cfg = dict(cfg)
+def main(cfg: dict | SamplerTrainConfig) -> dict:
+    """``vreact train sampler``; ``cfg``: a :class:`SamplerTrainConfig`, or a dict of its
+    fields (``preset``'s values fill the ones not given) plus ``backend`` /
+    ``ray_address``. The rollouts' frame size is the forecaster's (its checkpoint JSON);
+    a different ``image_size`` is refused."""
+    from vreact.agents.models import image_size_for
+
+    if isinstance(cfg, SamplerTrainConfig):
+        cfg = {f: getattr(cfg, f) for f in field_names(SamplerTrainConfig)}
+    cfg = {k: v for k, v in dict(cfg).items() if k not in ("command", "fn", "what", "train_fn")}
     preset = cfg.pop("preset", "cpu") or "cpu"
-    backend = cfg.pop("backend", None) or "process"  # how to run, not part of the config
-    ray_address = cfg.pop("ray_address", None)
-    known = set(SamplerTrainConfig.__dataclass_fields__)
-    unknown = set(cfg) - known
-    if unknown:
-        raise ValueError(f"unknown sampler options {sorted(unknown)}; allowed: {sorted(known)}")
+    run_on = RunOn.pop(cfg)
+    check_keys(cfg, field_names(SamplerTrainConfig), "sampler")
     if not cfg.get("forecaster"):
         raise ValueError("--forecaster RUN is required (a trained forecaster run directory)")
-    summary = train(SamplerTrainConfig.for_preset(preset, **cfg), True, backend, ray_address)
+    cfg["image_size"] = image_size_for(
+        cfg.get("image_size"), {"forecaster": Path(cfg["forecaster"])}, "image_size"
+    )
+    scfg = SamplerTrainConfig.for_preset(preset, **cfg)
+    summary = train(scfg, True, run_on.backend, run_on.ray_address)
     print(json.dumps(summary))
     return summary
