@@ -53,6 +53,15 @@ def fake_summary(cfg: dict, rate: float = 0.25, complete: bool = True) -> dict:
     }
 
 
+PATH_KEYS = ("out", "data", "val_data", "forecaster")
+
+
+def absolute(cfg: dict) -> dict:
+    """A step's cfg with its paths (relative to the experiment dir, the cwd of the step)
+    made absolute, as the job would read them."""
+    return {k: str(Path(v).resolve()) if k in PATH_KEYS and v else v for k, v in cfg.items()}
+
+
 @pytest.fixture
 def fakes(monkeypatch):
     """Record every evaluate/train call; the fakes write what the real ones would."""
@@ -67,12 +76,12 @@ def fakes(monkeypatch):
         return s
 
     def generate(cfg):
-        calls["generate"].append(dict(cfg))
+        calls["generate"].append(absolute(cfg))
         Path(cfg["out"]).mkdir(parents=True, exist_ok=True)
         return {"episodes": cfg["episodes"]}
 
     def train_forecaster(cfg):
-        calls["forecaster"].append(dict(cfg))
+        calls["forecaster"].append(absolute(cfg))
         out = Path(cfg["out"])
         out.mkdir(parents=True, exist_ok=True)
         (out / "forecaster.json").write_text(json.dumps({"model": {"image_size": 64}}))
@@ -80,7 +89,7 @@ def fakes(monkeypatch):
         return {"best": 0.3}
 
     def train_sampler(cfg):
-        calls["sampler"].append(dict(cfg))
+        calls["sampler"].append(absolute(cfg))
         out = Path(cfg["out"])
         out.mkdir(parents=True, exist_ok=True)
         acc = 25.0 * cfg["mobility"]
@@ -238,7 +247,8 @@ def test_cells_run_then_resume_skips_finished(fakes, tmp_path):
     assert first["workers"] == 2 and first["out"].endswith("oracle_N10_x3")
     rec = json.loads((tmp_path / "exp" / "experiment.json").read_text())
     assert rec["preset"] == "cpu" and rec["code_version"] == VERSION
-    assert rec["models"]["forecaster"] == str(Path(models["forecaster"]).resolve())
+    assert rec["models"]["forecaster"] == "../m/forecaster"  # relative to the experiment dir
+    assert len(rec["model_weights"]["forecaster"]) == 64  # and by content (sha256)
     assert rec["experiments"]["main"]["status"]["oracle_N10_x3"] == "done"
     assert rec["experiments"]["main"]["status"]["cpp_N10_x3"] == "pending"
     summary = json.loads((tmp_path / "exp" / "oracle_N10_x3" / "summary.json").read_text())

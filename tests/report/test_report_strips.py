@@ -70,11 +70,18 @@ def test_recorded_model_paths_are_found_again_after_the_tree_moved(tmp_path):
     exp = tmp_path / "exp"
     (exp / "models" / "default" / "forecaster").mkdir(parents=True)
     moved = "/nowhere/exp/models/default/forecaster"
-    assert relocate(moved, exp) == str(exp / "models" / "default" / "forecaster")
+    cell = exp / "ours-full_N1000"  # a cell's config.json is in OUT/<cell>
+    assert relocate(moved, cell) == str(exp / "models" / "default" / "forecaster")
     assert relocate("/nowhere/else/run") == "/nowhere/else/run"  # nothing to anchor on
     here = str(tmp_path)
     assert relocate(here) == here  # an existing path stays
     cfg = {"agent_config": {"forecaster": gone, "sampler_run": moved, "model": None}}
-    ac = recorded_agent_config(cfg, exp)
+    ac = recorded_agent_config(cfg, cell)
     assert ac.forecaster == str(CHECKPOINTS / "forecaster_cpu")
     assert ac.sampler_run == str(exp / "models" / "default" / "forecaster")
+    # records that travel: checkpoints/NAME and paths relative to the cell's directory
+    cfg = {"agent_config": {"forecaster": "checkpoints/forecaster_cpu", "sampler_run": None}}
+    cfg["agent_config"]["model"] = "../models/default/forecaster"
+    ac = recorded_agent_config(cfg, cell)
+    assert ac.forecaster == str(CHECKPOINTS / "forecaster_cpu")
+    assert ac.model == str(cell / "../models/default/forecaster")

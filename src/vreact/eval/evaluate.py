@@ -234,6 +234,22 @@ def run_config(
     )
 
 
+MODEL_KEYS = ("forecaster", "sampler_run", "model")  # model run directories of an AgentConfig
+
+
+def model_paths(agent_config: AgentConfig, out: str | Path | None) -> tuple:
+    """(the config as config.json records it: model runs relative to ``out`` or
+    ``checkpoints/NAME``; the config the agents load: the same runs, resolved)."""
+    from vreact.jobs.paths import load_path, record_path
+
+    runs = {k: getattr(agent_config, k) for k in MODEL_KEYS if getattr(agent_config, k, None)}
+    loaded = {k: str(load_path(v, Path.cwd()).resolve()) for k, v in runs.items()}
+    if out is None:
+        return agent_config, agent_config.replace(**loaded)
+    recorded = {k: record_path(v, out) for k, v in loaded.items()}
+    return agent_config.replace(**recorded), agent_config.replace(**loaded)
+
+
 def _record_key(episodes: int, repeats: int, rec: dict) -> tuple[int, int]:
     """(repeat, episode) of a journal line; raises for a line of no or another run."""
     if not (all(isinstance(rec.get(k), int) for k in ("repeat", "episode")) and "caught" in rec):
@@ -278,10 +294,12 @@ def evaluate(
     env_config = env_config if env_config is not None else EnvConfig(split="test")
     if not isinstance(agent_config, AgentConfig) or not isinstance(env_config, EnvConfig):
         raise ValueError("agent_config must be an AgentConfig and env_config an EnvConfig")
+    # records: model runs relative to out (or checkpoints/NAME); the agents load them resolved
+    recorded, agent_config = model_paths(agent_config, out)
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
     try:
         check_backend(backend, ray_address, connect=True)
-        config = run_config(agent, agent_config, env_config, episodes, repeats, seed)
+        config = run_config(agent, recorded, env_config, episodes, repeats, seed)
         run = run_dir(out, config) if out is not None else None
         if run is not None:
             run.check()

@@ -10,7 +10,7 @@ from pathlib import Path
 from vreact.experiments import runner
 from vreact.experiments.catalogue import EXPERIMENT_NAMES, EXPERIMENTS
 from vreact.experiments.cells import build_cells, select_cells
-from vreact.experiments.models import check_models, default_models
+from vreact.experiments.models import check_models, default_models, model_weights
 from vreact.experiments.records import (
     EXPERIMENT_FILE,
     cell_done,
@@ -26,6 +26,7 @@ from vreact.experiments.settings import PRESET_NAMES, SETTING_KEYS, resolve_sett
 from vreact.jobs import BACKENDS, check_backend, jsonable, write_json
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.graph import run_steps
+from vreact.jobs.paths import portable, record_path
 
 DESCRIPTION = "``vreact experiment NAME``: every experiment of the paper, one command each."
 
@@ -73,7 +74,9 @@ def main(cfg: dict) -> dict:
         "preset": preset,
         "code_version": runner.current_code_version(),
         "settings": settings,
-        "models": models,
+        # relative to OUT (or checkpoints/NAME: shipped), and by content
+        "models": {role: record_path(p, out) for role, p in models.items()},
+        "model_weights": model_weights(models),
     }
     run = experiment_dir(out, identity)
     saved = run.check()
@@ -116,7 +119,7 @@ def main(cfg: dict) -> dict:
         entry = register_experiment(record, out, key, name, retrain, cells)
 
         def save() -> None:
-            write_json(out / EXPERIMENT_FILE, record)
+            write_json(out / EXPERIMENT_FILE, portable(record, out))
 
         save()
         statuses: dict[str, str] = {}

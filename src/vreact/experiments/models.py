@@ -54,6 +54,22 @@ def make_command(role: str, run: str, preset: str, models: dict) -> str:
     return f"vreact train modelfree --preset {preset} --image-size {size} --out {run}"
 
 
+def model_weights(models: dict) -> dict:
+    """role -> sha256 of its weights file (the ``weights_sha256`` its JSON records, else
+    hashed here; None when the run is missing): models identified by content."""
+    from vreact.checks import HASH_KEY, sha256
+
+    out = {}
+    for role, run in models.items():
+        cfg_name, w_name = MODEL_FILES[role]
+        meta = read_json_dict(Path(run) / cfg_name) or {}
+        rec = meta.get(HASH_KEY)
+        rec = rec.get(w_name) if isinstance(rec, dict) else rec
+        w = Path(run) / w_name
+        out[role] = rec if isinstance(rec, str) else (sha256(w) if w.is_file() else None)
+    return out
+
+
 def missing_model_files(run: str, role: str) -> list[str]:
     return [str(Path(run) / f) for f in MODEL_FILES[role] if not (Path(run) / f).is_file()]
 

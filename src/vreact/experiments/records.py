@@ -10,6 +10,7 @@ from pathlib import Path
 from vreact.experiments.catalogue import EXPERIMENTS
 from vreact.experiments.cells import Cell
 from vreact.jobs import RunDir, jsonable, read_json_dict, write_json
+from vreact.jobs.paths import portable
 from vreact.jobs.rundir import LOCK_FILE
 
 EXPERIMENT_FILE, CELL_FILE = "experiment.json", "cell.json"
@@ -62,11 +63,21 @@ def experiment_key(name: str, retrain: bool) -> str:
     return f"{name} (retrained)" if retrain else name
 
 
+def cell_record(out: Path, cell: Cell) -> dict:
+    """``cell``'s record (cell.json, experiment.json): its paths relative to ``out``."""
+    return portable(cell.record(), out)
+
+
+def same_cfg(out: Path, rec: dict, cell: Cell) -> bool:
+    """Whether a saved cell record has ``cell``'s definition (old records: absolute paths)."""
+    return portable(rec.get("cfg"), out) == cell_record(out, cell)["cfg"]
+
+
 def cell_done(out: Path, cell: Cell) -> bool:
     """Whether ``cell`` finished in ``out`` with the same definition."""
     d = out / cell.name
     rec = read_json_dict(d / CELL_FILE)
-    if rec is None or rec.get("cfg") != jsonable(cell.cfg):
+    if rec is None or not same_cfg(out, rec, cell):
         return False
     if cell.kind == "forecast":
         return (d / "errors.json").is_file()
@@ -77,7 +88,7 @@ def cell_done(out: Path, cell: Cell) -> bool:
 def check_cell_dir(out: Path, cell: Cell) -> None:
     """Refuse a cell directory that holds a cell with another definition."""
     rec = read_json_dict(out / cell.name / CELL_FILE)
-    if rec is not None and rec.get("cfg") != jsonable(cell.cfg):
+    if rec is not None and not same_cfg(out, rec, cell):
         raise ValueError(
             f"{out / cell.name} holds a cell with another definition; {fresh(out / cell.name)}"
         )
@@ -110,7 +121,7 @@ def register_experiment(
     entry["cells"] = [c.name for c in cells]
     entry["paper"] = EXPERIMENTS[name].paper
     for c in cells:
-        record["cells"][c.name] = c.record()
+        record["cells"][c.name] = cell_record(out, c)
         status = entry["status"].get(c.name)
         if c.skip:
             entry["status"][c.name] = f"skipped: {c.skip}"

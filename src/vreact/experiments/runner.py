@@ -7,6 +7,7 @@ module-level so the tests can replace them (monkeypatch) with fast fakes."""
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -14,13 +15,16 @@ from vreact.experiments.cells import Cell
 from vreact.experiments.models import missing_model_files
 from vreact.experiments.records import (
     CELL_FILE,
+    EXPERIMENT_FILE,
     STEP_SUFFIX,
     cell_done,
+    cell_record,
     write_cell_result,
 )
 from vreact.experiments.retrain import Step, steps_of
 from vreact.jobs import jsonable, read_json_dict, write_json
 from vreact.jobs.graph import Step as GraphStep
+from vreact.jobs.paths import portable
 
 
 # ---------------------------------------------------------------------------- the jobs
@@ -80,18 +84,23 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
     marker_path = out.parent / (out.name + STEP_SUFFIX)
     marker = read_json_dict(marker_path)
     # workers only set the speed (the recorder resumes with any number of them)
-    cfg = jsonable({k: v for k, v in step.cfg.items() if k not in RUNTIME_KEYS})
+    # paths relative to the experiment directory: a copied OUT skips its finished steps
+    root = next((p for p in out.parents if (p / EXPERIMENT_FILE).is_file()), out.parent)
+    cfg = portable(jsonable({k: v for k, v in step.cfg.items() if k not in RUNTIME_KEYS}), root)
     if marker is not None:
-        if marker.get("cfg") != cfg:
+        if portable(marker.get("cfg"), root) != cfg:
             raise ValueError(
                 f"{out} was trained with another recipe ({marker.get('cfg')}); delete it to retrain"
             )
         return "done"
     print(f"[experiment] retrain step {step.kind}: {out}", flush=True)
-    call = dict(step.cfg)
+    # run in the experiment directory with paths relative to it, so that what the trainer
+    # and recorder write (train_config.json, sampler.json) holds no absolute path either
+    call = portable(dict(step.cfg), root)
     if step.kind in ("generate", "sampler") and runtime:
         call.update({k: v for k, v in runtime.items() if v is not None})
-    result = step_job(step.kind)(call)
+    with contextlib.chdir(root):
+        result = step_job(step.kind)(call)
     if step.kind != "generate":
         role = "forecaster" if step.kind == "forecaster" else "sampler"
         missing = missing_model_files(str(out), role)
@@ -100,7 +109,7 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
                 f"the {step.kind} training into {out} ended without {', '.join(missing)}"
             )
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_json(marker_path, {"cfg": cfg, "result": jsonable(result)})
+    write_json(marker_path, {"cfg": cfg, "result": portable(jsonable(result), root)})
     return "ran"
 
 
@@ -109,7 +118,7 @@ def run_cell(out: Path, cell: Cell, run_opts: dict) -> dict:
     how it runs, not what it measures)."""
     d = out / cell.name
     d.mkdir(parents=True, exist_ok=True)
-    rec = cell.record()
+    rec = cell_record(out, cell)
     write_json(d / CELL_FILE, rec)  # before running: a rerun with another definition is refused
     if cell.kind == "forecast":
         result = run_forecast_errors({**cell.cfg, "out": str(d)})

@@ -29,32 +29,19 @@ def pick_episode(cell_dir: Path, caught: bool) -> dict | None:
 MODEL_KEYS = ("forecaster", "sampler_run", "model")  # run directories in an agent config
 
 
-def relocate(path: str, experiment_dir: Path | None = None) -> str:
-    """A recorded model run directory, found again after the tree moved: a missing
-    ``.../checkpoints/NAME`` is looked up in this checkout's ``checkpoints/``, a missing
-    ``.../models/...`` (a retrained model) in ``experiment_dir``. Unchanged otherwise (a
-    replay that does not reproduce is refused anyway)."""
-    from vreact.agents import CHECKPOINTS
+def relocate(path: str, cell_dir: Path | None = None) -> str:
+    """A model run a cell's config.json names, found here: ``checkpoints/NAME`` in this
+    checkout's shipped checkpoints, a relative path under ``cell_dir`` (records that
+    travel, :mod:`vreact.jobs.paths`); an old absolute one as it is, else by its last
+    ``checkpoints`` folder or its ``models/...`` under the experiment dir."""
+    from vreact.jobs.paths import load_path
 
     p = Path(path)
-    if p.exists():
-        return path
-    parts = p.parts
-    # (folder name to anchor on, where to look now, keep the folder name in the new path)
-    for anchor, base, keep in (
-        ("checkpoints", CHECKPOINTS, False),
-        ("models", experiment_dir, True),
-    ):
-        if base is None or anchor not in parts:
-            continue
-        i = len(parts) - 1 - parts[::-1].index(anchor)  # the last one
-        cand = Path(base, *parts[i if keep else i + 1 :])
-        if cand.exists():
-            return str(cand)
-    return path
+    base = cell_dir if not p.is_absolute() or cell_dir is None else cell_dir.parent
+    return str(load_path(path, base))
 
 
-def recorded_agent_config(cfg: dict, experiment_dir: Path | None = None):
+def recorded_agent_config(cfg: dict, cell_dir: Path | None = None):
     """The :class:`AgentConfig` an evaluation cell ran with (its ``config.json``), its
     model paths relocated (:func:`relocate`). Options added since keep the behaviour of
     the code that ran it: a cell from before ``policy_samples`` existed had ours-full draw
@@ -65,7 +52,7 @@ def recorded_agent_config(cfg: dict, experiment_dir: Path | None = None):
     ac.setdefault("policy_samples", 0)
     for key in MODEL_KEYS:
         if ac.get(key):
-            ac[key] = relocate(ac[key], experiment_dir)
+            ac[key] = relocate(ac[key], cell_dir)
     return AgentConfig(**ac)
 
 
@@ -85,7 +72,7 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
         return None
     cfg = json.loads((cell_dir / "config.json").read_text())
     env_cfg = _from_dict(EnvConfig, dict(cfg["env_config"]), f"{cell_dir}/config.json [env]")
-    agent = make_agent(cfg["agent"], recorded_agent_config(cfg, cell_dir.parent), env_cfg)
+    agent = make_agent(cfg["agent"], recorded_agent_config(cfg, cell_dir), env_cfg)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=RENDER_SIZE)
     frames: list[np.ndarray] = []
     try:
