@@ -336,7 +336,10 @@ def evaluate(
         if prebuilt is not None:
             prebuilt.close()
 
+    from vreact.jobs.kernels import kernel_set
+
     summary = summarize(records, **meta)
+    summary["kernels"] = kernel_set()  # the float kernels: exact replay needs the same set
     summary["episodes_expected"] = episodes * repeats
     summary["complete"] = summary["episodes_done"] == episodes * repeats
     if out is not None:

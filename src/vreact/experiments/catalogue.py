@@ -75,7 +75,7 @@ class Experiment:
     readout: str = "success"  # success | per_category | per_difficulty | forecast
     repeats: dict = field(default_factory=lambda: {"cpu": 1, "paper": 1})
     retrain: bool = False  # --retrain allowed
-    paper: str = ""  # where the paper's numbers are (REFERENCE.md)
+    paper: str = ""  # where the paper's numbers are (docs/paper.md)
     layout: str = "axis"
     labels: tuple[str, ...] = ()
     plot: Plot | None = None
@@ -97,7 +97,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             axis="n_samples",
             values=N_VALUES,
             repeats={"cpu": 3, "paper": 3},
-            paper="REFERENCE.md, Headline results",
+            paper="docs/paper.md, Main table",
             layout="by_n",
             plot=Plot("N (log)", "success vs N", logx=True),
         ),
@@ -106,7 +106,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Per-category success",
             ("ours-uniform", "ours-full"),
             readout="per_category",
-            paper="REFERENCE.md, Other results (per-category range)",
+            paper="docs/paper.md, Other tables (per category)",
             layout="per_category",
         ),
         Experiment(
@@ -114,7 +114,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Success by difficulty (collisions before the catch)",
             ("ours-uniform", "ours-full"),
             readout="per_difficulty",
-            paper="REFERENCE.md, Other results (difficulty)",
+            paper="docs/paper.md, Other tables (difficulty)",
             layout="per_difficulty",
         ),
         Experiment(
@@ -124,7 +124,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             axis="mobility",
             values=(1.0, 0.8, 0.6, 0.4, 0.2),
             retrain=True,
-            paper="REFERENCE.md, Other results (mobility)",
+            paper="docs/paper.md, Other tables (mobility)",
             labels=("100%", "80%", "60%", "40%", "20%"),
             plot=Plot("mobility (share of max acceleration)", "success vs mobility"),
         ),
@@ -135,7 +135,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             axis="movement_noise",
             values=(0.0, 0.01, 0.05, 0.1, 0.15),
             retrain=True,
-            paper="the paper's noise figure (no numbers in REFERENCE.md)",
+            paper="docs/paper.md, Claims without numbers (a figure)",
             labels=("0", "0.01", "0.05", "0.1", "0.15"),
             plot=Plot("movement noise std (m)", "success vs noise"),
         ),
@@ -147,7 +147,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             values=("seen", "unseen"),
             repeats={"cpu": 1, "paper": 3},
             retrain=True,
-            paper="REFERENCE.md, Other results (unseen categories)",
+            paper="docs/paper.md, Other tables (unseen categories)",
             labels=("seen categories", "unseen categories"),
             shipped_caveat="Shipped models: they were trained on all 20 categories, so the "
             "'unseen' ones were seen in training; run with --retrain for the paper's protocol.",
@@ -158,7 +158,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             ("ours-uniform", "ours-full"),
             axis="camera_mode",
             values=("oracle", "agent", "fixed"),
-            paper="REFERENCE.md, Other results (camera)",
+            paper="docs/paper.md, Other tables (camera)",
             labels=tuple(CAMERA_LABELS[v] for v in ("oracle", "agent", "fixed")),
         ),
         Experiment(
@@ -176,7 +176,7 @@ EXPERIMENTS: dict[str, Experiment] = {
             "Forecast errors (L2) of position, velocity, acceleration: ours vs CPP",
             ("ours", "cpp"),
             readout="forecast",
-            paper="REFERENCE.md, Other results (forecast error)",
+            paper="docs/paper.md, Forecast error",
             layout="forecast",
         ),
     )

@@ -52,6 +52,7 @@ class ExperimentResult:
     directory: Path
     record: dict
     cells: list[CellResult]
+    shown: str | None = None  # how the page names the directory (packed results: relative)
 
     def by(self, **axes) -> list[CellResult]:
         return [c for c in self.cells if all(c.axes.get(k) == v for k, v in axes.items())]
@@ -116,12 +117,17 @@ def roots_of(root) -> list[Path]:
     return [Path(r) for r in root] if isinstance(root, list | tuple) else [Path(root)]
 
 
-def load_all(root) -> tuple[dict[str, ExperimentResult], list[str]]:
+def load_all(root, packed: Path | None = None) -> tuple[dict[str, ExperimentResult], list[str]]:
     """{experiment key: result} of every experiment under ``root`` (a directory or a list
     of them; the first directory in order wins a key found twice), and notes about what
-    was ignored."""
+    was ignored. ``packed``: the packed results folder ``root`` is (the page names its
+    runs relative to the folder's parent)."""
     results: dict[str, ExperimentResult] = {}
     notes = []
+
+    def shown(d: Path) -> str | Path:
+        return Path(packed.name, d.relative_to(packed)).as_posix() if packed else d
+
     for d in [d for r in roots_of(root) for d in find_experiment_dirs(r)]:
         record = read_json_dict(d / EXPERIMENT_FILE)
         if not record or not isinstance(record.get("experiments"), dict):
@@ -131,9 +137,12 @@ def load_all(root) -> tuple[dict[str, ExperimentResult], list[str]]:
             )
         for key in record["experiments"]:
             if key in results:
-                notes.append(f"{key} in {d} ignored: already read from {results[key].directory}")
+                first = results[key].shown or results[key].directory
+                notes.append(f"{key} in {shown(d)} ignored: already read from {first}")
                 continue
             results[key] = load_experiment(d, key, record)
+            if packed:
+                results[key].shown = str(shown(d))
     return results, notes
 
 

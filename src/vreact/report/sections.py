@@ -114,7 +114,7 @@ def section(e: ExperimentResult, figures: Path, md_dir: Path) -> tuple[str, list
     page = Page(figures, md_dir)
     page.lines += [
         f"### {e.name}: {title}{suffix}\n",
-        f"From `{e.directory}`; paper: {exp.paper if exp else '-'}.\n",
+        f"From `{e.shown or e.directory}`; paper: {exp.paper if exp else '-'}.\n",
     ]
     if exp is not None:
         SECTIONS[exp.layout](e, exp, page)

@@ -63,6 +63,7 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     from vreact.agents import make_agent
     from vreact.config import EnvConfig, _from_dict
     from vreact.env import DroneCatchEnv
+    from vreact.jobs import one_torch_thread
     from vreact.report.replay import run_episode
     from vreact.task.throws import Throw
 
@@ -76,15 +77,16 @@ def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict |
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=RENDER_SIZE)
     frames: list[np.ndarray] = []
     try:
-        again = run_episode(
-            env,
-            agent,
-            Throw.from_dict(rec["throw"]),
-            int(rec["env_seed"]),
-            None,
-            agent_seed=int(rec["agent_seed"]),
-            keep_frames=frames,
-        )
+        with one_torch_thread():  # as evaluate's episodes ran (threads change the sums)
+            again = run_episode(
+                env,
+                agent,
+                Throw.from_dict(rec["throw"]),
+                int(rec["env_seed"]),
+                None,
+                agent_seed=int(rec["agent_seed"]),
+                keep_frames=frames,
+            )
     finally:
         agent.close()
         env.close()

@@ -1,0 +1,127 @@
+"""Committed compact records: `vreact report pack` of a real tiny experiment, the page
+rendered from the pack alone (byte for byte again from a fresh copy), `--check` replaying
+its sample (and failing, naming the cell and episode, on a record the code no longer
+makes), and the CI test that the committed docs/results.md is `vreact report results`."""
+
+import gzip
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+
+from vreact import experiments as E
+from vreact.errors import UsageError
+from vreact.report import check as C
+from vreact.report.pack import ROWS_FILE, pack, read_rows, write_rows
+from vreact.report.results import main as report
+
+REPO = Path(__file__).resolve().parents[2]
+CELL = "oracle_N10_x3"
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "exp"
+    cfg = {"name": "main", "out": str(out), "episodes": 2, "image_size": 16, "n_samples": 10}
+    E.main({**cfg, "only": [CELL], "progress": False})
+    return out
+
+
+def packed(run, where: Path) -> Path:
+    pack([run], where / "results")
+    return where / "results"
+
+
+def test_pack_holds_compact_rows_and_is_reproducible(run, tmp_path):
+    a, b = packed(run, tmp_path / "a"), packed(run, tmp_path / "b")
+    files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    assert Path("exp", CELL, ROWS_FILE) in files and Path("index.json") in files
+    for f in files:  # packing the same records twice gives the same bytes (gzip mtime 0)
+        assert (a / f).read_bytes() == (b / f).read_bytes(), f
+    rows = read_rows(a / "exp" / CELL / ROWS_FILE)
+    journal = [json.loads(x) for x in (run / CELL / "episodes.jsonl").read_text().splitlines()]
+    journal.sort(key=lambda r: (r["repeat"], r["episode"]))
+    assert len(rows) == len(journal) == 6  # 2 throws x 3 repeats
+    for r, j in zip(rows, journal, strict=True):
+        assert (r["caught"], r["steps"], r["min_distance"]) == (
+            j["caught"],
+            j["steps"],
+            j["min_distance"],
+        )
+        assert r["termination_reason"] == j["termination_reason"]
+        assert r["throw_difficulty"] in ("easy", "medium", "difficult")
+    # the same throw in every repeat: one throw id per episode index
+    ids = {(r["episode"], r["throw_id"]) for r in rows}
+    assert len(ids) == 2 and len({i for _, i in ids}) == 2
+    index = json.loads((a / "index.json").read_text())
+    assert index["runs"][0]["kernels"][CELL]["torch_cpu_capability"]
+
+
+def test_the_page_comes_from_the_pack_alone_byte_for_byte(run, tmp_path):
+    res = packed(run, tmp_path / "one")
+    report({"dir": [str(res)], "out": str(tmp_path / "one" / "docs" / "results.md")})
+    fresh = tmp_path / "two"
+    shutil.copytree(res, fresh / "results")  # a fresh copy elsewhere, without the run
+    report({"dir": [str(fresh / "results")], "out": str(fresh / "docs" / "results.md")})
+    page = (tmp_path / "one" / "docs" / "results.md").read_bytes()
+    assert page == (fresh / "docs" / "results.md").read_bytes()
+    text = page.decode()
+    assert "From `results/exp`" in text and str(tmp_path) not in text
+    assert "MPC upper bound (oracle)" in text
+
+
+def test_check_replays_the_sample_and_names_a_stale_episode(run, tmp_path):
+    res = packed(run, tmp_path)
+    got = C.check(res, "all")
+    assert got["checked"] == 2 and got["failures"] == [] and got["across_kernel_sets"] == 0
+    rows = read_rows(res / "exp" / CELL / ROWS_FILE)
+    picked = C.sample(rows)[0]
+    for r in rows:  # a record this code no longer makes: another min distance
+        if (r["repeat"], r["episode"]) == (picked["repeat"], picked["episode"]):
+            r["min_distance"] += 0.01
+    write_rows(res / "exp" / CELL / ROWS_FILE, rows)
+    with pytest.raises(C.StaleRecords, match=f"exp/{CELL} episode {picked['episode']}"):
+        C.check(res, "all")
+
+
+def test_check_tolerates_the_measured_drift_across_kernel_sets_only(run, tmp_path, monkeypatch):
+    res = packed(run, tmp_path)
+    s = res / "exp" / CELL / "summary.json"
+    rec = json.loads(s.read_text())
+    rec["kernels"] = {**rec["kernels"], "torch_cpu_capability": "AVX2"}  # made elsewhere
+    s.write_text(json.dumps(rec))
+    rows = read_rows(res / "exp" / CELL / ROWS_FILE)
+    first = C.sample(rows)[0]
+    for r in rows:
+        if (r["repeat"], r["episode"]) == (first["repeat"], first["episode"]):
+            r["min_distance"] += 0.01
+    write_rows(res / "exp" / CELL / ROWS_FILE, rows)
+    with pytest.raises(C.StaleRecords):  # the oracle replayed exactly across kernel sets
+        C.check(res, "all")
+    monkeypatch.setattr(C, "EXACT_ACROSS_KERNELS", ())
+    got = C.check(res, "all")  # a learned agent's min_distance may drift there
+    assert got["across_kernel_sets"] == 2 and len(got["drift"]) == 1
+
+
+def test_check_refuses_a_folder_that_is_not_packed(tmp_path):
+    with pytest.raises(UsageError, match="not a packed results folder"):
+        C.check(tmp_path)
+
+
+def test_rows_are_gzip_with_a_fixed_mtime(tmp_path):
+    write_rows(tmp_path / "e.csv.gz", [])
+    assert gzip.decompress((tmp_path / "e.csv.gz").read_bytes()).startswith(b"repeat,episode")
+    assert (tmp_path / "e.csv.gz").read_bytes()[4:8] == b"\0\0\0\0"
+
+
+def test_committed_results_page_is_regenerated_byte_for_byte(tmp_path):
+    results = REPO / "results"
+    if not (results / "index.json").is_file():
+        pytest.skip(
+            "results/ is not committed yet: the full re-run (issue 15) packs its runs with "
+            "`vreact report pack RUN ... --into results` and renders docs/results.md from them"
+        )
+    out = tmp_path / "docs" / "results.md"
+    report({"dir": [str(results)], "out": str(out)})
+    assert out.read_text() == (REPO / "docs" / "results.md").read_text()
