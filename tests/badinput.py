@@ -144,6 +144,27 @@ def build_fixtures(tmp: Path) -> dict[str, str]:
     p["sum_cut"] = str(tmp / "sum_cut")
     (tmp / "sum_cut").mkdir()
     (tmp / "sum_cut" / "summary.json").write_text('{"config": {"agent": "still"')
+    # a run whose cell was made by other code than its experiment (mixed code behaviour)
+    version = {"vreact": "0.1.0", "git_commit": "aaa", "git_dirty": False}
+    exp = tmp / "exp_mixed"
+    (exp / "still").mkdir(parents=True)
+    (exp / "experiment.json").write_text(json.dumps({**record, "code_version": version}))
+    (exp / "still" / "summary.json").write_text(json.dumps({"success_rate": 0.5}))
+    other = {**version, "git_commit": "bbb"}
+    (exp / "still" / "config.json").write_text(json.dumps({"code_version": other}))
+    p["exp_mixed"] = str(exp)
+    # a cell recorded done whose summary.json is gone (a partly copied run)
+    exp = tmp / "exp_gone"
+    (exp / "still").mkdir(parents=True)
+    gone = json.loads(json.dumps(record))
+    gone["experiments"]["main"]["status"] = {"still": "done"}
+    (exp / "experiment.json").write_text(json.dumps(gone))
+    p["exp_gone"] = str(exp)
+    # packed results whose index.json was cut short
+    res = tmp / "res_cut"
+    res.mkdir()
+    (res / "index.json").write_text('{"format": 1, "runs": [')
+    p["res_cut"] = str(res)
     p["bad_table"] = str(afile)
     return p
 
@@ -441,6 +462,14 @@ CASES += [
     (["report", "{exp_cut}"], ["experiment.json"]),
     (["report", "{exp_cell}"], ["summary.json"]),
     (["report", "{exp_cell}", "--preamble", "{missing}"], ["{missing}"]),
+    (["report", "{exp_mixed}"], ["config.json", "mix code"]),
+    (["report", "{exp_gone}"], ["summary.json", "missing"]),
+    (["report", "{res_cut}"], ["index.json"]),
+    (["report", "{res_cut}", "--check"], ["index.json"]),
+    (["report", "{exp_cell}", "--check"], ["not a packed results folder"]),
+    (["report", "pack", "{empty}"], ["{empty}"]),
+    (["report", "pack", "{exp_cut}"], ["experiment.json"]),
+    (["report", "pack"], ["RUN"]),
 ]
 
 

@@ -44,7 +44,9 @@ def test_bad_input_is_a_clear_error(case, fixtures, tmp_path, capsys):
         assert any(a in last for a in alts), (alts, last)
 
 
-@pytest.mark.parametrize("name", ["exp_cut", "exp_cell", "empty"])
+@pytest.mark.parametrize(
+    "name", ["exp_cut", "exp_cell", "empty", "exp_mixed", "exp_gone", "res_cut"]
+)
 def test_report_on_damaged_or_empty_input_writes_no_page(name, fixtures, tmp_path, capsys):
     out = tmp_path / "results.md"
     assert cli.main(["report", fixtures[name], "--out", str(out)]) == 2

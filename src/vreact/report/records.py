@@ -77,6 +77,14 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
         errors = _read_result(d / "errors.json") if meta.get("kind") == "forecast" else None
         status = str(entry.get("status", {}).get(name, "not run"))
         if summary is not None:
+            check_same_code(directory, d, record, summary)
+        elif status == "done" and meta.get("kind") != "forecast":
+            raise UsageError(
+                f"{d / 'summary.json'} is missing, but {directory / EXPERIMENT_FILE} records "
+                "the cell done (a damaged or partly copied run); copy the whole directory, "
+                "or rerun the experiment with the same command"
+            )
+        if summary is not None:
             status = "done" if summary.get("complete", True) else "unfinished"
         elif errors is not None:
             status = "done"
@@ -99,6 +107,27 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     )
 
 
+def check_same_code(directory: Path, cell_dir: Path, record: dict, summary: dict) -> None:
+    """Refuse a cell made (or resumed) by other code than its experiment: its numbers would
+    mix code behaviour."""
+    from vreact.jobs.version import version_key
+
+    want = version_key(record.get("code_version"))
+    if want == (None, None):
+        return  # an experiment record of before code versions
+    cfg = _read_result(cell_dir / "config.json") or {}
+    for where, v in (
+        (cell_dir / "config.json", cfg.get("code_version")),
+        (cell_dir / "summary.json", summary.get("code_version_resumed")),
+    ):
+        if v is not None and version_key(v) != want:
+            raise UsageError(
+                f"{where} was made by code {version_key(v)}, but "
+                f"{directory / EXPERIMENT_FILE} by {want}: the records mix code behaviour; "
+                "rerun that cell into a fresh --out with one code version"
+            )
+
+
 def _read_result(path: Path) -> dict | None:
     """A cell's result file: None when it is not there (the cell did not finish); a file
     that is there but not a JSON object is damage, not "not run"."""
@@ -108,7 +137,7 @@ def _read_result(path: Path) -> dict | None:
     if d is None:
         raise UsageError(
             f"{path} is damaged (not a whole JSON object); rerun the experiment with the "
-            "same command to rewrite it, or delete the file to report the cell as not run"
+            "same command to rewrite it"
         )
     return d
 
