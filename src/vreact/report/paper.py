@@ -1,13 +1,14 @@
-"""The paper's numbers, typed from /work/shared/REFERENCE.md: success rates in %, errors in
-m, m/s, m/s^2, keyed by experiment name (:data:`vreact.experiments.EXPERIMENTS`). The
-report puts them under this re-implementation's numbers."""
+"""The paper's numbers as docs/paper.md gives them (the repository's one source of them; a
+test parses its tables and checks that they equal :data:`PAPER`): success rates in %,
+errors in m, m/s, m/s^2, keyed by experiment name (:data:`vreact.experiments.EXPERIMENTS`).
+The report puts them under this re-implementation's numbers."""
 
 from __future__ import annotations
 
 from typing import Any
 
 PAPER: dict[str, Any] = {
-    # REFERENCE.md "Headline results" table (the paper's Tab. "Quantitative results"):
+    # docs/paper.md "Main table" (the paper's Tab. "Quantitative results"):
     # method -> N -> (mean, std over 3 runs); model-free: only its best.
     "main": {
         "cpp": {
@@ -54,34 +55,35 @@ PAPER: dict[str, Any] = {
             10: (49.33, 10.5),
         },
     },
-    # REFERENCE.md "Other results": difficulty (Ours uniform AS / Ours full), and the
-    # share of test throws per difficulty (REFERENCE.md "World": 43% / 33% / 24%)
+    # docs/paper.md "Other tables": difficulty (Ours uniform AS / Ours full), and the
+    # share of test throws per difficulty (43% / 33% / 24%)
     "difficulty": {
         "proportion": {"easy": 43.0, "medium": 33.0, "difficult": 24.0},
         "ours-uniform": {"easy": 46.4, "medium": 18.4, "difficult": 1.2},
         "ours-full": {"easy": 51.9, "medium": 20.7, "difficult": 1.6},
     },
-    # REFERENCE.md "Other results": mobility 100/80/60/40/20% of the maximum acceleration
+    # docs/paper.md "Other tables": mobility 100/80/60/40/20% of the maximum acceleration
     "mobility": {
         "ours-uniform": {1.0: 26.0, 0.8: 23.6, 0.6: 16.0, 0.4: 10.5, 0.2: 3.3},
         "ours-full": {1.0: 29.3, 0.8: 25.1, 0.6: 18.4, 0.4: 10.5, 0.2: 3.5},
     },
-    # REFERENCE.md "Other results": camera GT / Est / Fixed (camera modes oracle/agent/fixed)
+    # docs/paper.md "Other tables": camera GT / Est / Fixed (camera modes oracle/agent/fixed)
     "camera": {
         "ours-uniform": {"oracle": 54.7, "agent": 26.0, "fixed": 18.6},
         "ours-full": {"oracle": 59.3, "agent": 29.3, "fixed": 20.2},
     },
-    # REFERENCE.md "Other results": unseen categories (the full model), mean +- std
+    # docs/paper.md "Other tables": unseen categories (the full model), mean +- std
     "unseen": {"ours-full": {"unseen": (29.12, 0.9)}},
-    # REFERENCE.md "Other results": forecast error (L2), ours vs CPP
+    # docs/paper.md "Forecast error" (L2, the means), ours vs CPP
     "forecast-error": {
         "ours": {"position": 0.644, "velocity": 0.037, "acceleration": 0.007},
         "cpp": {"position": 0.686, "velocity": 0.148, "acceleration": 0.007},
     },
-    # REFERENCE.md "Other results": per-category success of the full model ranged over
-    # [0.0, 65.9] (the paper's per-category table has icons, not names, as column heads)
-    "category": {"ours-full": {"range": (0.0, 65.9)}},
-    # REFERENCE.md: "Longer horizons than H = 3 did worse"; the noise and horizon results
+    # docs/paper.md "Other tables": per-category success ranged over [0.0, 61.2] (uniform
+    # AS) and [0.0, 65.9] (full) (the paper's table has icons, not names, as column heads)
+    "category": {"ours-uniform": {"range": (0.0, 61.2)}, "ours-full": {"range": (0.0, 65.9)}},
+    # docs/paper.md "Claims without numbers": longer horizons than H = 3 did worse; the noise
+    # and horizon results
     # are figures in the paper, with no numbers
     "horizon": None,
     "noise": None,
