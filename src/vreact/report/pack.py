@@ -110,10 +110,10 @@ def read_rows(path: Path) -> list[dict]:
     rows = []
     for r in csv.DictReader(io.StringIO(text)):
         for k in INT_FIELDS:
-            r[k] = int(r[k])
+            r[k] = int(r[k]) if r[k] != "" else None
         r["caught"] = r["caught"] == "True"
         r["throw_reachable"] = r["throw_reachable"] == "True" if r["throw_reachable"] else None
-        r["min_distance"] = float(r["min_distance"])
+        r["min_distance"] = float(r["min_distance"]) if r["min_distance"] != "" else None
         rows.append(r)
     return rows
 

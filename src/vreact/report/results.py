@@ -13,9 +13,10 @@ compact records committed under ``results/`` (:mod:`~vreact.report.pack`);
 on where the checkout is), and ``vreact report results --check`` replays a fixed sample
 of its episodes at the current code (:mod:`~vreact.report.check`).
 
-A claim is judged on the point estimates (success rates in %): "holds" or "does not hold",
-with the numbers it was judged on. Differences smaller than the 95% intervals shown in the
-tables are not statistically meaningful; the report says so rather than hiding a verdict.
+A claim is judged with paired statistics where per-episode records exist
+(:mod:`~vreact.report.paired_claims`: holds / fails / inconclusive, with the intervals),
+else on the point estimates (success rates in %): "holds" or "does not hold", with the
+numbers it was judged on; "not run" where its methods lack a level.
 
 The parts: :mod:`~vreact.report.records` (what is read), :mod:`~vreact.report.paper` (the
 paper's numbers), :mod:`~vreact.report.claims`, :mod:`~vreact.report.tables`,
@@ -51,6 +52,7 @@ from vreact.report.claims import (
     spearman,
 )
 from vreact.report.pack import PREAMBLE_FILE, pack, read_index
+from vreact.report.paired_claims import paired_verdicts
 from vreact.report.paper import PAPER
 from vreact.report.records import (
     CellResult,
@@ -154,13 +156,28 @@ def render(
     num = numbers_from(results)
     cl = judged(results, num)
     parts.append("## Claims\n")
+    pv = paired_verdicts(results)
     parts.append(
-        "Judged on the point estimates below (success %); differences inside the tables' "
-        "95% intervals are within sampling noise. Where an experiment ran with both shipped "
-        "and retrained models, the retrained run is used once all its cells are done.\n"
+        "Where per-episode records exist, a claim is judged with paired statistics on the "
+        "throws both cells ran (McNemar's exact test and a 95% paired bootstrap interval of "
+        "the difference, in percentage points; Spearman's rho with a bootstrap interval for "
+        "trends): it holds where every interval lies on the claimed side of no effect, "
+        "fails where one lies wholly on the other side, and is inconclusive "
+        "otherwise; a trend over levels is judged on its ends. The other claims are judged "
+        "on the point estimates (success %). Where an experiment ran with both shipped and "
+        "retrained models, the retrained run is used once all its cells are done.\n"
     )
-    for c in cl:
-        parts.append(f"- **{c.title}**: **{c.verdict}**. {c.detail}. Paper: {c.paper}.")
+    for spec, c in zip(CLAIMS, cl, strict=True):
+        if spec.name in pv:
+            verdict, text = pv[spec.name]
+            parts.append(
+                f"- **{c.title}**: **{verdict}** (paired: {text}). Point estimates: "
+                f"{c.verdict}; {c.detail}. Paper: {c.paper}."
+            )
+        else:
+            parts.append(
+                f"- **{c.title}**: **{c.verdict}** (point estimates). {c.detail}. Paper: {c.paper}."
+            )
     parts.append("\n## Experiments\n")
     figs: list[Path] = []
     not_run = []
@@ -197,7 +214,16 @@ def render(
         "figures": [str(p) for p in figs],
         "experiments": sorted(results),
         "not_run": not_run,
-        "claims": [{"title": c.title, "verdict": c.verdict, "detail": c.detail} for c in cl],
+        "claims": [
+            {
+                "title": c.title,
+                "verdict": pv[spec.name][0] if spec.name in pv else c.verdict,
+                "point_estimate_verdict": c.verdict,
+                "paired": pv[spec.name][1] if spec.name in pv else None,
+                "detail": c.detail,
+            }
+            for spec, c in zip(CLAIMS, cl, strict=True)
+        ],
     }
 
 

@@ -1,0 +1,63 @@
+"""Claims judged with paired statistics on per-episode rows: holds / fails / inconclusive
+from the intervals, pairing episodes by throw id and repeat."""
+
+import numpy as np
+
+from vreact.report.pack import ROWS_FILE, write_rows
+from vreact.report.paired_claims import paired_verdicts
+from vreact.report.records import CellResult, ExperimentResult
+
+
+def rows(caught: np.ndarray, order: list[int] | None = None) -> list[dict]:
+    """Episode rows, throw i caught where ``caught[i]``; ``order`` shuffles the rows (the
+    pairing is by throw id, not by position)."""
+    out = [
+        {
+            "repeat": 0,
+            "episode": i,
+            "throw_id": f"t{i:05d}",
+            "category": "apple",
+            "difficulty": "easy",
+            "caught": bool(c),
+            "steps": 10,
+            "min_distance": 0.1,
+        }
+        for i, c in enumerate(caught)
+    ]
+    return [out[i] for i in order] if order else out
+
+
+def experiment(tmp_path, name: str, key: str, cells: dict) -> ExperimentResult:
+    res = []
+    for value, caught in cells.items():
+        cname = f"ours-full_{key}{value}"
+        (tmp_path / cname).mkdir(parents=True)
+        order = list(np.random.default_rng(1).permutation(len(caught)))
+        write_rows(tmp_path / cname / ROWS_FILE, rows(caught, order))
+        axes = {"method": "ours-full", key: value}
+        res.append(CellResult(cname, cname, axes, "done", summary={"success_rate": 0.0}))
+    return ExperimentResult(name, name, False, tmp_path, {}, res)
+
+
+def test_a_clear_paired_effect_holds_a_reversed_one_fails_a_small_one_is_inconclusive(
+    tmp_path,
+):
+    rng = np.random.default_rng(0)
+    base = rng.random(400)
+    cam = {"oracle": base < 0.7, "agent": base < 0.4, "fixed": base < 0.2}
+    mob = {1.0: base < 0.2, 0.6: base < 0.3, 0.2: base < 0.5}  # rises: the claim fails
+    noisy = rng.random(400)
+    noise = {0.0: noisy < 0.31, 0.15: noisy < 0.30}  # 4 throws apart: inconclusive
+    results = {
+        "camera": experiment(tmp_path / "c", "camera", "camera", cam),
+        "mobility": experiment(tmp_path / "m", "mobility", "mobility", mob),
+        "noise": experiment(tmp_path / "n", "noise", "noise", noise),
+    }
+    got = paired_verdicts(results)
+    assert got["camera"][0] == "holds"
+    want = 100 * (cam["oracle"].mean() - cam["agent"].mean())
+    assert f"GT - estimated {want:+.1f}" in got["camera"][1]  # paired by throw id, not row
+    assert got["mobility"][0] == "fails"
+    assert got["noise"][0] == "inconclusive"
+    assert "McNemar" in got["noise"][1]
+    assert "ordering" not in got  # no main experiment: left to the point estimates
