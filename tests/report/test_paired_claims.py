@@ -61,3 +61,30 @@ def test_a_clear_paired_effect_holds_a_reversed_one_fails_a_small_one_is_inconcl
     assert got["noise"][0] == "inconclusive"
     assert "McNemar" in got["noise"][1]
     assert "ordering" not in got  # no main experiment: left to the point estimates
+
+
+def test_bounds_give_the_ceiling_and_where_ours_beats_the_h3_oracle(tmp_path):
+    from vreact.report.bounds import bounds_section, difficulty_per_throw
+    from vreact.report.paired_claims import Evidence
+
+    rates = {("ours-full", 10): 0.2, ("ours-full", 100): 0.5, ("oracle", 10): 0.4}
+    rates[("oracle", 100)] = 0.45
+    cells = []
+    for (m, n), rate in rates.items():
+        d = tmp_path / f"{m}_N{n}"
+        d.mkdir()
+        rs = rows(np.arange(100) < 100 * rate)
+        for i, r in enumerate(rs):
+            r["throw_reachable"] = i < 80  # 80 of 100 throws reachable
+            r["throw_difficulty"] = "easy" if i < 50 else "medium"
+        write_rows(d / ROWS_FILE, rs)
+        axes = {"method": m, "n": n}
+        cells.append(CellResult(d.name, d.name, axes, "done", summary={"success_rate": rate}))
+    e = ExperimentResult("main", "main", False, tmp_path, {}, cells)
+    text = bounds_section({"main": e})
+    assert "Physical ceiling: **80.0%** of 100 test throws" in text
+    assert "| N = 100 | 50.0 | 45.0 | 1.11 | 0.62 |" in text
+    assert "beats the H = 3 oracle at N = 100." in text
+    per_throw = difficulty_per_throw(e, Evidence({}))
+    assert "| share of throws % (per throw) | 50 | 50 | 0 |" in per_throw
+    assert "| Ours, full % |" in per_throw

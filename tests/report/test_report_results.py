@@ -309,7 +309,8 @@ def test_report_cli_parser(fake_runs, tmp_path):
     res = args.fn(args)
     assert res["experiments"] == ["difficulty"]
     md = (tmp_path / "out" / "r.md").read_text()
-    assert "| share of throws % | 43 | 33 | 24 |" in md and "46.4" in md
+    assert "| share of episodes % (Ours, uniform AS's per-episode count) | 43 | 33 | 24 |" in md
+    assert "46.4" in md
 
 
 def test_videos_are_linked(fake_runs, tmp_path):

@@ -33,6 +33,7 @@ from pathlib import Path
 from vreact.errors import UsageError
 from vreact.experiments.catalogue import EXPERIMENTS
 from vreact.experiments.records import EXPERIMENT_FILE
+from vreact.report.bounds import bounds_section
 from vreact.report.claims import (
     CLAIM_NAMES,
     CLAIMS,
@@ -190,6 +191,9 @@ def render(
             text, f = section(e, figures, md_dir)
             parts.append(text)
             figs += f
+    bounds = bounds_section(results)
+    if bounds:
+        parts.append(bounds)
     if not_run:
         parts.append("### Not run\n")
         parts.append(

@@ -80,7 +80,13 @@ def per_category_section(e: ExperimentResult, exp: Experiment, page: Page) -> No
 
 
 def per_difficulty_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:
+    from vreact.report.bounds import difficulty_per_throw
+    from vreact.report.paired_claims import Evidence
+
     page.lines.append(table_difficulty(e))
+    per_throw = difficulty_per_throw(e, Evidence({}))
+    if per_throw:
+        page.lines.append(per_throw)
 
 
 def forecast_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:

@@ -165,8 +165,12 @@ def table_difficulty(e: ExperimentResult) -> str:
     if first:
         pd = first["per_difficulty"]
         total = sum(v["count"] for v in pd.values()) or 1
+        who = METHOD_LABELS.get(first["config"]["agent"], first["config"]["agent"])
         rows.append(
-            ["share of throws %", *[f"{100 * pd[d]['count'] / total:.0f}" for d in DIFFICULTIES]]
+            [
+                f"share of episodes % ({who}'s per-episode count)",
+                *[f"{100 * pd[d]['count'] / total:.0f}" for d in DIFFICULTIES],
+            ]
         )
     rows.append(["  paper", *[_paper(PAPER["difficulty"]["proportion"][d]) for d in DIFFICULTIES]])
     for m in methods:
