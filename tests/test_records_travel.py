@@ -75,3 +75,18 @@ def test_paths_are_recorded_relative_and_found_again(tmp_path):
         "elsewhere": "/opt/data",  # not ours to move: left as it is
         "n": 3,
     }
+
+
+def test_evaluate_records_model_runs_relative_but_resumes_an_old_absolute_record(tmp_path):
+    from vreact.agents import CHECKPOINTS, default_config
+    from vreact.eval.evaluate import model_paths
+
+    fc = CHECKPOINTS / "forecaster_cpu"
+    ac = default_config("ours-uniform", forecaster=str(fc))
+    recorded, loaded = model_paths(ac, tmp_path / "new")
+    assert recorded.forecaster == "checkpoints/forecaster_cpu" and loaded.forecaster == str(fc)
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "config.json").write_text(json.dumps({"agent_config": {"forecaster": str(fc)}}))
+    recorded, _ = model_paths(ac, old)
+    assert recorded.forecaster == str(fc)  # as that run recorded it: it resumes

@@ -240,6 +240,7 @@ MODEL_KEYS = ("forecaster", "sampler_run", "model")  # model run directories of 
 def model_paths(agent_config: AgentConfig, out: str | Path | None) -> tuple:
     """(the config as config.json records it: model runs relative to ``out`` or
     ``checkpoints/NAME``; the config the agents load: the same runs, resolved)."""
+    from vreact.jobs import read_json_dict
     from vreact.jobs.paths import load_path, record_path
 
     runs = {k: getattr(agent_config, k) for k in MODEL_KEYS if getattr(agent_config, k, None)}
@@ -247,6 +248,11 @@ def model_paths(agent_config: AgentConfig, out: str | Path | None) -> tuple:
     if out is None:
         return agent_config, agent_config.replace(**loaded)
     recorded = {k: record_path(v, out) for k, v in loaded.items()}
+    # a run recorded before paths were relative keeps its absolute ones (so it resumes)
+    old = (read_json_dict(Path(out) / CONFIG_FILE) or {}).get("agent_config") or {}
+    for k, v in loaded.items():
+        if str(old.get(k, "")).startswith("/") and Path(old[k]).resolve() == Path(v):
+            recorded[k] = old[k]
     return agent_config.replace(**recorded), agent_config.replace(**loaded)
 
 
