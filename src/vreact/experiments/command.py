@@ -12,7 +12,7 @@ from vreact.configs import settings as given_settings
 from vreact.experiments import runner
 from vreact.experiments.catalogue import EXPERIMENT_NAMES, EXPERIMENTS
 from vreact.experiments.cells import build_cells, select_cells
-from vreact.experiments.models import check_models, default_models
+from vreact.experiments.models import check_models, default_models, model_weights
 from vreact.experiments.records import (
     EXPERIMENT_FILE,
     cell_done,
@@ -28,6 +28,7 @@ from vreact.experiments.settings import SETTING_KEYS, resolve_settings
 from vreact.jobs import check_backend, jsonable, write_json
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.graph import run_steps
+from vreact.jobs.paths import portable, record_path
 
 DESCRIPTION = "``vreact experiment NAME``: every experiment of the paper, one command each."
 
@@ -126,7 +127,9 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         "preset": preset,
         "code_version": runner.current_code_version(),
         "settings": settings,
-        "models": models,
+        # relative to OUT (or checkpoints/NAME: shipped), and by content
+        "models": {role: record_path(p, out) for role, p in models.items()},
+        "model_weights": model_weights(models),
     }
     run = experiment_dir(out, identity)
     saved = run.check()
@@ -171,7 +174,7 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         entry = register_experiment(record, out, key, name, retrain, cells)
 
         def save() -> None:
-            write_json(out / EXPERIMENT_FILE, record)
+            write_json(out / EXPERIMENT_FILE, portable(record, out))
 
         save()
         statuses: dict[str, str] = {}

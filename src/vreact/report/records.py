@@ -52,6 +52,7 @@ class ExperimentResult:
     directory: Path
     record: dict
     cells: list[CellResult]
+    shown: str | None = None  # how the page names the directory (packed results: relative)
 
     def by(self, **axes) -> list[CellResult]:
         return [c for c in self.cells if all(c.axes.get(k) == v for k, v in axes.items())]
@@ -76,6 +77,14 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
         errors = _read_result(d / "errors.json") if meta.get("kind") == "forecast" else None
         status = str(entry.get("status", {}).get(name, "not run"))
         if summary is not None:
+            check_same_code(directory, d, record, summary)
+        elif status == "done" and meta.get("kind") != "forecast":
+            raise UsageError(
+                f"{d / 'summary.json'} is missing, but {directory / EXPERIMENT_FILE} records "
+                "the cell done (a damaged or partly copied run); copy the whole directory, "
+                "or rerun the experiment with the same command"
+            )
+        if summary is not None:
             status = "done" if summary.get("complete", True) else "unfinished"
         elif errors is not None:
             status = "done"
@@ -98,6 +107,27 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     )
 
 
+def check_same_code(directory: Path, cell_dir: Path, record: dict, summary: dict) -> None:
+    """Refuse a cell made (or resumed) by other code than its experiment: its numbers would
+    mix code behaviour."""
+    from vreact.jobs.version import version_key
+
+    want = version_key(record.get("code_version"))
+    if want == (None, None):
+        return  # an experiment record of before code versions
+    cfg = _read_result(cell_dir / "config.json") or {}
+    for where, v in (
+        (cell_dir / "config.json", cfg.get("code_version")),
+        (cell_dir / "summary.json", summary.get("code_version_resumed")),
+    ):
+        if v is not None and version_key(v) != want:
+            raise UsageError(
+                f"{where} was made by code {version_key(v)}, but "
+                f"{directory / EXPERIMENT_FILE} by {want}: the records mix code behaviour; "
+                "rerun that cell into a fresh --out with one code version"
+            )
+
+
 def _read_result(path: Path) -> dict | None:
     """A cell's result file: None when it is not there (the cell did not finish); a file
     that is there but not a JSON object is damage, not "not run"."""
@@ -107,7 +137,7 @@ def _read_result(path: Path) -> dict | None:
     if d is None:
         raise UsageError(
             f"{path} is damaged (not a whole JSON object); rerun the experiment with the "
-            "same command to rewrite it, or delete the file to report the cell as not run"
+            "same command to rewrite it"
         )
     return d
 
@@ -116,12 +146,17 @@ def roots_of(root) -> list[Path]:
     return [Path(r) for r in root] if isinstance(root, list | tuple) else [Path(root)]
 
 
-def load_all(root) -> tuple[dict[str, ExperimentResult], list[str]]:
+def load_all(root, packed: Path | None = None) -> tuple[dict[str, ExperimentResult], list[str]]:
     """{experiment key: result} of every experiment under ``root`` (a directory or a list
     of them; the first directory in order wins a key found twice), and notes about what
-    was ignored."""
+    was ignored. ``packed``: the packed results folder ``root`` is (the page names its
+    runs relative to the folder's parent)."""
     results: dict[str, ExperimentResult] = {}
     notes = []
+
+    def shown(d: Path) -> str | Path:
+        return Path(packed.name, d.relative_to(packed)).as_posix() if packed else d
+
     for d in [d for r in roots_of(root) for d in find_experiment_dirs(r)]:
         record = read_json_dict(d / EXPERIMENT_FILE)
         if not record or not isinstance(record.get("experiments"), dict):
@@ -131,9 +166,12 @@ def load_all(root) -> tuple[dict[str, ExperimentResult], list[str]]:
             )
         for key in record["experiments"]:
             if key in results:
-                notes.append(f"{key} in {d} ignored: already read from {results[key].directory}")
+                first = results[key].shown or results[key].directory
+                notes.append(f"{key} in {shown(d)} ignored: already read from {first}")
                 continue
             results[key] = load_experiment(d, key, record)
+            if packed:
+                results[key].shown = str(shown(d))
     return results, notes
 
 

@@ -80,7 +80,13 @@ def per_category_section(e: ExperimentResult, exp: Experiment, page: Page) -> No
 
 
 def per_difficulty_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:
+    from vreact.report.bounds import difficulty_per_throw
+    from vreact.report.paired_claims import Evidence
+
     page.lines.append(table_difficulty(e))
+    per_throw = difficulty_per_throw(e, Evidence({}))
+    if per_throw:
+        page.lines.append(per_throw)
 
 
 def forecast_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:
@@ -114,7 +120,7 @@ def section(e: ExperimentResult, figures: Path, md_dir: Path) -> tuple[str, list
     page = Page(figures, md_dir)
     page.lines += [
         f"### {e.name}: {title}{suffix}\n",
-        f"From `{e.directory}`; paper: {exp.paper if exp else '-'}.\n",
+        f"From `{e.shown or e.directory}`; paper: {exp.paper if exp else '-'}.\n",
     ]
     if exp is not None:
         SECTIONS[exp.layout](e, exp, page)
