@@ -321,13 +321,51 @@ def _add_train_modelfree(tsub) -> None:
     s.set_defaults(fn=_train, train_fn=_train_modelfree)
 
 
+def _train_long_head(cfg: dict) -> None:
+    from vreact.train import long_head
+
+    long_head.main(cfg)
+
+
+def _add_train_long_head(tsub) -> None:
+    s = tsub.add_parser(
+        "long-head",
+        help="ours-long's learned correction to its ballistic rollout (records, then fits)",
+    )
+    s.add_argument("--out", required=True, help="run directory (resumed if it exists)")
+    s.add_argument("--forecaster", default=None, help="frozen forecaster (default: shipped)")
+    s.add_argument("--episodes", type=int, default=None, help="train-split throws recorded")
+    s.add_argument("--val-episodes", dest="val_episodes", type=int, default=None)
+    s.add_argument("--chunk", type=int, default=None, help="episodes per data file")
+    s.add_argument(
+        "--record-head",
+        dest="record_head",
+        default=None,
+        help="long head of the ours-long that flies while recording (default none: ballistic)",
+    )
+    s.add_argument("--horizon", type=int, default=None, help="steps corrected (48)")
+    s.add_argument("--hidden", type=int, default=None)
+    s.add_argument("--iterations", type=int, default=None)
+    s.add_argument("--batch-size", dest="batch_size", type=int, default=None)
+    s.add_argument("--lr", type=float, default=None)
+    s.add_argument("--weight-decay", dest="weight_decay", type=float, default=None)
+    s.add_argument("--nll-weight", dest="nll_weight", type=float, default=None)
+    s.add_argument("--val-every", dest="val_every", type=int, default=None)
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--no-progress", dest="progress", action="store_false", default=None)
+    s.set_defaults(fn=_train, train_fn=_train_long_head)
+
+
 def _add_model_commands(sub) -> None:
     """``train`` and ``evaluate-forecaster``: the learned models."""
-    s = sub.add_parser("train", help="train a model: forecaster (or CPP), sampler, modelfree")
+    s = sub.add_parser(
+        "train", help="train a model: forecaster (or CPP), sampler, modelfree, long-head"
+    )
     tsub = s.add_subparsers(dest="what", required=True)
     _add_train_forecaster(tsub)
     _add_train_sampler(tsub)
     _add_train_modelfree(tsub)
+    _add_train_long_head(tsub)
     s = sub.add_parser("evaluate-forecaster", help="forecast errors (L2) and a forecast plot")
     s.add_argument("--run", required=True, help="forecaster run or checkpoint directory")
     s.add_argument("--data", required=True, help="val/test recordings (vreact generate)")
@@ -410,6 +448,21 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=None,
         help="ours-long: past position estimates in its ballistic fit (0: none)",
+    )
+    s.add_argument(
+        "--long-head",
+        dest="long_head",
+        default=None,
+        help="ours-long: learned correction to its rollout (a `vreact train long-head` run; "
+        "default: the shipped one; none: the ballistic rollout)",
+    )
+    s.add_argument(
+        "--uncertainty-weight",
+        dest="uncertainty_weight",
+        type=float,
+        default=None,
+        help="long-horizon agents: cost per m of the forecast's predicted std (ours-long with "
+        "a long head)",
     )
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")

@@ -154,3 +154,46 @@ def test_the_cost_names_agree_across_layers():
     ev = build_parser()._subparsers._group_actions[0].choices["evaluate"]
     cost = next(a for a in ev._actions if a.dest == "cost")
     assert set(cost.choices) == set(base.COSTS + base.LONG_COSTS)
+
+
+def test_ours_long_adds_its_long_heads_correction_and_passes_its_std(tmp_path):
+    import torch
+
+    from vreact.agents.learned import _rollout
+    from vreact.forecast.long_head import LongHead, LongHeadConfig, save_long_head
+
+    head = LongHead(LongHeadConfig())
+    with torch.no_grad():
+        head.net[-1].bias.view(-1, 4)[:, 2] = 0.5  # +0.5 m in z at every step
+    save_long_head(head, tmp_path)
+    env_cfg = EnvConfig(split="val", image_size=64)
+    env = DroneCatchEnv(config=env_cfg)
+    agents = {
+        lh: make_agent("ours-long", default_config("ours-long", long_head=lh), env_cfg)
+        for lh in (str(tmp_path), "none")
+    }
+    try:
+        for lh, agent in agents.items():
+            obs, info = env.reset(seed=4)
+            agent.reset(obs, info, seed=0)
+            fc = agent.forecast(obs)
+            base = _rollout(agent.last_estimate, agent.cfg.horizon)
+            if lh == "none":
+                assert agent.head is None and agent.plan_extras()["sigma"] is None
+                np.testing.assert_allclose(fc, base)
+            else:
+                scale = float(head.out_scale)
+                np.testing.assert_allclose(fc - base, np.tile([0, 0, 0.5 * scale], (48, 1)),
+                                           atol=1e-5)  # fmt: skip
+                assert agent.plan_extras()["sigma"].shape == (48,)
+                assert np.all(np.isfinite(agent.act(obs)))
+    finally:
+        for agent in agents.values():
+            agent.close()
+        env.close()
+    with pytest.raises(ValueError, match="--long-head none"):
+        make_agent(
+            "ours-long",
+            default_config("ours-long", long_head=str(tmp_path), fit_window=4),
+            env_cfg,
+        )

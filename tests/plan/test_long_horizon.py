@@ -152,3 +152,23 @@ def test_same_seed_same_plan():
 def test_bad_settings_are_refused(kw):
     with pytest.raises(ValueError):
         LongPlanConfig(**kw)
+
+
+def test_uncertainty_weight_prefers_the_confident_step():
+    h = 10
+    target = torch.zeros(h, 3)
+    pos = torch.full((2, h, 3), 5.0)
+    pos[0, 2] = 0.0  # sequence 0 meets the object at step 2, sequence 1 at step 8
+    pos[1, 8] = 0.0
+    valid = torch.ones(h)
+    sigma = torch.linspace(0.05, 0.5, h)
+    plain = LongHorizonPlanner(MODEL, LongPlanConfig(horizon=h, cost="catch"))
+    c = plain.costs(pos, target, valid, sigma)
+    assert float(c[0]) == float(c[1]) == 0.0  # without the weight: a tie
+    weighted = LongHorizonPlanner(
+        MODEL, LongPlanConfig(horizon=h, cost="catch", uncertainty_weight=2.0)
+    )
+    c = weighted.costs(pos, target, valid, sigma)
+    torch.testing.assert_close(c, 2.0 * sigma[[2, 8]])
+    plan = weighted.plan(np.zeros(3), np.zeros(3), np.zeros((h, 3)), {"sigma": sigma.numpy()})
+    assert np.isfinite(plan.cost)

@@ -47,6 +47,7 @@ DEFAULT_RUNS = {
     "cpp": CHECKPOINTS / "cpp_cpu",
     "sampler": CHECKPOINTS / "sampler_cpu",
     "modelfree": CHECKPOINTS / "modelfree_cpu",
+    "long_head": CHECKPOINTS / "long_head_cpu",
 }
 
 
@@ -65,8 +66,10 @@ def make_agent(
     """Build agent ``name`` for an env configured by ``env_cfg``."""
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
-    for key in ("iterations", "time_weight", "fit_window"):
-        owners = ("ours-long",) if key == "fit_window" else ("oracle-long", "ours-long")
+    for key in ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight"):
+        owners = (
+            ("ours-long",) if key in ("fit_window", "long_head") else ("oracle-long", "ours-long")
+        )
         if getattr(agent_cfg, key) is not None and name not in owners:
             raise ValueError(
                 f"{key} applies to {' and '.join(owners)} only, not "
@@ -116,9 +119,11 @@ def make_agent(
                 agent_cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun)
             )
         if name == "ours-long":
-            from vreact.agents.long import OursLongAgent
+            from vreact.agents.long import LONG_DEFAULTS, OursLongAgent
 
-            return OursLongAgent(agent_cfg, env_cfg, net)
+            lh = agent_cfg.long_head or LONG_DEFAULTS["ours-long"]["long_head"]
+            head = {"none": None, "shipped": DEFAULT_RUNS["long_head"]}.get(lh, Path(lh))
+            return OursLongAgent(agent_cfg, env_cfg, net, head)
         cls = {
             "ours-uniform": learned.OursUniformAgent,
             "me-uniform": learned.MEUniformAgent,

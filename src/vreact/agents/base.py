@@ -12,7 +12,8 @@ COSTS = ("l1", "l2")  # the paper's MPC
 LONG_COSTS = ("catch", "min", "sum", "terminal")  # the long-horizon planner (plan/long_horizon.py)
 SAMPLERS = ("uniform", "discrete")
 POSITION_MODELS = ("exact", "euler")
-LONG_ONLY = ("iterations", "time_weight", "fit_window")  # fields only the long-horizon agents read
+# fields only the long-horizon agents read
+LONG_ONLY = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,11 @@ class AgentConfig:
     ``ours-long``; None: theirs by default); their ``cost`` is one of ``LONG_COSTS`` and N is
     the samples per iteration; ``time_weight``: their cost per second of the best step
     (prefers early catches); ``fit_window`` (ours-long): how many past position estimates
-    its ballistic least-squares fit uses. ``vreact.agents.default_config(name)`` gives any agent's
+    its ballistic least-squares fit uses; ``long_head`` (ours-long): the run directory of the
+    learned correction to its rollout (``forecast/long_head.py``; ``shipped``: the one in
+    checkpoints/, ``none``: the ballistic rollout); ``uncertainty_weight``: the long
+    planner's cost per m of the forecast's predicted std at the best step.
+    ``vreact.agents.default_config(name)`` gives any agent's
     defaults.
     """
 
@@ -51,6 +56,8 @@ class AgentConfig:
     iterations: int | None = None  # long-horizon agents: CEM iterations (None: their default)
     time_weight: float | None = None  # long-horizon agents: cost per s until the catch
     fit_window: int | None = None  # ours-long: estimates in its ballistic fit (0/1: none)
+    long_head: str | None = None  # ours-long: learned rollout correction run ("none": ballistic)
+    uncertainty_weight: float | None = None  # long agents: cost per m of forecast std
 
     def __post_init__(self) -> None:
         from vreact import checks
@@ -97,6 +104,13 @@ class AgentConfig:
         ):
             raise ValueError(
                 f"time_weight must be a finite number >= 0 or None, got {self.time_weight!r}"
+            )
+        if self.uncertainty_weight is not None and not (
+            np.isfinite(self.uncertainty_weight) and self.uncertainty_weight >= 0
+        ):
+            raise ValueError(
+                "uncertainty_weight must be a finite number >= 0 or None, got "
+                f"{self.uncertainty_weight!r}"
             )
         checks.number(self.height_offset, "height_offset", unit="m")
 

@@ -5,7 +5,10 @@
   planner (:mod:`vreact.plan.long_horizon`); the steps after the object first touches the
   floor are not catchable.
 - ``ours-long``: pixels only: the shipped forecaster, its NME rollout over the long
-  horizon (ballistic; the steps below the floor are not catchable), the same planner.
+  horizon corrected by the learned long head (:mod:`vreact.forecast.long_head`: drag,
+  collisions, the estimate's own errors; ``--long-head none``: the ballistic rollout alone),
+  the steps below the floor not catchable, the same planner; the head's per-step std can
+  enter the planner's cost (``uncertainty_weight``).
 
 Their defaults (:data:`LONG_DEFAULTS`, chosen on the val split: docs/models.md, "Long-horizon
 planning") are the one place the long agents' settings come from:
@@ -15,7 +18,10 @@ its meaning (seed, device, position_model, forecaster, ...).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import torch
 
 from vreact.agents.base import AgentConfig
 from vreact.agents.learned import OursUniformAgent, _rollout
@@ -45,6 +51,8 @@ LONG_DEFAULTS: dict[str, dict] = {
         "cost": "catch",
         "time_weight": 30.0,  # val: 1 -> 74 %, 10 -> 77 %, 30 -> 79 %, 100 -> 39.5 %
         "fit_window": 0,
+        "long_head": "none",
+        "uncertainty_weight": 0.0,
     },
 }
 
@@ -61,6 +69,8 @@ def plan_config(name: str, agent_cfg: AgentConfig) -> LongPlanConfig:
     d = LONG_DEFAULTS[name]
     iters = d["iterations"] if agent_cfg.iterations is None else agent_cfg.iterations
     tw = d["time_weight"] if agent_cfg.time_weight is None else agent_cfg.time_weight
+    uw = agent_cfg.uncertainty_weight
+    uw = d.get("uncertainty_weight", 0.0) if uw is None else uw
     n = agent_cfg.n_samples
     return LongPlanConfig(
         horizon=agent_cfg.horizon,
@@ -68,6 +78,7 @@ def plan_config(name: str, agent_cfg: AgentConfig) -> LongPlanConfig:
         iterations=iters,
         cost=agent_cfg.cost,
         time_weight=float(tw),
+        uncertainty_weight=float(uw),
         n_elites=max(4, min(16, n // 8)),
         n_uniform=max(1, min(32, n // 8)),
     )
@@ -146,23 +157,64 @@ def fit_ballistic(
 class OursLongAgent(_LongMixin, OursUniformAgent):
     """``fit_window`` W > 1: the object state is the ballistic least-squares fit over the
     last W position estimates (weighted by the forecaster's visibility, a floor of 0.05),
-    rolled out with the forecaster's acceleration; W <= 1: the forecaster's own state."""
+    rolled out with the forecaster's acceleration; W <= 1: the forecaster's own state.
+    ``long_head`` (not ``none``): the rollout of the forecaster's own state plus the head's
+    predicted residual; its per-step std goes to the planner (``extras["sigma"]``)."""
 
     name = "ours-long"
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg, forecaster):
+    def __init__(self, agent_cfg: AgentConfig, env_cfg, forecaster, head_run: Path | None = None):
+        """``head_run``: the long head's run directory (None: no head, the ballistic
+        rollout); :func:`vreact.agents.make_agent` resolves ``agent_cfg.long_head`` to it."""
         super().__init__(agent_cfg, env_cfg, forecaster)
         w = agent_cfg.fit_window
         self.fit_window = int(LONG_DEFAULTS[self.name]["fit_window"] if w is None else w)
         self._history: list[tuple[int, np.ndarray, float]] = []
+        self.head = None
+        if head_run is not None:
+            from vreact.forecast.long_head import load_long_head
+            from vreact.plan.learned_sampler import forecaster_fingerprint
+
+            if self.fit_window > 1:
+                raise UsageError(
+                    "ours-long corrects the forecaster's own rollout with its long head, "
+                    "not a ballistic fit; pass --fit-window 0 or --long-head none"
+                )
+            self.head = load_long_head(head_run, forecaster_fingerprint(forecaster))
+        self.record_inputs = False  # set by the long-head recorder (train/long_head.py)
+        self.last_inputs: np.ndarray | None = None
+        self.last_estimate: dict | None = None
+        self._sigma: np.ndarray | None = None
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         super().reset(obs, info, seed)
         self._history = []
+        self._sigma = None
+
+    def plan_extras(self) -> dict:
+        return {**super().plan_extras(), "sigma": self._sigma}
 
     def forecast(self, obs: dict) -> np.ndarray:
         est = self.estimate(obs)
         self._log(est["position"])
+        self.last_estimate = est
+        if self.head is not None or self.record_inputs:
+            from vreact.forecast.long_head import head_inputs
+
+            x = head_inputs(self.features.numpy(), est, self.state_vector(obs), self.step_index)
+            self.last_inputs = x
+        if self.head is not None:
+            h = self.cfg.horizon
+            with torch.no_grad():
+                res, sig = self.head(torch.from_numpy(x)[None])
+            res, sig = res[0].numpy().astype(np.float64), sig[0].numpy().astype(np.float64)
+            if len(res) < h:  # past the head's horizon: its last correction held
+                res = np.concatenate([res, np.repeat(res[-1:], h - len(res), axis=0)])
+                sig = np.concatenate([sig, np.repeat(sig[-1:], h - len(sig))])
+            fc = _rollout(est, h) + res[:h]
+            self._sigma = sig[:h]
+            self._catchable = min(catchable_steps(fc), self.remaining_steps())
+            return fc
         if self.fit_window > 1:
             vis = 1.0 / (1.0 + np.exp(-float(est.get("visible_logit", 0.0))))
             self._history.append((self.step_index, est["position"], max(vis, 0.05)))

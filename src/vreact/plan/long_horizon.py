@@ -25,7 +25,9 @@ Costs (``cost``), over the *catchable* steps only (``valid``: before the object 
 - ``terminal``: that distance at the last catchable step.
 
 Every cost adds ``time_weight`` times the time (s) of its best step (``catch``, ``min``)
-to prefer early catches when the forecast degrades with time (0 by default).
+to prefer early catches when the forecast degrades with time (0 by default), and
+``uncertainty_weight`` times the forecast's predicted std (m) at that step when the
+forecast has one (``extras["sigma"]``: ours-long with its long head).
 
 Rollouts are one matrix product: with ``W[k, j] = dt^2 (k - j + c)`` for ``j <= k``, the
 drone positions after each step are ``p0 + (k + 1) dt v0 + W @ a`` (the exact model of
@@ -64,6 +66,7 @@ class LongPlanConfig:
     init_std: float = 0.25  # std of the warm-start perturbations, fraction of a_max
     min_std: float = 0.02  # floor of the CEM std, fraction of a_max
     time_weight: float = 0.0  # cost per second of the best step (catch, min)
+    uncertainty_weight: float = 0.0  # cost per m of the forecast's std at a step (catch, min)
 
     def __post_init__(self) -> None:
         for name in ("horizon", "n_samples", "n_elites"):
@@ -78,7 +81,7 @@ class LongPlanConfig:
             raise ValueError(
                 f"unknown long-horizon cost {self.cost!r}; allowed: {', '.join(LONG_COSTS)}"
             )
-        for name in ("init_std", "min_std", "time_weight"):
+        for name in ("init_std", "min_std", "time_weight", "uncertainty_weight"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -148,8 +151,15 @@ class LongHorizonPlanner:
             return None
         return torch.cat([self.previous[1:], self.previous[-1:]])
 
-    def costs(self, positions: torch.Tensor, target: torch.Tensor, valid: torch.Tensor):
-        """Cost of each sequence ``(N,)`` from its positions ``(N, H, 3)``."""
+    def costs(
+        self,
+        positions: torch.Tensor,
+        target: torch.Tensor,
+        valid: torch.Tensor,
+        sigma: torch.Tensor | None = None,
+    ):
+        """Cost of each sequence ``(N,)`` from its positions ``(N, H, 3)``; ``sigma``
+        ``(H,)``: the forecast's std per step (m), weighted by ``uncertainty_weight``."""
         rel = target[None] - positions  # (N, H, 3)
         cost = self.cfg.cost
         if cost == "catch":
@@ -162,6 +172,8 @@ class LongHorizonPlanner:
             last = int(torch.nonzero(valid)[-1])
             return d[:, last]
         d = d + self.cfg.time_weight * self.model.dt * self.steps
+        if sigma is not None and self.cfg.uncertainty_weight:
+            d = d + self.cfg.uncertainty_weight * sigma
         return torch.where(valid[None] > 0, d, torch.full_like(d, float("inf"))).amin(dim=1)
 
     def _clamp(self, a: torch.Tensor) -> torch.Tensor:
@@ -177,7 +189,8 @@ class LongHorizonPlanner:
     ) -> Plan:
         """``forecast``: object positions at the next steps, ``(H', 3)`` (m; padded with its
         last row or cut to the horizon). ``extras["catchable"]``: how many leading steps can
-        still end in a catch (default: those above the floor, :func:`catchable_steps`)."""
+        still end in a catch (default: those above the floor, :func:`catchable_steps`);
+        ``extras["sigma"]``: the forecast's std per step (m, ``(H',)``), if it has one."""
         cfg, h = self.cfg, self.cfg.horizon
         f = np.asarray(forecast, dtype=np.float32).reshape(-1, 3)
         n_valid = (extras or {}).get("catchable")
@@ -193,6 +206,11 @@ class LongHorizonPlanner:
             target[:, 2] = (target[:, 2] - self.basket_offset).clamp(min=MIN_DRONE_Z)
             valid = torch.zeros(h, device=dev)
             valid[: max(n_valid, 1)] = 1.0  # nothing catchable: aim at the next step
+            sigma = (extras or {}).get("sigma")
+            if sigma is not None:
+                sg = np.asarray(sigma, dtype=np.float32).reshape(-1)[:h]
+                sg = np.concatenate([sg, np.repeat(sg[-1:], h - len(sg))]) if len(sg) < h else sg
+                sigma = torch.as_tensor(sg, device=dev)
             cands = [self.intercepts(pos, vel, target)]
             warm = self.warm_start()
             if warm is not None:
@@ -204,7 +222,7 @@ class LongHorizonPlanner:
                 u = torch.rand((cfg.n_uniform, h, 3), generator=self.generator, device=dev)
                 cands.append(u * (2 * self.a_max) - self.a_max)
             pop = torch.cat(cands)
-            cost = self.costs(self.rollout(pos, vel, pop), target, valid)
+            cost = self.costs(self.rollout(pos, vel, pop), target, valid, sigma)
             for _ in range(cfg.iterations):
                 order = torch.argsort(cost)[: cfg.n_elites]
                 elites, elite_cost = pop[order], cost[order]
@@ -212,7 +230,7 @@ class LongHorizonPlanner:
                 std = elites.std(dim=0, unbiased=False).clamp(min=cfg.min_std * self.a_max)
                 z = torch.randn((cfg.n_samples, h, 3), generator=self.generator, device=dev)
                 new = self._clamp(mean + std * z)
-                new_cost = self.costs(self.rollout(pos, vel, new), target, valid)
+                new_cost = self.costs(self.rollout(pos, vel, new), target, valid, sigma)
                 pop, cost = torch.cat([elites, new]), torch.cat([elite_cost, new_cost])
             best = int(torch.argmin(cost))
             seq = pop[best]
