@@ -343,6 +343,20 @@ def _add_train_long_head(tsub) -> None:
         default=None,
         help="long head of the ours-long that flies while recording (default none: ballistic)",
     )
+    s.add_argument(
+        "--record-camera-aim",
+        dest="record_camera_aim",
+        default=None,
+        choices=["forecast", "ballistic"],
+        help="where the recording agent's camera looks (with --record-head; ours-long's "
+        "--camera-aim)",
+    )
+    s.add_argument(
+        "--extra-data",
+        dest="extra_data",
+        default=None,
+        help="comma list of other long-head runs whose recordings join the fit",
+    )
     s.add_argument("--horizon", type=int, default=None, help="steps corrected (48)")
     s.add_argument("--hidden", type=int, default=None)
     s.add_argument("--iterations", type=int, default=None)
@@ -463,6 +477,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="long-horizon agents: cost per m of the forecast's predicted std (ours-long with "
         "a long head)",
+    )
+    s.add_argument(
+        "--camera-aim",
+        dest="camera_aim",
+        default=None,
+        choices=["forecast", "ballistic"],
+        help="ours-long with a long head: the camera looks at its corrected forecast or at "
+        "the ballistic rollout",
     )
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--repeats", type=int, default=1, help="R runs over the same K throws")

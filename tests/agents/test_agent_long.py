@@ -191,6 +191,26 @@ def test_ours_long_adds_its_long_heads_correction_and_passes_its_std(tmp_path):
         for agent in agents.values():
             agent.close()
         env.close()
+    from vreact.plan.camera import active_camera_action
+
+    env = DroneCatchEnv(config=env_cfg)
+    agent = make_agent(
+        "ours-long",
+        default_config("ours-long", long_head=str(tmp_path), camera_aim="ballistic"),
+        env_cfg,
+    )
+    try:
+        obs, info = env.reset(seed=4)
+        agent.reset(obs, info, seed=0)
+        action = agent.act(obs)
+        base = _rollout(agent.last_estimate, 48)
+        cam = active_camera_action(base[0], agent.last_plan.positions[0])
+        np.testing.assert_allclose(action[3:], np.clip(cam, -1, 1), atol=1e-6)
+        look = active_camera_action(agent.last_forecast[0], agent.last_plan.positions[0])
+        assert np.abs(np.clip(look, -1, 1) - action[3:]).max() > 1e-3  # not the forecast's
+    finally:
+        agent.close()
+        env.close()
     with pytest.raises(ValueError, match="--long-head none"):
         make_agent(
             "ours-long",

@@ -66,10 +66,10 @@ def make_agent(
     """Build agent ``name`` for an env configured by ``env_cfg``."""
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
-    for key in ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight"):
-        owners = (
-            ("ours-long",) if key in ("fit_window", "long_head") else ("oracle-long", "ours-long")
-        )
+    long_keys = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
+    for key in (*long_keys, "camera_aim"):
+        mine = ("fit_window", "long_head", "camera_aim")
+        owners = ("ours-long",) if key in mine else ("oracle-long", "ours-long")
         if getattr(agent_cfg, key) is not None and name not in owners:
             raise ValueError(
                 f"{key} applies to {' and '.join(owners)} only, not "

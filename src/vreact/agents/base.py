@@ -14,6 +14,8 @@ SAMPLERS = ("uniform", "discrete")
 POSITION_MODELS = ("exact", "euler")
 # fields only the long-horizon agents read
 LONG_ONLY = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
+LONG_ONLY += ("camera_aim",)
+CAMERA_AIMS = ("forecast", "ballistic")  # ours-long: where its active camera looks
 
 
 @dataclass(frozen=True)
@@ -36,7 +38,9 @@ class AgentConfig:
     its ballistic least-squares fit uses; ``long_head`` (ours-long): the run directory of the
     learned correction to its rollout (``forecast/long_head.py``; ``shipped``: the one in
     checkpoints/, ``none``: the ballistic rollout); ``uncertainty_weight``: the long
-    planner's cost per m of the forecast's predicted std at the best step.
+    planner's cost per m of the forecast's predicted std at the best step; ``camera_aim``
+    (ours-long with a long head): the camera looks at the next step of the ``forecast``
+    it plans with, or of the ``ballistic`` rollout (where its recordings looked).
     ``vreact.agents.default_config(name)`` gives any agent's
     defaults.
     """
@@ -58,6 +62,7 @@ class AgentConfig:
     fit_window: int | None = None  # ours-long: estimates in its ballistic fit (0/1: none)
     long_head: str | None = None  # ours-long: learned rollout correction run ("none": ballistic)
     uncertainty_weight: float | None = None  # long agents: cost per m of forecast std
+    camera_aim: str | None = None  # ours-long: camera on its forecast or its ballistic rollout
 
     def __post_init__(self) -> None:
         from vreact import checks
@@ -111,6 +116,10 @@ class AgentConfig:
             raise ValueError(
                 "uncertainty_weight must be a finite number >= 0 or None, got "
                 f"{self.uncertainty_weight!r}"
+            )
+        if self.camera_aim is not None and self.camera_aim not in CAMERA_AIMS:
+            raise ValueError(
+                f"unknown camera_aim {self.camera_aim!r}; allowed: {', '.join(CAMERA_AIMS)}"
             )
         checks.number(self.height_offset, "height_offset", unit="m")
 

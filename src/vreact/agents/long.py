@@ -27,9 +27,11 @@ from vreact.agents.base import AgentConfig
 from vreact.agents.learned import OursUniformAgent, _rollout
 from vreact.agents.oracle import OracleAgent, free_flight
 from vreact.errors import UsageError
+from vreact.plan.camera import active_camera_action
 from vreact.plan.long_horizon import LONG_COSTS, LongHorizonPlanner, LongPlanConfig, catchable_steps
 from vreact.task.rules import MAX_STEPS
 from vreact.task.throws import Throw
+from vreact.world.drone import PITCH_SCALE, YAW_SCALE
 from vreact.world.scene import CONTROL_TIMESTEP
 
 LONG_AGENTS = ("oracle-long", "ours-long")
@@ -53,6 +55,7 @@ LONG_DEFAULTS: dict[str, dict] = {
         "fit_window": 0,
         "long_head": "none",
         "uncertainty_weight": 0.0,
+        "camera_aim": "forecast",
     },
 }
 
@@ -185,11 +188,26 @@ class OursLongAgent(_LongMixin, OursUniformAgent):
         self.last_inputs: np.ndarray | None = None
         self.last_estimate: dict | None = None
         self._sigma: np.ndarray | None = None
+        aim = agent_cfg.camera_aim
+        self.camera_aim = LONG_DEFAULTS[self.name]["camera_aim"] if aim is None else aim
+        self._ballistic_next: np.ndarray | None = None
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         super().reset(obs, info, seed)
         self._history = []
         self._sigma = None
+
+    def act(self, obs: dict) -> np.ndarray:
+        action = super().act(obs)
+        if (
+            self.head is not None
+            and self.camera_aim == "ballistic"
+            and self.env_cfg.camera_mode == "agent"
+        ):  # look where the ballistic rollout puts the object next, from the planned pose
+            cam = active_camera_action(self._ballistic_next, self.last_plan.positions[0])
+            action[3:5] = np.clip(cam, -1.0, 1.0)
+            self._cam = (float(action[3]) * PITCH_SCALE, float(action[4]) * YAW_SCALE)
+        return action
 
     def plan_extras(self) -> dict:
         return {**super().plan_extras(), "sigma": self._sigma}
@@ -211,7 +229,9 @@ class OursLongAgent(_LongMixin, OursUniformAgent):
             if len(res) < h:  # past the head's horizon: its last correction held
                 res = np.concatenate([res, np.repeat(res[-1:], h - len(res), axis=0)])
                 sig = np.concatenate([sig, np.repeat(sig[-1:], h - len(sig))])
-            fc = _rollout(est, h) + res[:h]
+            base = _rollout(est, h)
+            self._ballistic_next = base[0]
+            fc = base + res[:h]
             self._sigma = sig[:h]
             self._catchable = min(catchable_steps(fc), self.remaining_steps())
             return fc

@@ -69,6 +69,7 @@ EVAL_KEYS += ("ray_address", "progress")
 AGENT_KEYS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
 AGENT_KEYS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
 AGENT_KEYS += ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
+AGENT_KEYS += ("camera_aim",)
 ENV_KEYS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
 ENV_KEYS += ("proprioception", "launch_tau")
 IGNORED_KEYS = ("command", "fn")  # argparse bookkeeping from the CLI

@@ -14,7 +14,9 @@
 2. **Fit** (seconds to minutes): the MLP of :mod:`vreact.forecast.long_head`, Adam, masked
    MSE of the residual (scaled) plus the Gaussian NLL of the per-step std (mean detached);
    every ``--val-every`` iterations the mean position error over the val decisions' valid
-   steps; the best is kept (``long_head.safetensors`` + ``long_head.json``). The state
+   steps; the best is kept. ``--extra-data RUN,...`` adds other runs' recordings (e.g. a
+   first round's, recorded by the ballistic agent, to a round recorded by the agent with
+   its first head: DAgger-like) (``long_head.safetensors`` + ``long_head.json``). The state
    (weights, optimizer, batch generator, best so far, log) is committed to ``state.pt`` at
    every validation, so a killed fit resumes; the same seed gives the same weights.
 """
@@ -53,10 +55,12 @@ DEFAULTS = {
     "val_every": 250,
     "forecaster": None,  # None: the shipped forecaster
     "record_head": "none",  # the agent that flies while recording (none: ballistic)
+    "record_camera_aim": "forecast",  # its camera on its forecast or the ballistic rollout
+    "extra_data": None,  # comma list of other long-head runs whose recordings join the fit
     "progress": True,
 }
 RECORD_KEYS = ("episodes", "val_episodes", "seed", "chunk", "horizon", "forecaster")
-RECORD_KEYS += ("record_head",)
+RECORD_KEYS += ("record_head", "record_camera_aim")
 
 
 # ---------------------------------------------------------------------------- recording
@@ -126,6 +130,7 @@ def record(cfg: dict, out: Path, split: str, episodes: int) -> list[Path]:
         horizon=cfg["horizon"],
         forecaster=cfg["forecaster"],
         long_head=cfg["record_head"],
+        camera_aim=cfg["record_camera_aim"],
     )
     env_cfg = EnvConfig(split=split)
     tasks = [  # as vreact evaluate draws them (eval/evaluate.py, make_tasks)
@@ -296,6 +301,7 @@ def main(cfg: dict) -> dict:
     run_cfg = {k: cfg[k] for k in RECORD_KEYS}
     cfg_path = out / "train_config.json"
     fit_keys = ("hidden", "iterations", "batch_size", "lr", "weight_decay", "nll_weight")
+    fit_keys += ("extra_data",)
     full = {**run_cfg, **{k: cfg[k] for k in (*fit_keys, "val_every")}}
     if cfg_path.is_file():
         old = json.loads(cfg_path.read_text())
@@ -309,8 +315,14 @@ def main(cfg: dict) -> dict:
         cfg_path.write_text(json.dumps(full, indent=2) + "\n")
     frun = Path(cfg["forecaster"]) if cfg["forecaster"] else DEFAULT_RUNS["forecaster"]
     net = load_forecaster(frun)
-    train = load_chunks(record(cfg, out, "train", cfg["episodes"]))
-    val = load_chunks(record(cfg, out, "val", cfg["val_episodes"]))
+    train_paths = record(cfg, out, "train", cfg["episodes"])
+    val_paths = record(cfg, out, "val", cfg["val_episodes"])
+    for extra in str(cfg["extra_data"] or "").split(","):
+        if extra.strip():  # e.g. the recordings of an earlier round (another record head)
+            d = checks.in_dir(Path(extra.strip()) / "data", "--extra-data")
+            train_paths += sorted(d.glob("train_*.npz"))
+            val_paths += sorted(d.glob("val_*.npz"))
+    train, val = load_chunks(train_paths), load_chunks(val_paths)
     summary = fit(cfg, train, val, out)
     hcfg = LongHeadConfig(horizon=cfg["horizon"], hidden=cfg["hidden"], inputs=train["x"].shape[1])
     model = LongHead(hcfg)
