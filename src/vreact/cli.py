@@ -364,6 +364,12 @@ def _add_train_long_head(tsub) -> None:
     s.add_argument("--lr", type=float, default=None)
     s.add_argument("--weight-decay", dest="weight_decay", type=float, default=None)
     s.add_argument("--nll-weight", dest="nll_weight", type=float, default=None)
+    s.add_argument(
+        "--loss",
+        default=None,
+        choices=["mse", "l2"],
+        help="of the residual: mse (a mean) or l2 (the per-step distance: a median)",
+    )
     s.add_argument("--val-every", dest="val_every", type=int, default=None)
     s.add_argument("--seed", type=int, default=None)
     s.add_argument("--no-progress", dest="progress", action="store_false", default=None)

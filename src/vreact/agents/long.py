@@ -53,9 +53,9 @@ LONG_DEFAULTS: dict[str, dict] = {
         "cost": "catch",
         "time_weight": 30.0,  # val: 1 -> 74 %, 10 -> 77 %, 30 -> 79 %, 100 -> 39.5 %
         "fit_window": 0,
-        "long_head": "none",
+        "long_head": "shipped",  # val (time weight 30): none 79.0 %, see docs/models.md
         "uncertainty_weight": 0.0,
-        "camera_aim": "forecast",
+        "camera_aim": "ballistic",
     },
 }
 

@@ -12,11 +12,13 @@
    aimed at its own forecast), as at test time. Each chunk of ``--chunk`` episodes is one
    ``data/{split}_{c}.npz`` written atomically: a kill loses at most one chunk.
 2. **Fit** (seconds to minutes): the MLP of :mod:`vreact.forecast.long_head`, Adam, masked
-   MSE of the residual (scaled) plus the Gaussian NLL of the per-step std (mean detached);
-   every ``--val-every`` iterations the mean position error over the val decisions' valid
-   steps; the best is kept. ``--extra-data RUN,...`` adds other runs' recordings (e.g. a
-   first round's, recorded by the ballistic agent, to a round recorded by the agent with
-   its first head: DAgger-like) (``long_head.safetensors`` + ``long_head.json``). The state
+   MSE of the residual (scaled; ``--loss l2``: the per-step distance, whose minimizer is a
+   median, robust to the estimate's outliers) plus the Gaussian NLL of the per-step std
+   (mean detached); every ``--val-every`` iterations the mean position error over the val
+   decisions' valid steps; the best is kept (``long_head.safetensors`` +
+   ``long_head.json``). ``--extra-data RUN,...`` adds other runs' recordings (e.g. a first
+   round's, recorded by the ballistic agent, to a round recorded by the agent with its
+   first head: DAgger-like). The state
    (weights, optimizer, batch generator, best so far, log) is committed to ``state.pt`` at
    every validation, so a killed fit resumes; the same seed gives the same weights.
 """
@@ -52,6 +54,7 @@ DEFAULTS = {
     "lr": 1e-3,
     "weight_decay": 1e-4,
     "nll_weight": 0.1,
+    "loss": "mse",  # of the residual: mse (its mean) or l2 (per-step distance: a median)
     "val_every": 250,
     "forecaster": None,  # None: the shipped forecaster
     "record_head": "none",  # the agent that flies while recording (none: ballistic)
@@ -224,7 +227,10 @@ def fit(cfg: dict, train: dict, val: dict, out: Path) -> dict:
         err2 = ((mean - r[idx]) ** 2).sum(dim=-1)  # (B, H)
         mb = m[idx]
         denom = mb.sum().clamp(min=1)
-        mse = (err2 * mb).sum() / denom / scale2
+        if cfg["loss"] == "l2":  # the distance itself: robust to the estimate's outliers
+            mse = (torch.sqrt(err2 + 1e-6) * mb).sum() / denom / scale2**0.5
+        else:
+            mse = (err2 * mb).sum() / denom / scale2
         e2 = err2.detach()
         nll = ((e2 / (2 * sigma**2) + 3 * torch.log(sigma)) * mb).sum() / denom
         loss = mse + cfg["nll_weight"] * nll
@@ -297,11 +303,13 @@ def main(cfg: dict) -> dict:
     checks.count(cfg["val_every"], "--val-every", 1)
     checks.count(cfg["seed"], "--seed", 0)
     checks.horizon(cfg["horizon"], "--horizon")
+    if cfg["loss"] not in ("mse", "l2"):
+        raise UsageError(f"--loss must be mse or l2, got {cfg['loss']!r}")
     out = checks.out_dir(cfg["out"])
     run_cfg = {k: cfg[k] for k in RECORD_KEYS}
     cfg_path = out / "train_config.json"
     fit_keys = ("hidden", "iterations", "batch_size", "lr", "weight_decay", "nll_weight")
-    fit_keys += ("extra_data",)
+    fit_keys += ("extra_data", "loss")
     full = {**run_cfg, **{k: cfg[k] for k in (*fit_keys, "val_every")}}
     if cfg_path.is_file():
         old = json.loads(cfg_path.read_text())
