@@ -79,6 +79,13 @@ def test_make_agent_builds_each_named_agent(name, tmp_path):
             scfg = SamplerConfig(forecaster_id=forecaster_fingerprint(net))
             save_sampler(SamplerPolicy(scfg), tmp_path / "sampler")
             cfg = cfg.replace(sampler_run=str(tmp_path / "sampler"))
+        if name == "ours-long":  # and a fresh long head "trained" on its embedding
+            from vreact.forecast.long_head import LongHead, LongHeadConfig, save_long_head
+            from vreact.plan.learned_sampler import forecaster_fingerprint
+
+            extra = {"forecaster_id": forecaster_fingerprint(net)}
+            save_long_head(LongHead(LongHeadConfig()), tmp_path / "head", extra)
+            cfg = cfg.replace(long_head=str(tmp_path / "head"))
     if name == "modelfree":  # a freshly initialised policy run
         from vreact.train.modelfree import ModelFreeConfig, init_run
 

@@ -217,3 +217,16 @@ def test_ours_long_adds_its_long_heads_correction_and_passes_its_std(tmp_path):
             default_config("ours-long", long_head=str(tmp_path), fit_window=4),
             env_cfg,
         )
+
+
+def test_a_long_head_of_another_forecaster_is_refused(tmp_path):
+    from vreact.forecast.checkpoint import save_forecaster
+    from vreact.forecast.model import Forecaster, ForecasterConfig
+
+    save_forecaster(Forecaster(ForecasterConfig(image_size=64)), tmp_path)
+    cfg = default_config("ours-long", forecaster=str(tmp_path))  # the shipped head
+    with pytest.raises(ValueError, match="trained on forecaster"):
+        make_agent("ours-long", cfg, EnvConfig(image_size=64))
+    agent = make_agent("ours-long", cfg.replace(long_head="none"), EnvConfig(image_size=64))
+    assert agent.head is None
+    agent.close()
