@@ -76,8 +76,13 @@ TRAIN: dict[str, Spec] = {
         "vreact.train.modelfree:main",
         {"help": "the model-free baseline (A2C / PPO, SB3)"},
     ),
+    "long-head": (
+        ("vreact.train.long_head:LongHeadTrainConfig",),
+        "vreact.train.long_head:main",
+        {},
+    ),
 }
-TRAIN_HELP = "train a model: forecaster (or CPP), sampler, modelfree"
+TRAIN_HELP = "train a model: forecaster (or CPP), sampler, modelfree, long-head"
 ORDER = ("objects", "scenes", "calibrate", "throw-facts", "demo", "evaluate", "table", "throws")
 ORDER += ("generate",)
 ORDER += ("stats", "export", "train", "evaluate-forecaster", "experiment", "report")

@@ -47,6 +47,7 @@ DEFAULT_RUNS = {
     "cpp": CHECKPOINTS / "cpp_cpu",
     "sampler": CHECKPOINTS / "sampler_cpu",
     "modelfree": CHECKPOINTS / "modelfree_cpu",
+    "long_head": CHECKPOINTS / "long_head_cpu",
 }
 
 
@@ -77,8 +78,10 @@ def make_agent(
 
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
-    for key in ("iterations", "time_weight", "fit_window"):
-        owners = ("ours-long",) if key == "fit_window" else ("oracle-long", "ours-long")
+    long_keys = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
+    for key in (*long_keys, "camera_aim"):
+        mine = ("fit_window", "long_head", "camera_aim")
+        owners = ("ours-long",) if key in mine else ("oracle-long", "ours-long")
         if getattr(agent_cfg, key) is not None and name not in owners:
             raise ValueError(
                 f"{key} applies to {' and '.join(owners)} only, not "
@@ -131,9 +134,11 @@ def make_agent(
                 agent_cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun)
             )
         if name == "ours-long":
-            from vreact.agents.long import OursLongAgent
+            from vreact.agents.long import LONG_DEFAULTS, OursLongAgent
 
-            return OursLongAgent(agent_cfg, env_cfg, net)
+            lh = agent_cfg.long_head or LONG_DEFAULTS["ours-long"]["long_head"]
+            head = {"none": None, "shipped": DEFAULT_RUNS["long_head"]}.get(lh, Path(lh))
+            return OursLongAgent(agent_cfg, env_cfg, net, head)
         cls = {
             "ours-uniform": learned.OursUniformAgent,
             "me-uniform": learned.MEUniformAgent,

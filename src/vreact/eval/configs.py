@@ -19,7 +19,8 @@ from vreact.configs import arg, backend_arg, ray_address_arg
 # fields handed to AgentConfig and to EnvConfig (the others say how to run)
 AGENT_FIELDS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
 AGENT_FIELDS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
-AGENT_FIELDS += ("iterations", "time_weight", "fit_window")
+AGENT_FIELDS += ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
+AGENT_FIELDS += ("camera_aim",)
 ENV_FIELDS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
 ENV_FIELDS += ("proprioception", "launch_tau")
 
@@ -43,6 +44,22 @@ class EvaluateConfig:
     )
     fit_window: int | None = arg(
         None, "ours-long: past position estimates in its ballistic fit (0: none)"
+    )
+    long_head: str | None = arg(
+        None,
+        "ours-long: learned correction to its rollout (a `vreact train long-head` run; "
+        "default: the shipped one; none: the ballistic rollout)",
+    )
+    uncertainty_weight: float | None = arg(
+        None,
+        "long-horizon agents: cost per m of the forecast's predicted std (ours-long with a "
+        "long head)",
+    )
+    camera_aim: str | None = arg(
+        None,
+        "ours-long with a long head: the camera looks at its corrected forecast or at the "
+        "ballistic rollout",
+        choices=("forecast", "ballistic"),
     )
     seed: int = arg(0)
     repeats: int = arg(1, "R runs over the same K throws")

@@ -14,6 +14,7 @@ MODEL_FILES = {
     "cpp": ("forecaster.json", "forecaster.safetensors"),
     "sampler": ("sampler.json", "sampler.safetensors"),
     "modelfree": ("config.json", "policy.safetensors"),
+    "long_head": ("long_head.json", "long_head.safetensors"),
 }
 
 
