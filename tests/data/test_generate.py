@@ -58,7 +58,7 @@ def test_layout_attributes_and_index(reference):
             assert a["complete"] and a["episode"] == k and a["throw_id"] == ids[k]
             assert a["split"] == SPLIT and a["mode"] in ("oracle", "oracle_noisy", "still_tracking")
             assert a["difficulty"] in ("easy", "medium", "difficult")
-            assert a["outcome"] in ("caught", "floor", "rest", "timeout")
+            assert a["termination_reason"] in ("caught", "floor", "rest", "timeout")
             n = int(a["num_samples"])
             assert a["num_frames"] == n + 3 and 1 <= n <= 48
             frames = g["obs/frames"]
@@ -119,7 +119,7 @@ def test_recorded_steps_replay_in_the_env(reference):
                     vel = vel + acc * 0.02
                     np.testing.assert_allclose(arr["obs/drone_vel_dr"][j], vel, atol=1e-12)
                     assert bool(term or trunc) == (t == len(arr["actions"]) - 1)
-                assert info["termination_reason"] == g.attrs["outcome"]
+                assert info["termination_reason"] == g.attrs["termination_reason"]
     finally:
         env.close()
 
@@ -401,3 +401,27 @@ def test_ray_backend_needs_ray(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)
     with pytest.raises(ValueError, match="pip install ray"):
         run_gen(tmp_path / "ray", backend="ray")
+
+
+def test_shards_written_with_the_old_attribute_name_still_read(copy_of, reference):
+    """Shards recorded before the rename spell the termination reason ``outcome``."""
+    from vreact.data.stats import episode_rows
+    from vreact.export.episodes import iter_episodes
+
+    out = copy_of()
+    for path in sorted(out.glob("shard_*.h5")):
+        with h5py.File(path, "r+") as f:
+            for g in f["data"].values():
+                rec = json.loads(g.attrs["record"])
+                rec["outcome"] = rec.pop("termination_reason")
+                g.attrs["record"] = json.dumps(rec)
+                g.attrs["outcome"] = g.attrs["termination_reason"]
+                del g.attrs["termination_reason"]
+    (out / "index.parquet").unlink()  # rebuilt from the shards by the next scan
+    new = {r["episode"]: r["termination_reason"] for r in episode_rows(reference)}
+    old = {r["episode"]: r["termination_reason"] for r in episode_rows(out)}
+    assert old == new and set(new.values()) <= {"caught", "floor", "rest", "timeout"}
+    eps = list(iter_episodes(out))
+    assert [e.attrs["termination_reason"] for e in eps] == [new[e.index] for e in eps]
+    s = run_gen(out)  # resume: nothing to redo, the old shards accepted
+    assert s["episodes_new"] == 0 and s["complete"]

@@ -247,7 +247,7 @@ def summarize(out: Path, records: list[dict], episodes: int, new: int, wall: flo
         "bytes": size,
         "mb_per_episode": size / n / 2**20 if n else None,
         "difficulty_share": shares("difficulty", ("easy", "medium", "difficult")),
-        "outcome_share": shares("outcome", ("caught", "floor", "rest", "timeout")),
+        "termination_share": shares("termination_reason", ("caught", "floor", "rest", "timeout")),
         "mode_share": {m: v for m, v in shares("mode", MODES).items() if v},
     }
 
@@ -260,7 +260,8 @@ def format_summary(s: dict) -> str:
         f"{s['split']} ({s['policy']} policy), {s['episodes_new']} new{rate}; "
         f"{len(s['shards'])} shard(s), {s['bytes'] / 2**20:.1f} MB{mb}",
         "difficulty: " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["difficulty_share"].items()),
-        "outcome: " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["outcome_share"].items()),
+        "termination: "
+        + ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["termination_share"].items()),
         "modes: " + ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["mode_share"].items()),
     ]
     return "\n".join(lines)

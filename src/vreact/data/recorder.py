@@ -102,7 +102,7 @@ class _Episode:
             "difficulty": info["difficulty"],
             "collisions": int(info["collisions"]),
             "caught": bool(info["caught"]),
-            "outcome": info["termination_reason"],
+            "termination_reason": info["termination_reason"],
             "num_samples": len(self.actions),
             "num_frames": len(self.frames),
             "mode": self.mode,

@@ -21,7 +21,8 @@ robomimic and LeRobot formats, frames aligned with their actions). One file per 
         actions            (T, 5) float32, the normalized action taken at observation t
         rewards, dones     (T,) float64, (T,) bool
       attrs: episode, throw_id, split, scene, category, difficulty, collisions, caught,
-             outcome (the termination reason), num_samples (T), num_frames (T + 3), mode,
+             termination_reason (read under its old name outcome in older shards),
+             num_samples (T), num_frames (T + 3), mode,
              env_seed, policy_seed, throw (JSON), record (JSON: the fields before, for fast
              scanning), crc32 (JSON: a CRC-32 per array), complete
 
@@ -76,8 +77,20 @@ ARRAYS: dict[str, tuple[str, str]] = {
 }
 STATE_ARRAYS = tuple(k for k in ARRAYS if k != "obs/frames")
 RECORD_ATTRS = ("episode", "throw_id", "split", "scene", "category", "difficulty")
-RECORD_ATTRS += ("collisions", "caught", "outcome", "num_samples", "num_frames", "mode")
+RECORD_ATTRS += ("collisions", "caught", "termination_reason", "num_samples", "num_frames")
+RECORD_ATTRS += ("mode",)
 RECORD_ATTRS += ("env_seed", "policy_seed")
+# attributes renamed since shards were first written (old -> new); read under either name
+RENAMED_ATTRS = {"outcome": "termination_reason"}
+
+
+def renamed(attrs: dict) -> dict:
+    """``attrs`` with the old attribute names of :data:`RENAMED_ATTRS` under the new ones."""
+    out = dict(attrs)
+    for old, new in RENAMED_ATTRS.items():
+        if old in out and new not in out:
+            out[new] = out.pop(old)
+    return out
 
 
 class CorruptShardError(ValueError):
@@ -219,7 +232,7 @@ def read_episode(g: h5py.Group, frames: bool = True) -> dict:
 
 def _parse_record(g: h5py.Group) -> tuple[dict | None, str | None]:
     try:
-        rec = json.loads(g.attrs["record"])
+        rec = renamed(json.loads(g.attrs["record"]))
     except (KeyError, ValueError) as e:
         return None, f"missing or malformed record attribute ({e})"
     missing = [k for k in RECORD_ATTRS if k not in rec]

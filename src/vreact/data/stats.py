@@ -6,7 +6,7 @@ Per category: episodes, mass, bounciness (the restitution target), drag and angu
 of its acceleration along the trajectory (finite differences, the targets; averaged over
 each episode's observations, then over episodes), the collision histogram (0, 1, 2, 3, 4+
 collisions per episode), and the easy / medium / difficult shares; overall: the same shares
-and the outcome shares.
+and the termination-reason shares.
 
 Writes ``stats.json``, ``stats.png`` (one panel per quantity, categories along x) and
 ``collisions.png`` (per-category collision histograms) to ``--out`` (default ``DIR/stats``).
@@ -97,7 +97,7 @@ def compute_stats(rows: list[dict]) -> dict:
     return {
         "episodes": len(rows),
         "difficulty_share": _shares(rows, "difficulty", DIFFICULTIES),
-        "outcome_share": _shares(rows, "outcome", OUTCOMES),
+        "termination_share": _shares(rows, "termination_reason", OUTCOMES),
         "mode_share": {
             m: v for m, v in _shares(rows, "mode", sorted({r["mode"] for r in rows})).items()
         },
@@ -124,11 +124,11 @@ def format_stats(s: dict) -> str:
             f"{num(c['mean_acceleration'], '.1f'):>7}{num(c['mean_collisions'], '.2f'):>6}  "
             f"{hist:<22}{emd:>12}"
         )
-    d, o = s["difficulty_share"], s["outcome_share"]
+    d, o = s["difficulty_share"], s["termination_share"]
     lines.append(
         f"{s['episodes']} episodes; difficulty: "
         + ", ".join(f"{k} {100 * d[k]:.1f}%" for k in DIFFICULTIES)
-        + "; outcome: "
+        + "; termination: "
         + ", ".join(f"{k} {100 * o[k]:.1f}%" for k in OUTCOMES)
     )
     lines.append("(speed m/s and acceleration m/s^2: means along the trajectory)")

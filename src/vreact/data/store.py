@@ -37,7 +37,7 @@ INDEX_SCHEMA = pa.schema(
         ("difficulty", pa.string()),
         ("collisions", pa.int32()),
         ("caught", pa.bool_()),
-        ("outcome", pa.string()),
+        ("termination_reason", pa.string()),
         ("num_samples", pa.int32()),
         ("num_frames", pa.int32()),
         ("mode", pa.string()),

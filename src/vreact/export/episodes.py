@@ -26,7 +26,7 @@ LATEST = 2
 @dataclass
 class Episode:
     index: int  # the episode's index in its split (throw index), from the shard
-    attrs: dict  # the shard's per-episode attributes (category, outcome, throw, seeds, ...)
+    attrs: dict  # the shard's per-episode attributes (category, termination_reason, ...)
     frames: np.ndarray  # (T + 1, H, W, 3) uint8: the latest frame of observations 0..T
     states: dict[str, np.ndarray]  # name -> (T + 1, ...): the state at observations 0..T
     actions: np.ndarray  # (T, 5) float32
@@ -56,7 +56,7 @@ def dataset_config(root: str | Path) -> dict:
 
 def episode_indices(root: str | Path) -> list[tuple[int, Path, str, dict]]:
     """(episode, shard, group, record) of every complete episode, in episode order; the
-    record holds its index fields (num_samples, category, throw_id, outcome, ...). Damage
+    record holds its index fields (num_samples, category, throw_id, termination_reason, ...). Damage
     (including a CRC-32 mismatch of any array: the scan is deep) is an error that names the
     shard (``vreact generate --repair`` sets it aside)."""
     from vreact.data import shards
@@ -83,7 +83,9 @@ def iter_episodes(root: str | Path) -> Iterator[Episode]:
         with shards.open_shard(path) as f:
             g = f[group]
             arrays = shards.read_episode(g)
-            attrs = {k: _attr(v) for k, v in g.attrs.items() if k not in ("crc32", "record")}
+            attrs = shards.renamed(
+                {k: _attr(v) for k, v in g.attrs.items() if k not in ("crc32", "record")}
+            )
         frames = arrays["obs/frames"]
         t = arrays["actions"].shape[0]
         if frames.shape[0] != t + LATEST + 1:

@@ -162,7 +162,7 @@ def export_lerobot(data: str | Path, out: str | Path, valid_fraction: float = 0.
             "meta/episodes/file_index": 0,
             "vreact/episode": ep.index,
             "vreact/throw_id": int(ep.attrs["throw_id"]),
-            "vreact/outcome": str(ep.attrs["outcome"]),
+            "vreact/termination_reason": str(ep.attrs["termination_reason"]),
             **{f"stats/{k}/{s}": v for k, d in ep_stats.items() for s, v in d.items()},
         }
     start = int(starts[-1])

@@ -4,7 +4,7 @@
                          metadata: env_name vreact/DroneCatch-v0, type 2 = gym, env_kwargs:
                          the env config the episodes were recorded with)
     data/demo_{k}        episode k of the split; attrs: num_samples (T) and the recording's
-                         attributes (throw_id, category, outcome, seeds, throw JSON, ...)
+                         attributes (throw_id, category, termination_reason, seeds, throw JSON, ...)
         obs/ego_image    (T, H, W, 3) uint8: the latest ego frame when actions[t] was chosen
         obs/<state>      (T, D): the state at decision t (camera, drone_pos_dr, ... as in
                          the shards; see vreact.data.shards), float64 unless noted
