@@ -219,7 +219,11 @@ def main(argv: list[str] | None = None) -> dict:
         res["forecaster_it_per_s"] = {v: f[v]["it_per_s"] for v in f}
     if not a.skip_sampler:
         s = {v: _summary(b, skeys) for v, b in sblocks.items()}
-        per_update = ts.PRESETS["cpu"]["episodes_per_update"]
+        from vreact.configs import preset_values
+
+        per_update = preset_values("sampler", "cpu").get(
+            "episodes_per_update", ts.SamplerTrainConfig.episodes_per_update
+        )
         for v in s:  # derived: the preset's workers play an update's episodes in parallel
             s[v]["updates_per_s_derived"] = 1.0 / (
                 per_update / (a.sampler_workers * s[v]["episodes_per_s"]) + s[v]["update_s"]

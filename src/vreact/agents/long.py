@@ -197,8 +197,8 @@ class OursLongAgent(_LongMixin, OursUniformAgent):
         self._history = []
         self._sigma = None
 
-    def act(self, obs: dict) -> np.ndarray:
-        action = super().act(obs)
+    def finish(self, pos: np.ndarray, vel: np.ndarray, fc: np.ndarray, plan) -> np.ndarray:
+        action = super().finish(pos, vel, fc, plan)
         if (
             self.head is not None
             and self.camera_aim == "ballistic"
