@@ -75,22 +75,11 @@ def _outcomes(values: Sequence, name: str) -> np.ndarray:
 
 
 def _bootstrap(data: tuple[np.ndarray, ...], statistic, seed: int, n_resamples: int):
+    """The paired bootstrap's 95 % interval: BCa, or the percentile interval where BCa's
+    jackknife is degenerate (a statistic that barely varies: scipy warns, returns nan)."""
     with warnings.catch_warnings():
-        # a statistic that barely varies makes BCa's jackknife degenerate: scipy warns and
-        # returns nan, which the callers turn into the percentile interval
         warnings.simplefilter("ignore")
-        res = stats.bootstrap(
-            data,
-            statistic,
-            paired=True,
-            vectorized=True,
-            confidence_level=CONFIDENCE,
-            n_resamples=n_resamples,
-            method="BCa",
-            rng=np.random.default_rng(seed),
-        )
-        lo, hi = res.confidence_interval
-        if not (math.isfinite(lo) and math.isfinite(hi)):
+        for method in ("BCa", "percentile"):
             res = stats.bootstrap(
                 data,
                 statistic,
@@ -98,10 +87,12 @@ def _bootstrap(data: tuple[np.ndarray, ...], statistic, seed: int, n_resamples: 
                 vectorized=True,
                 confidence_level=CONFIDENCE,
                 n_resamples=n_resamples,
-                method="percentile",
+                method=method,
                 rng=np.random.default_rng(seed),
             )
             lo, hi = res.confidence_interval
+            if math.isfinite(lo) and math.isfinite(hi):
+                break
     return float(lo), float(hi)
 
 
