@@ -53,7 +53,7 @@ def _fake_pipeline(log):
 
         return reproduce.Step(name, name, 1.0, "test", needs=needs, fn=fn)
 
-    def pipeline(out, preset, parallel):
+    def pipeline(out, preset, parallel, models="train"):
         return [make("a"), make("b", ("a",)), make("c", ("b",))]
 
     return pipeline
@@ -88,7 +88,7 @@ def test_a_failed_step_is_not_journaled(tmp_path, monkeypatch):
         if len(calls) == 1:
             raise UsageError("disk full")
 
-    def pipeline(out, preset, parallel):
+    def pipeline(out, preset, parallel, models="train"):
         return [reproduce.Step("x", "x", 1.0, "test", fn=boom)]
 
     monkeypatch.setattr(reproduce, "pipeline", pipeline)
@@ -112,3 +112,30 @@ def test_bad_input(tmp_path):
         (tmp_path / "r2").mkdir()
         (tmp_path / "r2" / "reproduce_config.json").write_text('{"preset": "paper"}')
         reproduce.main({"out": str(tmp_path / "r2"), "only": ["kf"]})
+
+
+def test_shipped_models_leave_out_the_model_steps(tmp_path):
+    from vreact import cli
+
+    steps = reproduce.pipeline(tmp_path / "r", "cpu", [], "shipped")
+    names = [s.name for s in steps]
+    assert not set(reproduce.MODEL_STEPS) & set(names)
+    assert [n for n in names if n.startswith("exp-")] == [f"exp-{e}" for e in EXPERIMENTS]
+    for s in steps:
+        assert not s.needs or s.name == "report", s.name
+        if s.argv and s.argv[0] == "experiment":
+            assert not {"--forecaster", "--cpp", "--sampler-run", "--model"} & set(s.argv)
+            cli.build_parser().parse_args(list(s.argv))
+    retrained = [s for s in steps if s.name in {f"exp-{n}" for n in reproduce.RETRAINED}]
+    assert retrained and all("--retrain" in s.argv for s in retrained)
+    with pytest.raises(UsageError, match="--models"):
+        reproduce.pipeline(tmp_path / "r", "cpu", [], "borrowed")
+
+
+def test_a_run_dir_keeps_its_model_source(tmp_path, monkeypatch):
+    out = tmp_path / "r"
+    monkeypatch.setattr(reproduce, "pipeline", lambda *a: [])
+    reproduce.main({"out": str(out), "models": "shipped"})
+    assert json.loads((out / "reproduce.json").read_text())["models"] == "shipped"
+    with pytest.raises(Exception, match="models"):
+        reproduce.main({"out": str(out)})  # the same dir, other models: refused

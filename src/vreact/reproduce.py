@@ -19,7 +19,9 @@ journals the steps that finished, so rerunning ``vreact reproduce`` after a kill
 the finished steps and resumes the one in flight. Every path a step uses is inside
 ``OUT`` (as given: with a relative ``--out`` the steps get relative paths), so a copy of
 ``OUT`` continues on another machine, run from the same place relative to it.
-``--only STEP [STEP ...]`` runs a subset (patterns like ``exp-*``), in pipeline order; a
+``--models shipped`` leaves out the data and model steps: the experiments then evaluate the
+shipped models (checkpoints/, each with the command that made it; the retrained experiments
+still train theirs per condition). ``--only STEP [STEP ...]`` runs a subset (patterns like ``exp-*``), in pipeline order; a
 step whose inputs are missing says which step makes them.
 """
 
@@ -47,6 +49,13 @@ class ReproduceConfig:
 
     out: str = arg(help="directory of the whole reproduction")
     preset: str = arg("cpu", choices=PRESET_NAMES)
+    models: str = arg(
+        "train",
+        "train: every model from nothing (data, forecaster, CPP and its Kalman statistics, "
+        "sampler, model-free); shipped: the experiments use checkpoints/ (the retrained "
+        "experiments still retrain theirs)",
+        choices=("train", "shipped"),
+    )
     only: list[str] | None = arg(None, "steps or patterns (e.g. exp-*)", nargs="+", metavar="STEP")
     plan: bool = arg(False, "print the steps, their commands and times; run nothing")
     verbose: bool = arg(False, "--plan: where each time estimate comes from")
@@ -57,6 +66,8 @@ class ReproduceConfig:
 
 JOURNAL = "reproduce.jsonl"  # one line per finished step
 PRESETS = PRESET_NAMES
+MODEL_SOURCES = ("train", "shipped")
+MODEL_STEPS = ("data-train", "data-val", "forecaster", "cpp", "kf", "sampler", "modelfree")
 # experiments the paper retrains under each condition (`vreact experiment NAME --retrain`)
 RETRAINED = ("mobility", "noise", "unseen")
 
@@ -96,16 +107,21 @@ def _kf_step(cpp: Path, data: Path) -> Callable[[], None]:
     return run
 
 
-def pipeline(out: Path, preset: str, parallel: list[str]) -> list[Step]:
+def pipeline(out: Path, preset: str, parallel: list[str], models: str = "train") -> list[Step]:
     """The steps of ``vreact reproduce --preset PRESET --out OUT`` in order; ``parallel``:
-    the ``--workers`` / ``--backend`` / ``--ray-address`` flags the parallel commands take."""
+    the ``--workers`` / ``--backend`` / ``--ray-address`` flags the parallel commands take;
+    ``models``: ``train`` (the model steps first) or ``shipped`` (no model steps: the
+    experiments read checkpoints/)."""
     from vreact.experiments import EXPERIMENTS
 
     d, m = out / "data", out / "models"
     fc, cpp, smp, mf = m / "forecaster", m / "cpp", m / "sampler", m / "modelfree"
     pre = ("--preset", preset)
-    models = ("--forecaster", str(fc), "--cpp", str(cpp), "--sampler-run", str(smp))
-    models += ("--model", str(mf))
+    if models not in MODEL_SOURCES:
+        raise UsageError(f"--models {models!r}: use one of {', '.join(MODEL_SOURCES)}")
+    shipped = models == "shipped"
+    model_flags = ("--forecaster", str(fc), "--cpp", str(cpp), "--sampler-run", str(smp))
+    model_flags = () if shipped else model_flags + ("--model", str(mf))
     w = tuple(parallel)
     steps = [
         Step(
@@ -173,6 +189,8 @@ def pipeline(out: Path, preset: str, parallel: list[str]) -> list[Step]:
             makes=(str(mf),),
         ),
     ]
+    if shipped:
+        steps = [s for s in steps if s.name not in MODEL_STEPS]
     for split, minutes in (("val", 4.5), ("test", 4.5)):
         steps.append(
             Step(
@@ -193,8 +211,8 @@ def pipeline(out: Path, preset: str, parallel: list[str]) -> list[Step]:
                 f"experiment {name}" + (" (retrained per condition)" if flags else ""),
                 minutes.get(name, 10.0),
                 "docs/scaling.md" if name in minutes else "a guess: a few thousand episodes",
-                needs=("forecaster", "cpp", "kf", "sampler", "modelfree"),
-                argv=("experiment", name, *pre, "--out", str(out / "experiments"), *models)
+                needs=() if shipped else ("forecaster", "cpp", "kf", "sampler", "modelfree"),
+                argv=("experiment", name, *pre, "--out", str(out / "experiments"), *model_flags)
                 + flags
                 + w,
             )
@@ -251,6 +269,7 @@ def reproduce(
     out: str | Path,
     preset: str = "cpu",
     *,
+    models: str = "train",
     only: list[str] | None = None,
     plan: bool = False,
     verbose: bool = False,
@@ -267,11 +286,11 @@ def reproduce(
         parallel += ["--backend", backend]
     if ray_address:
         parallel += ["--ray-address", ray_address]
-    steps = pipeline(out, preset, parallel)
+    steps = pipeline(out, preset, parallel, models)
     chosen = select(steps, only)
     run = RunDir(
         out,
-        {"preset": preset},
+        {"preset": preset, "models": models},
         job="vreact reproduce",
         what="a reproduction",
         config_file="reproduce_config.json",
@@ -314,12 +333,12 @@ def reproduce(
             rec = {"step": s.name, "seconds": round(time.perf_counter() - t0, 1)}
             run.append(rec)
             done[s.name] = rec
-    write_json(out / "reproduce.json", {"preset": preset, "steps": done})
+    write_json(out / "reproduce.json", {"preset": preset, "models": models, "steps": done})
     return done
 
 
 def main(cfg: dict) -> dict:
-    """``vreact reproduce``: cfg keys out, preset, only, plan, verbose, workers, backend,
+    """``vreact reproduce``: cfg keys out, preset, models, only, plan, verbose, workers, backend,
     ray_address."""
     from vreact import checks
     from vreact.configs import check_keys, field_names
@@ -333,6 +352,7 @@ def main(cfg: dict) -> dict:
     return reproduce(
         checks.out_dir(cfg["out"], create=False),
         cfg.get("preset") or "cpu",
+        models=cfg.get("models") or "train",
         only=cfg.get("only"),
         plan=bool(cfg.get("plan")),
         verbose=bool(cfg.get("verbose")),

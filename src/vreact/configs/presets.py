@@ -99,8 +99,9 @@ EXPERIMENT: dict[str, dict[str, Any]] = {
         "train_camera_offset_deg": 12.0,
     },
 }
-# forecast-error: the recordings it reads when --data is not given (None: record them)
-EXPERIMENT_FORECAST_DATA = {"cpu": "runs/data/val2", "paper": None}
+# forecast-error: the recordings it reads when --data is not given (None: it records test
+# scenes for that purpose only, record_episodes of them, into OUT/data/forecast-test)
+EXPERIMENT_FORECAST_DATA = {"cpu": None, "paper": None}
 
 JOBS = {
     "forecaster": FORECASTER,
