@@ -43,39 +43,9 @@ def bench(backbone: str, frame: str, size: int, n: int, repeats: int) -> float:
 
 
 def bench_long(name: str, size: int, episodes: int) -> dict:
-    """Median and 90th percentile (ms) of one ``act`` of long agent ``name`` at its defaults
-    over every decision of ``episodes`` val episodes (shipped checkpoints)."""
-    from vreact.agents import make_agent
-    from vreact.env import DroneCatchEnv
+    from vreact.eval.timing import decision_times
 
-    env_cfg = EnvConfig(split="val", image_size=size)
-    env, agent = DroneCatchEnv(config=env_cfg), make_agent(name, env_cfg=env_cfg)
-    times = []
-    try:
-        for ep in range(episodes + 1):  # the first episode warms up
-            obs, info = env.reset(seed=ep)
-            agent.reset(obs, info, seed=ep)
-            for _ in range(60):
-                t0 = time.perf_counter()
-                action = agent.act(obs)
-                if ep:
-                    times.append(time.perf_counter() - t0)
-                obs, _, term, trunc, _ = env.step(action)
-                if term or trunc:
-                    break
-    finally:
-        agent.close()
-        env.close()
-    cfg = agent.mpc.cfg
-    return {
-        "agent": name,
-        "horizon": cfg.horizon,
-        "n_samples": cfg.n_samples,
-        "iterations": cfg.iterations,
-        "decisions": len(times),
-        "ms": statistics.median(times) * 1e3,
-        "p90_ms": float(np.percentile(times, 90)) * 1e3,
-    }
+    return decision_times(name, episodes=episodes, image_size=size)
 
 
 def main() -> None:

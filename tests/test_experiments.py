@@ -132,6 +132,9 @@ def test_every_paper_experiment_is_defined():
         "camera",
         "horizon",
         "forecast-error",
+        "beyond",
+        "beyond-horizon",
+        "beyond-n",
     }
 
 

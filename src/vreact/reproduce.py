@@ -21,8 +21,8 @@ the finished steps and resumes the one in flight. Every path a step uses is insi
 ``OUT`` continues on another machine, run from the same place relative to it.
 ``--models shipped`` leaves out the data and model steps: the experiments then evaluate the
 shipped models (checkpoints/, each with the command that made it; the retrained experiments
-still train theirs per condition). ``--only STEP [STEP ...]`` runs a subset (patterns like ``exp-*``), in pipeline order; a
-step whose inputs are missing says which step makes them.
+still train theirs per condition). ``--only STEP [STEP ...]`` runs a subset (patterns like
+``exp-*``), in pipeline order; a step whose inputs are missing says which step makes them.
 """
 
 from __future__ import annotations

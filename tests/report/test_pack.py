@@ -89,7 +89,8 @@ def test_check_tolerates_the_measured_drift_across_kernel_sets_only(run, tmp_pat
     res = packed(run, tmp_path)
     s = res / "exp" / CELL / "summary.json"
     rec = json.loads(s.read_text())
-    rec["kernels"] = {**rec["kernels"], "torch_cpu_capability": "AVX2"}  # made elsewhere
+    other = "AVX512" if rec["kernels"]["torch_cpu_capability"] == "AVX2" else "AVX2"
+    rec["kernels"] = {**rec["kernels"], "torch_cpu_capability": other}  # made elsewhere
     s.write_text(json.dumps(rec))
     rows = read_rows(res / "exp" / CELL / ROWS_FILE)
     first = C.sample(rows)[0]

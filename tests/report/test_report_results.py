@@ -21,7 +21,10 @@ BASE_RATE = {
     "cpp": 0.18,
     "me-uniform": 0.06,
     "modelfree": 0.04,
+    "oracle-long": 0.95,
+    "ours-long": 0.8,
 }
+LONG = ("oracle-long", "ours-long")
 
 
 def fake_rate(cfg: dict) -> float:
@@ -35,7 +38,10 @@ def fake_rate(cfg: dict) -> float:
         r -= 0.02 * small_n
     r *= cfg["mobility"]
     r -= cfg["movement_noise"]
-    r -= 0.02 * abs(cfg["horizon"] - 3)
+    if agent not in LONG:
+        r -= 0.02 * abs(cfg["horizon"] - 3)
+    else:  # plans to the catch: better with a longer horizon and more samples
+        r -= 0.1 * (cfg["horizon"] < 10) + 0.02 * (cfg["n_samples"] < 256)
     r += {"oracle": 0.2, "agent": 0.0, "fixed": -0.05}[cfg["camera_mode"]]
     if cfg.get("categories") == "unseen":
         r *= 0.95
@@ -105,6 +111,15 @@ def fake_runs(monkeypatch):
         (out / "errors.json").write_text(json.dumps(res))
         return res
 
+    def decision_time(cfg):
+        out = Path(cfg["out"])
+        out.mkdir(parents=True, exist_ok=True)
+        res = {"agent": cfg["agent"], "episodes": cfg["episodes"], "split": cfg["split"]}
+        res.update(ms=3.0 if cfg["agent"] == "oracle" else 7.5, p90_ms=9.0)
+        (out / "timing.json").write_text(json.dumps(res))
+        return res
+
+    monkeypatch.setattr(ER, "run_decision_time", decision_time)
     monkeypatch.setattr(ER, "run_evaluate", evaluate)
     monkeypatch.setattr(ER, "run_forecast_errors", forecast)
     monkeypatch.setattr(ER, "current_code_version", lambda: dict(VERSION))
@@ -154,6 +169,8 @@ def test_report_of_every_experiment(fake_runs, tmp_path):
         "success_vs_noise.png",
         "success_vs_horizon.png",
         "per_category.png",
+        "success_vs_beyond-horizon.png",
+        "success_vs_beyond-n.png",
     ):
         p = figures / name
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
@@ -165,8 +182,22 @@ def test_report_of_every_experiment(fake_runs, tmp_path):
             "success_vs_noise.png",
             "success_vs_horizon.png",
             "per_category.png",
+            "success_vs_beyond-horizon.png",
+            "success_vs_beyond-n.png",
         ]
     )
+    # beyond the paper: the long agents beside the paper's, as ratios, paired, timed
+    beyond = md[md.index("### beyond:") : md.index("### beyond-horizon:")]
+    assert (
+        "| Oracle, plans to the catch | 48 | 256 | 95.0 (91-99) | 1.00 | 1.58 | 7.5 (9.0) |"
+        in beyond
+    )
+    assert (
+        "| MPC upper bound (oracle) | 3 | 1000 | 60.0 (56-64) | 0.63 | 1.00 | 3.0 (9.0) |" in beyond
+    )
+    assert "the page's upper bound" in md and "**95.0%** of the test throws" in md
+    horizon = md[md.index("### beyond-horizon:") :]
+    assert "| Ours, plans to the catch | 70.0 (66-74) | 70.0 (66-74) | 80.0" in horizon
 
 
 def test_missing_experiments_are_listed_not_run(fake_runs, tmp_path):
@@ -394,5 +425,6 @@ def test_a_new_experiment_is_one_catalogue_entry(fake_runs, tmp_path, monkeypatc
     md = (tmp_path / "r.md").read_text()
     assert "### small-noise: Success vs small movement noise" in md
     assert "| method | none | 0.02 m |" in md
-    assert "![success vs small noise](figures/success_vs_noise.png)" in md
+    # noise names its plot after the setting; a later experiment of the same setting after itself
+    assert "![success vs small noise](figures/success_vs_small-noise.png)" in md
     assert "small-noise" not in res["not_run"] and "main" in res["not_run"]

@@ -21,7 +21,12 @@ METHOD_LABELS = {
     "ours-full": "Ours, full",
     "oracle": "MPC upper bound (oracle)",
     "ours": "Ours (forecaster)",
+    "oracle-long": "Oracle, plans to the catch",
+    "ours-long": "Ours, plans to the catch",
 }
+# The agents beyond the paper (vreact.agents.long): their cells take the val-chosen planner
+# settings (LONG_DEFAULTS), not the paper's H = 3 and the preset's N.
+LONG_METHODS = ("oracle-long", "ours-long")
 # The model runs (roles) each method evaluates.
 METHOD_ROLES = {
     "cpp": ("cpp",),
@@ -32,6 +37,8 @@ METHOD_ROLES = {
     "modelfree": ("modelfree",),
     "oracle": (),
     "ours": ("forecaster",),
+    "oracle-long": (),
+    "ours-long": ("forecaster", "long_head"),
 }
 CAMERA_LABELS = {"oracle": "GT", "agent": "estimated", "fixed": "fixed"}
 
@@ -47,7 +54,7 @@ AXIS_COLUMNS = {
     "categories": "categories",
 }
 # How the report lays a section out (vreact.report.sections.SECTIONS has one per layout).
-LAYOUTS = ("by_n", "axis", "per_category", "per_difficulty", "forecast")
+LAYOUTS = ("by_n", "axis", "per_category", "per_difficulty", "forecast", "beyond")
 
 
 @dataclass(frozen=True)
@@ -65,7 +72,8 @@ class Experiment:
     ``readout``: what the report reads per cell; ``repeats``: per preset; ``layout``: how
     the report lays it out (one of :data:`LAYOUTS`), with ``labels`` (a column label per
     value), ``plot`` (None: no plot) and ``shipped_caveat`` (said when it ran on the shipped
-    models, not retrained ones)."""
+    models, not retrained ones); ``timing``: the methods whose decision time it also measures
+    (one ``decision-time`` cell each, :mod:`vreact.eval.timing`)."""
 
     name: str
     title: str
@@ -80,6 +88,7 @@ class Experiment:
     labels: tuple[str, ...] = ()
     plot: Plot | None = None
     shipped_caveat: str = ""
+    timing: tuple[str, ...] = ()  # methods whose decision time it measures (decision-time cells)
 
     @property
     def column(self) -> str | None:
@@ -178,6 +187,35 @@ EXPERIMENTS: dict[str, Experiment] = {
             readout="forecast",
             paper="docs/paper.md, Forecast error",
             layout="forecast",
+        ),
+        Experiment(
+            "beyond",
+            "Beyond the paper: planning to the catch, beside the paper's H = 3 agents",
+            ("oracle", "ours-full", "oracle-long", "ours-long"),
+            paper="not in the paper (issue 18; docs/models.md, Long-horizon planning)",
+            layout="beyond",
+            timing=("oracle", "ours-full", "oracle-long", "ours-long"),
+        ),
+        Experiment(
+            "beyond-horizon",
+            "Beyond the paper: success vs planning horizon H of the agents that plan to the catch",
+            LONG_METHODS,
+            axis="horizon",
+            values=(3, 6, 10, 20, 48),
+            paper="not in the paper (its horizon figure: longer than H = 3 did worse)",
+            labels=tuple(f"H={h}" for h in (3, 6, 10, 20, 48)),
+            plot=Plot("horizon H (control steps)", "success vs horizon, long agents"),
+        ),
+        Experiment(
+            "beyond-n",
+            "Beyond the paper: success vs sequences per CEM iteration N of the agents that "
+            "plan to the catch",
+            LONG_METHODS,
+            axis="n_samples",
+            values=(16, 64, 256, 1024),
+            paper="not in the paper",
+            labels=tuple(f"N={n}" for n in (16, 64, 256, 1024)),
+            plot=Plot("N per CEM iteration (log)", "success vs N, long agents", logx=True),
         ),
     )
 }

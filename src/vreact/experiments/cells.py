@@ -14,6 +14,7 @@ from vreact.experiments.catalogue import (
     CAMERA_LABELS,
     EXPERIMENT_NAMES,
     EXPERIMENTS,
+    LONG_METHODS,
     METHOD_LABELS,
     METHOD_ROLES,
     NO_N_METHODS,
@@ -111,6 +112,11 @@ def evaluate_cfg(
         "image_size": settings["image_size"],
         **BASE,
     }
+    if method in LONG_METHODS:  # their val-chosen planner, not the paper's H = 3 and N
+        from vreact.agents.long import LONG_DEFAULTS
+
+        ev["horizon"] = LONG_DEFAULTS[method]["horizon"]
+        ev["n_samples"] = LONG_DEFAULTS[method]["n_samples"]
     if axis:
         ev[axis] = value
     return ev
@@ -146,6 +152,39 @@ def _forecast_cells(exp, settings: dict, models: dict, forecast_data: str | None
                 kind="forecast",
                 cfg=cfg,
                 axes={"method": method},
+            )
+        )
+    return cells
+
+
+TIMING_EPISODES = 10  # val episodes a decision-time cell times (every decision of each)
+
+
+def _timing_cells(exp, settings: dict, models: dict) -> list[Cell]:
+    """One decision-time cell per method of ``exp.timing``: the method at its cell's planner
+    settings, timed over every decision of a few val episodes (no test throw is read)."""
+    cells = []
+    for method in exp.timing:
+        ev = evaluate_cfg(method, settings, 1)
+        cfg = {
+            "agent": method,
+            "episodes": TIMING_EPISODES,
+            "split": "val",
+            "image_size": settings["image_size"],
+            "horizon": ev["horizon"],
+            "n_samples": ev["n_samples"],
+        }
+        keys = {"forecaster": "forecaster", "cpp": "forecaster", "sampler": "sampler_run"}
+        keys["long_head"] = "long_head"
+        for role in METHOD_ROLES[method]:
+            cfg[keys.get(role, role)] = models[role]
+        cells.append(
+            Cell(
+                name=f"decision-time_{method}",
+                label=f"{METHOD_LABELS.get(method, method)} decision time",
+                kind="timing",
+                cfg=cfg,
+                axes={"method": method, "measure": "decision-time"},
             )
         )
     return cells
@@ -210,11 +249,13 @@ def build_cells(
                 ev["sampler_run"] = runs["sampler"]
             if "modelfree" in runs:
                 ev["model"] = runs["modelfree"]
+            if "long_head" in runs:
+                ev["long_head"] = runs["long_head"]
             if ev.get("categories") is None:
                 ev.pop("categories", None)
             cell.cfg = ev
             cells.append(cell)
-    return cells
+    return cells + _timing_cells(exp, settings, models)
 
 
 def select_cells(cells: list[Cell], only: list[str] | None) -> list[Cell]:

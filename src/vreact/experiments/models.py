@@ -49,6 +49,12 @@ def make_command(role: str, run: str, preset: str, models: dict) -> str:
         return data + f"{fc} --out {run}"
     if role == "cpp":
         return data + f"{fc} --heads position --out {run}"
+    if role == "long_head":
+        fc_run = models["forecaster"]
+        return (
+            f"vreact train long-head --forecaster {fc_run} --episodes 2000 --val-episodes 200 "
+            f"--seed 1 --loss l2 --out {run}"
+        )
     if role == "sampler":
         fc_run = models["forecaster"]
         return f"vreact train sampler --forecaster {fc_run} --preset {preset} --out {run}"

@@ -81,6 +81,8 @@ def cell_done(out: Path, cell: Cell) -> bool:
         return False
     if cell.kind == "forecast":
         return (d / "errors.json").is_file()
+    if cell.kind == "timing":
+        return (d / "timing.json").is_file()
     s = read_json_dict(d / "summary.json")
     return bool(s and s.get("complete"))
 

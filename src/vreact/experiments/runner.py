@@ -40,6 +40,12 @@ def run_forecast_errors(cfg: dict) -> dict:
     return evaluate.main(cfg)
 
 
+def run_decision_time(cfg: dict) -> dict:
+    from vreact.eval import timing
+
+    return timing.main(cfg)
+
+
 def run_generate(cfg: dict) -> dict:
     from vreact.data import generate
 
@@ -124,6 +130,8 @@ def run_cell(out: Path, cell: Cell, run_opts: dict) -> dict:
         result = run_forecast_errors({**cell.cfg, "out": str(d)})
         write_json(d / CELL_FILE, rec)
         return result
+    if cell.kind == "timing":  # a measurement of this machine, beside the records
+        return run_decision_time({**cell.cfg, "out": str(d)})
     summary = run_evaluate({**cell.cfg, **run_opts, "out": str(d)})
     write_cell_result(d, rec)
     return summary

@@ -58,6 +58,18 @@ def difficulty_per_throw(e: ExperimentResult, ev: Evidence) -> str:
     )
 
 
+def strongest_planner(results: dict[str, ExperimentResult]) -> float | None:
+    """Test success % of ``oracle-long`` at its val-chosen defaults (experiment beyond)."""
+    e = pick(results, "beyond")
+    if e is None:
+        return None
+    c = next(
+        (c for c in e.by(method="oracle-long") if c.axes.get("measure") is None and c.summary),
+        None,
+    )
+    return c.rate if c is not None else None
+
+
 def bounds_section(results: dict[str, ExperimentResult]) -> str:
     """The bounds of the main table: the H = 3 oracle per N, the physical ceiling, and
     ours-full as a ratio of each; '' when the main experiment did not run."""
@@ -73,6 +85,7 @@ def bounds_section(results: dict[str, ExperimentResult]) -> str:
             if r.get("throw_reachable") is not None:
                 reach[r["throw_id"]] = bool(r["throw_reachable"])
     ceiling = 100 * sum(reach.values()) / len(reach) if reach else None
+    upper = strongest_planner(results)
     ns = sorted({n for (m, n) in by if m == "ours-full" and n is not None})
     rows, beats = [], []
     for n in ns:
@@ -88,6 +101,7 @@ def bounds_section(results: dict[str, ExperimentResult]) -> str:
                 f"{ours:.1f}",
                 f"{orc_rate:.1f}" if orc_rate is not None else "not run",
                 f"{ours / orc_rate:.2f}" if orc_rate else "-",
+                f"{ours / upper:.2f}" if upper else "-",
                 f"{ours / ceiling:.2f}" if ceiling else "-",
             ]
         )
@@ -105,10 +119,25 @@ def bounds_section(results: dict[str, ExperimentResult]) -> str:
             if ceiling is not None
             else "Physical ceiling: not run (needs packed per-episode records)."
         )
-        + " The strongest perfect-forecast planner on val (over N and H): not run yet.\n"
+        + (
+            f" The strongest perfect-forecast planner found on val (over N and H; "
+            f"docs/models.md, Long-horizon planning) is `oracle-long`, which plans to the "
+            f"catch: **{upper:.1f}%** of the test throws (experiment beyond), the page's "
+            "upper bound.\n"
+            if upper is not None
+            else " The strongest perfect-forecast planner found on val (`oracle-long`): not "
+            "run (experiment beyond).\n"
+        )
     )
-    header = ["", "Ours, full %", "oracle H = 3 %", "ours / oracle", "ours / ceiling"]
+    header = ["", "Ours, full %", "oracle H = 3 %", "ours / oracle", "ours / oracle-long"]
+    header.append("ours / ceiling")
     text.append(_table(header, rows))
     if beats:
-        text.append(f"Ours, full beats the H = 3 oracle at {', '.join(beats)}.\n")
+        text.append(
+            f"Ours, full beats the H = 3 oracle at {', '.join(beats)}. Why: the oracle scores "
+            "N uniform sequences 3 steps (0.06 s) ahead, so far from the object every sequence "
+            "looks alike; ours-full draws its sequences from the learned sampler, trained with "
+            "actor-critic on whole episodes, which proposes moves towards where the catch "
+            "will be. With few samples that matters most.\n"
+        )
     return "\n".join(text)

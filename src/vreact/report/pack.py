@@ -177,7 +177,7 @@ def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
             continue
         out = dest / name
         out.mkdir(exist_ok=True)
-        for f in (CELL_FILE, "config.json", "summary.json", "errors.json"):
+        for f in (CELL_FILE, "config.json", "summary.json", "errors.json", "timing.json"):
             if (src / f).is_file():
                 rec = rebase(read_json(src / f), run, src)
                 (out / f).write_text(dump(rec))

@@ -33,6 +33,7 @@ class CellResult:
     status: str  # done | unfinished | not run | skipped: ...
     summary: dict | None = None  # summary.json (evaluate cells)
     errors: dict | None = None  # errors.json (forecast cells)
+    timing: dict | None = None  # timing.json (decision-time cells)
     models_source: str = "shipped"
     notes: tuple = ()
 
@@ -73,12 +74,14 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     for name in entry.get("cells", []):
         meta = record.get("cells", {}).get(name, {})
         d = directory / name
-        summary = _read_result(d / "summary.json") if meta.get("kind") != "forecast" else None
-        errors = _read_result(d / "errors.json") if meta.get("kind") == "forecast" else None
+        kind = meta.get("kind", "evaluate")
+        summary = _read_result(d / "summary.json") if kind == "evaluate" else None
+        errors = _read_result(d / "errors.json") if kind == "forecast" else None
+        timing = _read_result(d / "timing.json") if kind == "timing" else None
         status = str(entry.get("status", {}).get(name, "not run"))
         if summary is not None:
             check_same_code(directory, d, record, summary)
-        elif status == "done" and meta.get("kind") != "forecast":
+        elif status == "done" and kind == "evaluate":
             raise UsageError(
                 f"{d / 'summary.json'} is missing, but {directory / EXPERIMENT_FILE} records "
                 "the cell done (a damaged or partly copied run); copy the whole directory, "
@@ -86,7 +89,7 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
             )
         if summary is not None:
             status = "done" if summary.get("complete", True) else "unfinished"
-        elif errors is not None:
+        elif errors is not None or timing is not None:
             status = "done"
         elif not status.startswith("skipped"):
             status = "not run"
@@ -98,6 +101,7 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
                 status=status,
                 summary=summary,
                 errors=errors,
+                timing=timing,
                 models_source=meta.get("models_source", "shipped"),
                 notes=tuple(meta.get("notes") or ()),
             )

@@ -48,7 +48,10 @@ def _plot(e: ExperimentResult, exp: Experiment, page: Page) -> None:
     """Success vs the experiment's setting, where its catalogue entry has a plot."""
     if exp.plot is None:
         return
-    tag = exp.column + ("-retrained" if e.retrain else "")
+    # the first experiment that varies a setting names its plot after it, later ones after
+    # themselves (horizon: success_vs_horizon.png; beyond-horizon: success_vs_beyond-horizon)
+    owner = next(x.name for x in EXPERIMENTS.values() if x.column == exp.column)
+    tag = (exp.column if owner == exp.name else exp.name) + ("-retrained" if e.retrain else "")
     path = page.figures / f"success_vs_{tag}.png"
     p = plot_lines(
         e, exp.column, list(exp.values), path, exp.plot.xlabel, PAPER.get(exp.name), exp.plot.logx
@@ -102,12 +105,20 @@ def forecast_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:
             page.fig(dst, f"forecast vs truth, {c.label}")
 
 
+def beyond_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:
+    """The long agents beside the paper's at their defaults (vreact.report.beyond)."""
+    from vreact.report.beyond import beyond_section_text
+
+    page.lines += beyond_section_text(e)
+
+
 SECTIONS: dict[str, Callable[[ExperimentResult, Experiment, Page], None]] = {
     "by_n": by_n_section,
     "axis": axis_section,
     "per_category": per_category_section,
     "per_difficulty": per_difficulty_section,
     "forecast": forecast_section,
+    "beyond": beyond_section,
 }
 assert set(SECTIONS) == set(LAYOUTS), "a section per catalogue layout"
 
