@@ -103,3 +103,14 @@ def test_a_run_dir_is_locked_and_its_journal_repairs_a_cut_last_line(tmp_path):
     with pytest.warns(UserWarning, match="cut short"):
         recs = run.load_journal(lambda r: r["k"])
     assert [r["k"] for r in recs] == [0, 1] and path.read_text().endswith("}\n")
+
+
+def test_the_code_version_follows_the_package_source_not_the_commit():
+    from vreact.jobs.version import code_version, version_key
+
+    v = code_version()
+    other_commit = {**v, "git_commit": "0" * 40}  # a later commit of docs or tests only
+    assert version_key(other_commit) == version_key(v) or v.get("source") is None
+    assert version_key({**v, "source": "1" * 40}) != version_key(v)
+    old = {"vreact": v["vreact"], "git_commit": "abc", "git_dirty": False}  # before `source`
+    assert version_key(old) == (v["vreact"], "abc")

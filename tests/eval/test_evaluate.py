@@ -305,6 +305,8 @@ def test_resuming_with_other_code_warns_and_records_both_versions(copy_of, count
     cfg_path = copy_of / ev.CONFIG_FILE
     cfg = json.loads(cfg_path.read_text())
     cfg["code_version"]["git_commit"] = "0" * 40
+    if cfg["code_version"].get("source"):  # a git checkout: other code is another source tree
+        cfg["code_version"]["source"] = "1" * 40
     cfg_path.write_text(json.dumps(cfg))
     rows = lines(copy_of)
     (copy_of / ev.EPISODES_FILE).write_text("".join(x + "\n" for x in rows[:-1]))

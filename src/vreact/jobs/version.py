@@ -12,10 +12,12 @@ import vreact
 
 
 def code_version() -> dict:
-    """``vreact.__version__`` plus the git commit (and whether tracked files differ from it)
-    when the package is a git checkout; git fields are None otherwise."""
+    """``vreact.__version__`` plus, when the package is a git checkout, the git commit, the
+    git tree of the package's own source (``source``: what behaviour depends on, so a commit
+    that changes only docs or tests keeps it) and whether tracked files of the package differ
+    from it (``git_dirty``); git fields are None otherwise."""
     pkg = Path(vreact.__file__).resolve().parent
-    commit = dirty = None
+    commit = dirty = source = None
 
     def git(*args):
         return subprocess.run(
@@ -26,17 +28,26 @@ def code_version() -> dict:
         if git("ls-files", "--error-unmatch", "__init__.py").returncode == 0:
             r = git("rev-parse", "HEAD")
             commit = r.stdout.strip() if r.returncode == 0 else None
-            r = git("status", "--porcelain", "--untracked-files=no")
+            r = git("rev-parse", "HEAD:./")  # run in the package dir: its tree
+            source = r.stdout.strip() if r.returncode == 0 else None
+            r = git("status", "--porcelain", "--untracked-files=no", "--", ".")
             dirty = bool(r.stdout.strip()) if r.returncode == 0 else None
     except (OSError, subprocess.SubprocessError):
         pass
-    return {"vreact": vreact.__version__, "git_commit": commit, "git_dirty": dirty}
+    return {
+        "vreact": vreact.__version__,
+        "git_commit": commit,
+        "source": source,
+        "git_dirty": dirty,
+    }
 
 
 def version_key(v) -> tuple:
-    """The part of a code version that must match for results to mix (not ``git_dirty``)."""
+    """The part of a code version that must match for results to mix: the package version
+    and its source tree (records from before ``source`` was kept: the commit); not
+    ``git_dirty``."""
     v = v if isinstance(v, dict) else {}
-    return v.get("vreact"), v.get("git_commit")
+    return v.get("vreact"), v.get("source") or v.get("git_commit")
 
 
 def episode_seeds(seed: int, repeat: int, episode: int) -> tuple[int, int]:
