@@ -341,22 +341,18 @@ def main(cfg: dict) -> dict:
     """``vreact reproduce``: cfg keys out, preset, models, only, plan, verbose, workers, backend,
     ray_address."""
     from vreact import checks
-    from vreact.configs import check_keys, field_names
-    from vreact.configs import settings as given_settings
+    from vreact.configs import from_dict
 
-    cfg = given_settings(cfg)
-    check_keys(cfg, field_names(ReproduceConfig), "reproduce")
-    if not cfg.get("out"):
-        raise UsageError("--out is required: the directory of the whole reproduction")
-    workers = checks.workers(cfg["workers"]) if cfg.get("workers") is not None else None
+    c = from_dict(ReproduceConfig, cfg, "reproduce")
+    workers = checks.workers(c.workers) if c.workers is not None else None
     return reproduce(
-        checks.out_dir(cfg["out"], create=False),
-        cfg.get("preset") or "cpu",
-        models=cfg.get("models") or "train",
-        only=cfg.get("only"),
-        plan=bool(cfg.get("plan")),
-        verbose=bool(cfg.get("verbose")),
+        checks.out_dir(c.out, create=False),
+        c.preset,
+        models=c.models,
+        only=c.only,
+        plan=c.plan,
+        verbose=c.verbose,
         workers=workers,
-        backend=cfg.get("backend") or "process",
-        ray_address=cfg.get("ray_address"),
+        backend=c.backend,
+        ray_address=c.ray_address,
     )

@@ -190,25 +190,23 @@ def main(cfg: dict) -> dict:
     """``vreact throw-facts``: cfg keys split, throws (None: the whole split), out, workers,
     backend, ray_address."""
     from vreact import checks
-    from vreact.configs import check_keys, field_names
-    from vreact.configs import settings as given_settings
+    from vreact.configs import from_dict
     from vreact.task.configs import ThrowFactsConfig
 
-    cfg = given_settings(cfg)
-    check_keys(cfg, field_names(ThrowFactsConfig), "throw-facts")
-    split = cfg.get("split") or "test"
+    c = from_dict(ThrowFactsConfig, cfg, "throw-facts")
+    split = c.split
     if split not in SPLITS:
         raise UsageError(f"--split {split!r} is not a split; use one of {', '.join(SPLITS)}")
-    n = cfg.get("throws")
+    n = c.throws
     if n is not None:
         n = checks.count(n, "--throws", hi=len(canonical_table().split_ids(split)))
-    out = checks.out_dir(cfg["out"], create=False) if cfg.get("out") else None
+    out = checks.out_dir(c.out, create=False) if c.out else None
     _, s = throw_facts(
         split,
         n,
-        workers=checks.workers(1 if cfg.get("workers") is None else cfg["workers"]),
-        backend=cfg.get("backend") or "process",
-        ray_address=cfg.get("ray_address"),
+        workers=checks.workers(c.workers),
+        backend=c.backend,
+        ray_address=c.ray_address,
         out=out,
     )
     d = s["difficulty_share"]
