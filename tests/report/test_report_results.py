@@ -41,7 +41,7 @@ def fake_rate(cfg: dict) -> float:
     if agent not in LONG:
         r -= 0.02 * abs(cfg["horizon"] - 3)
     else:  # plans to the catch: better with a longer horizon and more samples
-        r -= 0.1 * (cfg["horizon"] < 10) + 0.02 * (cfg["n_samples"] < 256)
+        r -= 0.1 * (cfg["horizon"] < 10) + 0.02 * (cfg["n_samples"] < 16)
     r += {"oracle": 0.2, "agent": 0.0, "fixed": -0.05}[cfg["camera_mode"]]
     if cfg.get("categories") == "unseen":
         r *= 0.95

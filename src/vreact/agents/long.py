@@ -48,7 +48,9 @@ LONG_DEFAULTS: dict[str, dict] = {
     },
     "ours-long": {
         "horizon": 48,
-        "n_samples": 256,
+        # val (200 throws, the defaults otherwise): N 16 -> 87.5 %, 64 -> 87.5 %, 256 ->
+        # 86.5 %; one decision 8.9 / 9.5 / 11.6 ms here: the cheapest of the val-best
+        "n_samples": 16,
         "iterations": 3,
         "cost": "catch",
         "time_weight": 30.0,  # val: 1 -> 74 %, 10 -> 77 %, 30 -> 79 %, 100 -> 39.5 %

@@ -179,8 +179,8 @@ def _timing_cells(exp, settings: dict, models: dict) -> list[Cell]:
         for role in METHOD_ROLES[method]:
             cfg[keys.get(role, role)] = models[role]
         cells.append(
-            Cell(
-                name=f"decision-time_{method}",
+            Cell(  # named by its settings, as the evaluate cells are (no repeats, shipped)
+                name=f"decision-time_{cell_name(method, ev, 1, False)}",
                 label=f"{METHOD_LABELS.get(method, method)} decision time",
                 kind="timing",
                 cfg=cfg,
