@@ -16,12 +16,7 @@ from __future__ import annotations
 from vreact.experiments.catalogue import METHOD_LABELS
 from vreact.report.paired_claims import Evidence
 from vreact.report.records import DIFFICULTIES, ExperimentResult, pick
-
-
-def _table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
+from vreact.report.tables import _table
 
 
 def difficulty_per_throw(e: ExperimentResult, ev: Evidence) -> str:
