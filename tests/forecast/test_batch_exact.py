@@ -9,13 +9,16 @@ import torch
 from vreact.agents import DEFAULT_RUNS
 from vreact.forecast.batch_exact import batch_exact
 from vreact.forecast.checkpoint import load_forecaster
+from vreact.forecast.inference import inference_form
 from vreact.jobs import one_torch_thread
 from vreact.plan.learned_sampler import load_sampler
 
 
-@pytest.fixture(scope="module")
-def forecaster():
-    return load_forecaster(DEFAULT_RUNS["forecaster"], device="cpu")
+@pytest.fixture(scope="module", params=["training", "inference"])
+def forecaster(request):
+    """The shipped forecaster as trained and in the inference form the agents run."""
+    net = load_forecaster(DEFAULT_RUNS["forecaster"], device="cpu")
+    return net if request.param == "training" else inference_form(net)
 
 
 def _rows_equal(full, singles) -> dict:
@@ -67,3 +70,22 @@ def test_the_view_shares_the_parameters_of_the_network():
         after = view(x, f)[2]
     assert torch.allclose(after, before + 1.0)
     assert sum(p.numel() for p in view.parameters()) == sum(p.numel() for p in policy.parameters())
+
+
+def test_the_inference_form_folds_batch_norms_and_keeps_the_fingerprint():
+    from torch import nn
+
+    from vreact.plan.learned_sampler import forecaster_fingerprint
+
+    net = load_forecaster(DEFAULT_RUNS["forecaster"], device="cpu")
+    inf = inference_form(net)
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in inf.modules())
+    assert sum(isinstance(m, nn.BatchNorm2d) for m in net.modules()) == 6  # left as it was
+    assert forecaster_fingerprint(inf) == forecaster_fingerprint(net)
+    g = torch.Generator().manual_seed(0)
+    frames = (torch.rand(4, 9, 64, 64, generator=g) * 255).to(torch.uint8)
+    state = torch.randn(4, 11, generator=g)
+    with torch.no_grad():
+        a, b = net(frames, state), inf(frames, state)
+    for k in a:  # the same function, up to float rounding
+        assert torch.allclose(a[k], b[k], rtol=1e-4, atol=1e-4), k

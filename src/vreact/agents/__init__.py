@@ -111,9 +111,12 @@ def make_agent(
     if name in LEARNED:
         from vreact.agents import learned
         from vreact.forecast.checkpoint import load_forecaster
+        from vreact.forecast.inference import inference_form
 
         run = Path(agent_cfg.forecaster) if agent_cfg.forecaster else DEFAULT_RUNS[LEARNED[name]]
-        net = load(("forecaster", str(run)), lambda: load_forecaster(run, device="cpu"))
+        net = load(
+            ("forecaster", str(run)), lambda: inference_form(load_forecaster(run, device="cpu"))
+        )
         wants_cpp = LEARNED[name] == "cpp"
         if wants_cpp != (net.cfg.heads == ("position",)):
             kind = (

@@ -115,7 +115,7 @@ class BatchedAgent:
             if len(ks) < 2:
                 continue
             rows = [agents[k].forecaster_inputs(obs_list[k]) for k in ks]
-            with torch.no_grad():
+            with torch.inference_mode():
                 out = self._view(agents[ks[0]].net)(
                     torch.cat([r[0] for r in rows]), torch.cat([r[1] for r in rows])
                 )

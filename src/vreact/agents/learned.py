@@ -79,7 +79,7 @@ class LearnedForecastAgent(ForecastingAgent):
     def estimate(self, obs: dict) -> dict[str, np.ndarray]:
         out, self._prefetched = self._prefetched, None
         if out is None:
-            with torch.no_grad():
+            with torch.inference_mode():
                 out = self.net(*self.forecaster_inputs(obs))
         self.features = out["features"][0]
         return {k: v[0].numpy().astype(np.float64) for k, v in out.items() if k != "features"}

@@ -225,7 +225,7 @@ class OursLongAgent(_LongMixin, OursUniformAgent):
             self.last_inputs = x
         if self.head is not None:
             h = self.cfg.horizon
-            with torch.no_grad():
+            with torch.inference_mode():
                 res, sig = self.head(torch.from_numpy(x)[None])
             res, sig = res[0].numpy().astype(np.float64), sig[0].numpy().astype(np.float64)
             if len(res) < h:  # past the head's horizon: its last correction held

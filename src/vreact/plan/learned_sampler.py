@@ -76,7 +76,12 @@ class SamplerConfig:
 
 
 def forecaster_fingerprint(net: nn.Module) -> str:
-    """A short hash of a forecaster's weights (what a sampler checkpoint was trained with)."""
+    """A short hash of a forecaster's weights (what a sampler checkpoint was trained with);
+    an inference form (:func:`vreact.forecast.inference.inference_form`) gives the hash of
+    the weights it was made from."""
+    given = getattr(net, "weights_fingerprint", None)
+    if given is not None:
+        return given
     h = hashlib.sha256()
     for name, t in sorted(net.state_dict().items()):
         h.update(name.encode())
@@ -193,7 +198,7 @@ class LearnedSampler(ActionSampler):
 
     def distribution(self, context: PlanContext) -> dict:
         inputs, feats = self.inputs(context)
-        with torch.no_grad():
+        with torch.inference_mode():
             out = self.policy(inputs[None], feats[None])
         return distribution_row(inputs, feats, out, 0)
 

@@ -118,6 +118,11 @@ class LongHorizonPlanner:
         # constant acceleration a over steps 0..k-1 moves the drone by gain_k * a at step k
         self.gain = dt * dt * (self.steps * (self.steps - 1) / 2 + c * self.steps)  # (H,)
         self.box = torch.tensor(BOX_HALF, dtype=torch.float32, device=self.device)
+        # per-call constants, computed once (the same float operations as inline)
+        self._vel_steps = self.model.dt * self.steps[:, None]  # (H, 1) s: time of each step
+        self._time_cost = self.cfg.time_weight * self.model.dt * self.steps  # (H,)
+        ar = torch.arange(h, device=self.device)
+        self._on = (ar[None, :] <= ar[:, None]).float()[:, :, None]  # (proposal k, step j, 1)
         self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
@@ -129,21 +134,20 @@ class LongHorizonPlanner:
     # ------------------------------------------------------------------ pieces
     def rollout(self, pos: torch.Tensor, vel: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """Drone positions after each step, ``(N, H, 3)``, for ``actions`` ``(N, H, 3)``."""
-        base = pos + self.model.dt * self.steps[:, None] * vel  # (H, 3)
-        return base + torch.einsum("kj,njd->nkd", self.W, actions)
+        base = pos + self._vel_steps * vel  # (H, 3)
+        # W @ a of every sequence as one (H, H) @ (H, 3N) product (what einsum does, cheaper)
+        n, h = actions.shape[0], actions.shape[1]
+        moved = self.W @ actions.transpose(0, 1).reshape(h, -1)
+        return base + moved.view(h, n, 3).transpose(0, 1)
 
     def intercepts(
         self, pos: torch.Tensor, vel: torch.Tensor, target: torch.Tensor
     ) -> torch.Tensor:
         """``(H, H, 3)``: proposal k holds the constant acceleration that puts the drone on
         ``target[k]`` after k + 1 steps (clipped to the box), then zero."""
-        need = target - pos - self.model.dt * self.steps[:, None] * vel  # (H, 3)
+        need = target - pos - self._vel_steps * vel  # (H, 3)
         acc = (need / self.gain[:, None]).clamp(-self.a_max, self.a_max)  # (H, 3)
-        on = (
-            torch.arange(self.cfg.horizon, device=self.device)[None, :]
-            <= torch.arange(self.cfg.horizon, device=self.device)[:, None]
-        ).float()  # (proposal k, step j): j <= k
-        return on[:, :, None] * acc[:, None, :]
+        return self._on * acc[:, None, :]  # (proposal k, step j): acc where j <= k
 
     def warm_start(self) -> torch.Tensor | None:
         """The previous best sequence shifted by one step (last action repeated)."""
@@ -171,7 +175,7 @@ class LongHorizonPlanner:
         if cost == "terminal":
             last = int(torch.nonzero(valid)[-1])
             return d[:, last]
-        d = d + self.cfg.time_weight * self.model.dt * self.steps
+        d = d + self._time_cost
         if sigma is not None and self.cfg.uncertainty_weight:
             d = d + self.cfg.uncertainty_weight * sigma
         return torch.where(valid[None] > 0, d, torch.full_like(d, float("inf"))).amin(dim=1)
@@ -198,7 +202,7 @@ class LongHorizonPlanner:
         if f.shape[0] < h:
             f = np.concatenate([f, np.repeat(f[-1:], h - f.shape[0], axis=0)])
         n_valid = min(max(n_valid, 0), h, len(forecast))
-        with torch.no_grad():
+        with torch.inference_mode():
             dev = self.device
             pos = torch.as_tensor(np.asarray(drone_position, dtype=np.float32), device=dev)
             vel = torch.as_tensor(np.asarray(drone_velocity, dtype=np.float32), device=dev)

@@ -100,7 +100,7 @@ class MPC:
     def plan_context(self, ctx: PlanContext) -> Plan:
         """:meth:`plan` from a :meth:`context`."""
         pos, vel, fc = ctx.drone_position, ctx.drone_velocity, ctx.forecast
-        with torch.no_grad():
+        with torch.inference_mode():
             actions = self.sampler.sample(self.n_samples, self.horizon, ctx)  # (H, 3, N)
             cost, best = self._best(pos, vel, fc, actions)
             seq = actions[:, :, best].cpu().numpy().astype(np.float64)  # (H, 3)

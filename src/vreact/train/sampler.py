@@ -103,13 +103,14 @@ def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = Non
     from vreact.agents.learned import OursFullAgent
     from vreact.env import DroneCatchEnv
     from vreact.forecast.checkpoint import load_forecaster
+    from vreact.forecast.inference import inference_form
     from vreact.plan.learned_sampler import SamplerPolicy
     from vreact.plan.mpc import MPC
     from vreact.plan.samplers import UniformSampler
 
     env_cfg = cfg.env_config(split)
     if shared is None:
-        net = load_forecaster(cfg.forecaster)
+        net = inference_form(load_forecaster(cfg.forecaster))  # as the agents run it
         policy = SamplerPolicy(_sampler_config(cfg, net))
     else:
         net, policy = shared
