@@ -23,12 +23,14 @@ import torch
 from vreact.agents.base import AgentConfig
 from vreact.agents.learned import OursUniformAgent
 from vreact.config import EnvConfig
+from vreact.forecast.inference import inference_form
 from vreact.forecast.model import Forecaster, ForecasterConfig
 
 
 def bench(backbone: str, frame: str, size: int, n: int, repeats: int) -> float:
     env_cfg = EnvConfig(image_size=size)
     net = Forecaster(ForecasterConfig(backbone=backbone, image_size=size, frame=frame)).eval()
+    net = inference_form(net)  # what make_agent gives every agent
     agent = OursUniformAgent(AgentConfig(n_samples=n), env_cfg, net)
     rng = np.random.default_rng(0)
     obs = {"frames": rng.integers(0, 255, (9, size, size), dtype=np.uint8)}
