@@ -6,9 +6,10 @@ time, issue 16's throughput).
 - each batch norm folded into the convolution before it (``fuse_conv_bn_eval``: the
   convolution's weights and bias absorb the normalization; the batch norm becomes an
   identity), which saves a pass over every feature map;
-- the convolution weights in the channels-last layout, which sends a one-sample call to
-  oneDNN's convolution instead of torch's native im2col path (faster on this CPU at the
-  64 px frames: 3.1 -> 2.5 ms for the 7 convolutions, one thread).
+- the convolution weights in the channels-last layout: a one-sample call takes the same
+  backend as before (oneDNN for the two larger inputs, torch's native im2col path for the
+  smaller ones, by torch's size heuristic), and both run faster on this layout here at
+  the 64 px frames (3.1 -> 2.5 ms for the 7 convolutions, one thread).
 
 Together one forward of the shipped forecaster takes about 14 % less (6.8 -> 5.9 ms, one
 thread, this 2-core AMD EPYC). The outputs differ from the training form's in the last
