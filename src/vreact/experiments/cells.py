@@ -160,6 +160,22 @@ def _forecast_cells(exp, settings: dict, models: dict, forecast_data: str | None
 TIMING_EPISODES = 10  # val episodes a decision-time cell times (every decision of each)
 
 
+# The agent-config key under which each model role's run reaches the agent (CPP's run is
+# the forecaster it reads positions from).
+ROLE_KEYS = {
+    "forecaster": "forecaster",
+    "cpp": "forecaster",
+    "sampler": "sampler_run",
+    "modelfree": "model",
+    "long_head": "long_head",
+}
+
+
+def model_keys(runs: dict) -> dict:
+    """``{role: run}`` (METHOD_ROLES order) as agent-config entries ``{key: run}``."""
+    return {ROLE_KEYS[role]: run for role, run in runs.items()}
+
+
 def _timing_cells(exp, settings: dict, models: dict) -> list[Cell]:
     """One decision-time cell per method of ``exp.timing``: the method at its cell's planner
     settings, timed over every decision of a few val episodes (no test throw is read)."""
@@ -174,10 +190,7 @@ def _timing_cells(exp, settings: dict, models: dict) -> list[Cell]:
             "horizon": ev["horizon"],
             "n_samples": ev["n_samples"],
         }
-        keys = {"forecaster": "forecaster", "cpp": "forecaster", "sampler": "sampler_run"}
-        keys["long_head"] = "long_head"
-        for role in METHOD_ROLES[method]:
-            cfg[keys.get(role, role)] = models[role]
+        cfg.update(model_keys({role: models[role] for role in METHOD_ROLES[method]}))
         cells.append(
             Cell(  # named by its settings, as the evaluate cells are (no repeats, shipped)
                 name=f"decision-time_{cell_name(method, ev, 1, False)}",
@@ -243,14 +256,7 @@ def build_cells(
                 cell.label += " [retrained]"
             elif method == "ours-full":
                 cell.skip = sampler_mismatch(runs["sampler"], ev["mobility"], ev["horizon"])
-            if "forecaster" in runs or "cpp" in runs:
-                ev["forecaster"] = runs.get("forecaster") or runs.get("cpp")
-            if "sampler" in runs:
-                ev["sampler_run"] = runs["sampler"]
-            if "modelfree" in runs:
-                ev["model"] = runs["modelfree"]
-            if "long_head" in runs:
-                ev["long_head"] = runs["long_head"]
+            ev.update(model_keys(runs))
             if ev.get("categories") is None:
                 ev.pop("categories", None)
             cell.cfg = ev

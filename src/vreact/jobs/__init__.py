@@ -5,7 +5,16 @@ run-directory type: config, lock, code version, journal), :mod:`~vreact.jobs.ver
 (code version, episode seeds, config differences), :mod:`~vreact.jobs.ray_backend` and
 small helpers (:mod:`~vreact.jobs.util`). Each job keeps only its own task function."""
 
-from vreact.jobs.engine import BACKENDS, CRITICAL, Job, JobError, Pool, check_backend, run_tasks
+from vreact.jobs.engine import (
+    BACKENDS,
+    CRITICAL,
+    Job,
+    JobError,
+    Pool,
+    check_backend,
+    run_journaled,
+    run_tasks,
+)
 from vreact.jobs.ray_backend import import_ray
 from vreact.jobs.rundir import NOT_CONFIG, ForeignRecordError, RunDir
 from vreact.jobs.util import (
@@ -41,6 +50,7 @@ __all__ = [
     "one_torch_thread",
     "progress",
     "read_json_dict",
+    "run_journaled",
     "run_tasks",
     "take",
     "version_key",

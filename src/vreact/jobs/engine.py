@@ -33,7 +33,7 @@ import multiprocessing.util
 import os
 import signal
 import threading
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Hashable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -41,6 +41,7 @@ from typing import Any
 
 from vreact.errors import UsageError
 from vreact.jobs.util import RESUME, JobError, one_torch_thread, take, watch_parent
+from vreact.jobs.util import progress as progress_bar
 
 BACKENDS = ("process", "ray")
 CRITICAL = threading.Lock()  # held by a sink while it writes: the watchdog waits for it
@@ -366,3 +367,34 @@ def run_tasks(
             pool.close()
 
     return stream()
+
+
+def run_journaled(
+    job: Job,
+    tasks: list,
+    task_id: Callable[[Any], Hashable],
+    record_id: Callable[[dict], Hashable],
+    run: Any = None,
+    *,
+    workers: int = 1,
+    backend: str = "process",
+    ray_address: str | None = None,
+    progress: bool = True,
+) -> dict:
+    """``{id: record}`` of every task: with ``run`` (a :class:`~vreact.jobs.rundir.RunDir`,
+    checked), the records its journal already holds (``record_id`` checks each and names
+    its task, as :meth:`RunDir.load_journal` wants) and those of the other tasks, run by
+    ``job`` and journaled one by one as they finish, so a killed job resumes without losing
+    or repeating a task; without ``run``, every task, kept in memory only."""
+    records: dict = {}
+    with run.open() if run is not None else contextlib.nullcontext():
+        if run is not None:
+            records = {record_id(r): r for r in run.load_journal(record_id)}
+        todo = [t for t in tasks if task_id(t) not in records]
+        with progress_bar(len(todo), job.name, progress) as bar:
+            for rec in run_tasks(job, todo, workers, backend, ray_address):
+                if run is not None:
+                    run.append(rec)
+                records[record_id(rec)] = rec
+                bar.update(1)
+    return records

@@ -14,7 +14,6 @@ run directory (:class:`vreact.jobs.RunDir`) keeps one line per finished throw in
 
 from __future__ import annotations
 
-import contextlib
 from collections import Counter, defaultdict
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -27,10 +26,9 @@ from vreact.jobs import (
     RunDir,
     check_backend,
     jsonable,
-    run_tasks,
+    run_journaled,
     write_json,
 )
-from vreact.jobs import progress as progress_bar
 from vreact.task import rules
 from vreact.task.configs import CalibrateConfig
 from vreact.task.throws import sample_throw
@@ -134,23 +132,23 @@ def calibrate(
     tau = LAUNCH_IMPULSE_DURATION if launch_tau is None else launch_tau
     rng = np.random.default_rng(seed)
     todo = [(i, sample_throw(rng, split)) for i in range(throws)]
-    records: dict[int, dict] = {}
     run = None
     if out is not None:
         config = {"split": split, "throws": throws, "seed": seed, "launch_tau": tau}
         run = RunDir(out, config, job="vreact calibrate", what="a calibration", journal=JOURNAL)
         run.check()
-    with run.open() if run is not None else contextlib.nullcontext():
-        if run is not None:
-            records = {r["throw"]: r for r in run.load_journal(_throw_key(throws))}
-        tasks = [t for t in todo if t[0] not in records]
-        job = Job(f"calibrate {split}", Thrower, launch_tau)
-        with progress_bar(len(tasks), f"calibrate {split}", progress) as bar:
-            for rec in run_tasks(job, tasks, workers, backend, ray_address):
-                if run is not None:
-                    run.append(rec)
-                records[rec["throw"]] = rec
-                bar.update(1)
+    job = Job(f"calibrate {split}", Thrower, launch_tau)
+    records = run_journaled(
+        job,
+        todo,
+        lambda t: t[0],
+        _throw_key(throws),
+        run,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        progress=progress,
+    )
     outcomes = [
         ThrowOutcome(**{k: v for k, v in records[i].items() if k != "throw"}) for i in range(throws)
     ]

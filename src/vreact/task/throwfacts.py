@@ -28,7 +28,6 @@ directory keeps one line per finished throw in ``throws.jsonl``; a rerun resumes
 
 from __future__ import annotations
 
-import contextlib
 from collections import Counter
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -36,8 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from vreact.errors import UsageError
-from vreact.jobs import ForeignRecordError, Job, RunDir, check_backend, run_tasks, write_json
-from vreact.jobs import progress as progress_bar
+from vreact.jobs import ForeignRecordError, Job, RunDir, check_backend, run_journaled, write_json
 from vreact.task import rules
 from vreact.task.freeflight import FreeFlight, free_flight
 from vreact.task.splits import SPLITS
@@ -152,7 +150,6 @@ def throw_facts(
     ids = [int(i) for i in canonical_table().split_ids(split)]
     if throws is not None:
         ids = ids[:throws]
-    records: dict[int, dict] = {}
     run = None
     if out is not None:
         config = {"split": split, "throws": len(ids)}
@@ -168,17 +165,18 @@ def throw_facts(
             raise ForeignRecordError(f"is throw {i}, not one of the configured throws")
         return i
 
-    with run.open() if run is not None else contextlib.nullcontext():
-        if run is not None:
-            records = {r["throw_id"]: r for r in run.load_journal(key)}
-        todo = [i for i in ids if i not in records]
-        job = Job(f"throw facts {split}", FreeFlyer, None)
-        with progress_bar(len(todo), f"throw facts {split}", progress) as bar:
-            for rec in run_tasks(job, todo, workers, backend, ray_address):
-                if run is not None:
-                    run.append(rec)
-                records[rec["throw_id"]] = rec
-                bar.update(1)
+    job = Job(f"throw facts {split}", FreeFlyer, None)
+    records = run_journaled(
+        job,
+        ids,
+        int,
+        key,
+        run,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        progress=progress,
+    )
     facts = [ThrowFacts(**records[i]) for i in ids]
     s = summarize(facts, split=split)
     if out is not None:

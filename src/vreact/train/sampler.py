@@ -149,23 +149,37 @@ def _rollout(worker: Rollouts, task: tuple) -> dict:
     obs, info = env.reset(seed=env_seed, options={"throw": throw})
     agent.reset(obs, info, seed=agent_seed)
     teacher.sampler.seed(agent_seed + 1)
-    rec: dict[str, list] = {"inputs": [], "features": [], "actions": [], "rewards": []}
-    rec["teacher"] = []
-    max_acc = agent.model.max_acceleration
+    rec = _new_record()
     while True:
-        pos, vel = (np.array(x, dtype=np.float64) for x in agent.drone_state(obs))
-        action = agent.act(obs)
-        d = agent.sampler.last
-        rec["inputs"].append(d["inputs"].numpy())
-        rec["features"].append(d["features"].numpy())
-        rec["actions"].append(action[:3].astype(np.float32))
-        if teach:
-            plan = teacher.plan(pos, vel, agent.last_forecast)
-            rec["teacher"].append((plan.acceleration / max_acc).astype(np.float32))
-        obs, reward, terminated, truncated, info = env.step(action)
-        rec["rewards"].append(float(reward))
-        if terminated or truncated:
-            break
+        obs, info, done = _play_step(rec, env, agent, teacher, obs, teach)
+        if done:
+            return _finish(rec, info)
+
+
+def _new_record() -> dict[str, list]:
+    return {"inputs": [], "features": [], "actions": [], "rewards": [], "teacher": []}
+
+
+def _play_step(rec: dict, env, agent, teacher, obs: dict, teach: bool) -> tuple:
+    """One step of an episode (the agent's estimate already set up): the agent's action
+    and its sampler's inputs into ``rec``, the teacher's plan when ``teach``, the env step.
+    (next obs, info, episode over)."""
+    pos, vel = (np.array(x, dtype=np.float64) for x in agent.drone_state(obs))
+    action = agent.act(obs)
+    d = agent.sampler.last
+    rec["inputs"].append(d["inputs"].numpy())
+    rec["features"].append(d["features"].numpy())
+    rec["actions"].append(action[:3].astype(np.float32))
+    if teach:
+        plan = teacher.plan(pos, vel, agent.last_forecast)
+        rec["teacher"].append((plan.acceleration / agent.model.max_acceleration).astype(np.float32))
+    obs, reward, terminated, truncated, info = env.step(action)
+    rec["rewards"].append(float(reward))
+    return obs, info, terminated or truncated
+
+
+def _finish(rec: dict, info: dict) -> dict:
+    """An episode's record as arrays (the teacher's only when it taught) and its outcome."""
     out = {k: np.asarray(v, dtype=np.float32) for k, v in rec.items() if v}
     out["caught"] = bool(info["caught"])
     return out
@@ -204,7 +218,7 @@ def rollout_group(worker: Rollouts, tasks: list[tuple]) -> list[dict]:
         agent.reset(obs, info, seed=agent_seed)
         teacher.sampler.seed(agent_seed + 1)
         obs_of.append(obs)
-        recs.append({"inputs": [], "features": [], "actions": [], "rewards": [], "teacher": []})
+        recs.append(_new_record())
     active = list(range(len(tasks)))
     try:
         while active:
@@ -217,25 +231,12 @@ def rollout_group(worker: Rollouts, tasks: list[tuple]) -> list[dict]:
             still = []
             for j, i in enumerate(active):
                 env, agent, teacher = slots[i]
-                rec, obs, teach = recs[i], obs_of[i], tasks[i][5]
-                pos, vel = (np.array(x, dtype=np.float64) for x in agent.drone_state(obs))
                 agent.estimate = _batched_estimate(agent, out, j)
-                action = agent.act(obs)
-                d = agent.sampler.last
-                rec["inputs"].append(d["inputs"].numpy())
-                rec["features"].append(d["features"].numpy())
-                rec["actions"].append(action[:3].astype(np.float32))
-                if teach:
-                    plan = teacher.plan(pos, vel, agent.last_forecast)
-                    max_acc = agent.model.max_acceleration
-                    rec["teacher"].append((plan.acceleration / max_acc).astype(np.float32))
-                obs, reward, terminated, truncated, info = env.step(action)
-                obs_of[i] = obs
-                rec["rewards"].append(float(reward))
-                if terminated or truncated:
-                    res = {k: np.asarray(v, dtype=np.float32) for k, v in rec.items() if v}
-                    res["caught"] = bool(info["caught"])
-                    results[i] = res
+                obs_of[i], info, done = _play_step(
+                    recs[i], env, agent, teacher, obs_of[i], tasks[i][5]
+                )
+                if done:
+                    results[i] = _finish(recs[i], info)
                 else:
                     still.append(i)
             active = still
