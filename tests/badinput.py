@@ -219,6 +219,7 @@ CASES += [
     (RP + ["--plan", "--only", "exp-bogus"], ["exp-bogus"]),
     (RP + ["--preset", "gpu"], ["gpu"]),
     (["reproduce", "--plan"], [flag("--out")]),
+    (RP + ["--verbose"], ["--verbose applies to --plan"]),  # alone it would start hours
 ]
 # ------------------------------------------------------------------ demo
 CASES += _count_cases(
@@ -253,6 +254,12 @@ CASES += _count_cases(
 )
 CASES += [
     (EV[:2] + ["bogus"] + EV[3:], ["bogus"]),
+    # an option the agent would ignore is refused, not recorded as if it had mattered
+    (EV[:2] + ["oracle"] + EV[3:] + ["--sampler-run", "{missing}"], ["drop --sampler-run"]),
+    (EV[:2] + ["oracle"] + EV[3:] + ["--policy-samples", "5"], ["applies to ours-full only"]),
+    (EV[:2] + ["ours-uniform"] + EV[3:] + ["--model", "{missing}"], ["applies to modelfree"]),
+    (EV[:2] + ["oracle-long"] + EV[3:] + ["--forecaster", "{missing}"], ["drop --forecaster"]),
+    (EV + ["--bogus-flag", "1"], ["unrecognized arguments: --bogus-flag"]),
     (EV[:2] + ["ours-uniform"] + EV[3:] + ["--forecaster", "{missing}"], ["{missing}"]),
     (EV[:2] + ["ours-uniform"] + EV[3:] + ["--forecaster", "{file}"], ["{file}"]),
     (EV[:2] + ["ours-uniform"] + EV[3:] + ["--forecaster", "{fc_json}"], ["forecaster.json"]),
@@ -338,6 +345,10 @@ CASES += [
     (["export", "--format", "lerobot", "{ds}", "{ro}/le"], ["{ro}"]),
     (["export", "--format", "robomimic", "{ds}", "{ro}/x.hdf5"], ["{ro}"]),
     (["export", "--format", "bogus", "{ds}", "{tmp}/x"], ["bogus"]),
+    # --overwrite replaces only what that export writes, never another kind of path
+    (["export", "--format", "robomimic", "{ds}", "{empty}", "--overwrite"], ["not a robomimic"]),
+    (["export", "--format", "lerobot", "{ds}", "{empty}", "--overwrite"], ["no LeRobot dataset"]),
+    (["export", "--format", "lerobot", "{ds}", "{file}", "--overwrite"], ["is a file"]),
     (
         ["export", "--format", "lerobot", "{ds}", "{tmp}/le", "--valid-fraction", "1.5"],
         [flag("--valid-fraction"), "1.5"],
@@ -444,8 +455,9 @@ CASES += [
     (["evaluate-forecaster", "--run", "{fc_nan}", "--data", "{ds}"], ["NaN"]),
     (["evaluate-forecaster", "--run", "{fc_other}", "--data", "{ds}"], ["sha256"]),
     (EF[:3] + ["--data", "{missing}"], ["{missing}"]),
-    (EF[:3] + ["--data", "{empty}"], ["{empty}"]),
-    (EF[:3] + ["--data", "{ds_bad}"], ["{ds_bad_shard}"]),
+    (EF[:3] + ["--data", "{empty}", "--out", "{tmp}/fe"], ["{empty}"]),
+    (EF[:3] + ["--data", "{ds_bad}", "--out", "{tmp}/fe"], ["{ds_bad_shard}"]),
+    (EF, ["is a shipped checkpoint", "pass --out DIR"]),  # never written into
 ]
 CASES += _out_cases(EF)
 # ------------------------------------------------------------------ experiment

@@ -125,6 +125,8 @@ def _add(sub, name: str, spec: Spec) -> None:
     if opts.pop("formatter_class", None) == "raw":
         kw["formatter_class"] = argparse.RawDescriptionHelpFormatter
     kw.update(opts)
+    if description is None and "help" in opts:  # e.g. objects: NoOptions says nothing of it
+        kw["description"] = opts["help"]
     s = sub.add_parser(name, **kw)
     for cls in classes:
         add_arguments(s, cls)
@@ -137,11 +139,19 @@ def _wanted(argv: list[str]) -> str | None:
     return first if first in COMMANDS or first == "train" else None
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose errors are one line (``vreact CMD: error: ...`` and where
+    to read the options) instead of the whole usage block."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}; see `{self.prog} --help`\n")
+
+
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The ``vreact`` parser; with ``argv`` only the subcommand it runs is built in full
     (the others are listed), without: every subcommand."""
     wanted = None if argv is None else _wanted(argv)
-    p = argparse.ArgumentParser(prog="vreact", description=__doc__.split("\n\n")[0])
+    p = _Parser(prog="vreact", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
     for name in ORDER:
         if wanted is not None and name != wanted:
@@ -175,9 +185,16 @@ def main(argv: list[str] | None = None) -> int:
     command = _wanted(argv) or ""
     try:
         with extras_required(f"vreact {command}".strip()):  # building its parser imports it
-            args = build_parser(argv).parse_args(argv)
+            args, unknown = build_parser(argv).parse_known_args(argv)
             if getattr(args, "what", None) is not None:
                 command = f"train {args.what}"
+            if unknown:  # named by the subcommand they were given to, not by `vreact`
+                print(
+                    f"vreact {command}: error: unrecognized arguments: {' '.join(unknown)}; "
+                    f"see `vreact {command} --help`",
+                    file=sys.stderr,
+                )
+                return 2
             args.fn(args)
     except (ValueError, FileNotFoundError) as e:
         print(f"vreact {command}: error: {e}", file=sys.stderr)

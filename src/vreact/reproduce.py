@@ -280,6 +280,8 @@ def reproduce(
     """Run (or with ``plan``, print) the pipeline into ``out``; the finished steps' records."""
     if preset not in PRESETS:
         raise UsageError(f"--preset {preset!r}: use one of {', '.join(PRESETS)}")
+    if verbose and not plan:  # it changes only what --plan prints; alone it would start hours
+        raise UsageError("--verbose applies to --plan (the estimates' sources); add --plan")
     out = Path(out)
     parallel = ["--workers", str(workers)] if workers else []
     if backend != "process":

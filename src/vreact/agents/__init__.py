@@ -60,6 +60,33 @@ def default_config(name: str, **overrides) -> AgentConfig:
     return AgentConfig(**{**LONG_DEFAULTS.get(name, {}), **overrides})
 
 
+_LONG = ("oracle-long", "ours-long")
+# The AgentConfig fields (None: unset) that only some agents read -> those agents.
+OPTION_OWNERS = {
+    "iterations": _LONG,
+    "time_weight": _LONG,
+    "uncertainty_weight": _LONG,
+    "fit_window": ("ours-long",),
+    "long_head": ("ours-long",),
+    "camera_aim": ("ours-long",),
+    "forecaster": tuple(LEARNED),
+    "sampler_run": ("ours-full",),
+    "policy_samples": ("ours-full",),
+    "model": ("modelfree",),
+}
+
+
+def check_options(name: str, agent_cfg: AgentConfig) -> None:
+    """Refuse an option that agent ``name`` would ignore (e.g. a sampler run for the
+    oracle): it would sit in the records as if it had mattered."""
+    for key, owners in OPTION_OWNERS.items():
+        if getattr(agent_cfg, key) is not None and name not in owners:
+            raise ValueError(
+                f"{key} applies to {', '.join(owners)} only, not "
+                f"{name}; drop --{key.replace('_', '-')}"
+            )
+
+
 def make_agent(
     name: str,
     agent_cfg: AgentConfig | None = None,
@@ -78,15 +105,7 @@ def make_agent(
 
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
-    long_keys = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
-    for key in (*long_keys, "camera_aim"):
-        mine = ("fit_window", "long_head", "camera_aim")
-        owners = ("ours-long",) if key in mine else ("oracle-long", "ours-long")
-        if getattr(agent_cfg, key) is not None and name not in owners:
-            raise ValueError(
-                f"{key} applies to {' and '.join(owners)} only, not "
-                f"{name}; drop --{key.replace('_', '-')}"
-            )
+    check_options(name, agent_cfg)
     if name == "oracle-long":
         from vreact.agents.long import OracleLongAgent
 

@@ -143,6 +143,10 @@ class EvaluateForecasterConfig:
 
     run: str = arg(help="forecaster run or checkpoint directory")
     data: str = arg(help="val/test recordings (vreact generate)")
-    out: str | None = arg(None, "directory for errors.json and forecast.png")
+    out: str | None = arg(
+        None,
+        "directory for errors.json and forecast.png (default: RUN/forecast_eval; required "
+        "for a shipped checkpoint, which is never written into)",
+    )
     max_samples: int | None = arg(None)
     plot_episodes: int = arg(4, "episodes in the forecast plot", cli=False)

@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from vreact import checks
-from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
+from vreact.agents import AGENT_NAMES, AgentConfig, check_options, default_config, make_agent
 from vreact.agents.batch import CHUNKS_PER_WORKER, DEFAULT_BATCH_SIZE, check_batch_size
 from vreact.config import EnvConfig
 from vreact.configs import from_dict
@@ -393,6 +393,7 @@ def main(cfg: dict | EvaluateConfig) -> dict:
     seed = c.seed
     checks.out_dir(c.out, create=False)
     agent_config = default_config(c.agent, **c.agent_overrides(), seed=seed)
+    check_options(c.agent, agent_config)  # before anything is written
     env = c.env_overrides()
     image_size = image_size_for(
         c.image_size, model_runs(c.agent, agent_config.forecaster, agent_config.model)

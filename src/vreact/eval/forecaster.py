@@ -107,6 +107,11 @@ def main(cfg: dict | EvaluateForecasterConfig) -> dict:
         raise UsageError("evaluate-forecaster needs --run (a forecaster run directory)")
     checks.in_dir(run, "--run", "train one with `vreact train forecaster`")
     checks.in_dir(data, "--data", "record one with `vreact generate --out DIR`")
+    if not cfg.get("out") and _shipped(run):
+        raise UsageError(
+            f"--run {run} is a shipped checkpoint, which is never written into; "
+            "pass --out DIR for errors.json and forecast.png"
+        )
     out = checks.out_dir(cfg.get("out") or Path(run) / "forecast_eval", create=False)
     res = forecast_errors(run, data, cfg.get("max_samples"))
     out.mkdir(parents=True, exist_ok=True)
@@ -116,3 +121,10 @@ def main(cfg: dict | EvaluateForecasterConfig) -> dict:
     (out / "errors.json").write_text(json.dumps(res, indent=2))
     print(json.dumps(res))
     return res
+
+
+def _shipped(run: str | Path) -> bool:
+    """Whether ``run`` lies in the shipped checkpoints (the repository's or the wheel's)."""
+    from vreact.agents import CHECKPOINTS
+
+    return Path(run).resolve().is_relative_to(CHECKPOINTS.resolve())

@@ -70,10 +70,11 @@ def make_table(runs: list[tuple[str, dict]]) -> str:
         row, n = method_label(cfg), int(cfg["agent_config"]["n_samples"])
         if (row, n) in cells:
             other_dir, other = cells[row, n]
-            diff = ", ".join(config_diff(other["config"], cfg)) or "nothing (the same config)"
+            diff = ", ".join(config_diff(other["config"], cfg))
+            why = f"their configs differ in {diff}" if diff else "they have the same config"
             raise ValueError(
-                f"{other_dir} and {run_dir} both fill the cell ({row}, N={n}); their configs "
-                f"differ in {diff}: tabulate them separately"
+                f"{other_dir} and {run_dir} both fill the cell ({row}, N={n}); {why}: "
+                "tabulate them separately" + ("" if diff else " (or drop the duplicate)")
             )
         cells[row, n] = (run_dir, s)
         columns.add(n)

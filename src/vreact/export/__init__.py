@@ -52,6 +52,8 @@ def main(cfg: dict | ExportConfig) -> Path:
     fmt = c.format
     if out.exists() and not c.overwrite:
         raise UsageError(f"{out} exists; remove it or pass --overwrite")
+    if out.exists():
+        _check_replaceable(out, fmt)
     if fmt == "robomimic":
         from vreact.export.robomimic import export_robomimic
 
@@ -62,3 +64,19 @@ def main(cfg: dict | ExportConfig) -> Path:
         path = export_lerobot(cfg["data"], out, valid_fraction=valid)
     print(f"wrote {path}")
     return path
+
+
+def _check_replaceable(out: Path, fmt: str) -> None:
+    """``--overwrite`` replaces only what an export of ``fmt`` writes: a robomimic file, or
+    a LeRobot dataset folder (``meta/info.json``); never another kind of path."""
+    if fmt == "robomimic" and out.is_dir():
+        raise UsageError(
+            f"--overwrite: {out} is a directory, not a robomimic file; "
+            "remove it or pick another OUT (e.g. OUT.hdf5)"
+        )
+    if fmt == "lerobot" and not (out / "meta" / "info.json").is_file():
+        what = "a file" if out.is_file() else "a directory that holds no LeRobot dataset"
+        raise UsageError(
+            f"--overwrite: {out} is {what} (no meta/info.json), which a LeRobot export does "
+            "not replace; remove it or pick another OUT"
+        )

@@ -60,8 +60,9 @@ def load_forecaster(run_dir: str | Path, name: str = WEIGHTS, device: str = "cpu
     for p in (cfg_path, w_path):
         if not p.is_file():
             raise FileNotFoundError(
-                f"forecaster checkpoint incomplete: {p} is missing; train one with "
-                f"`vreact train forecaster --data DIR --out {run}`"
+                f"{run} is not a finished forecaster run: {p} is missing; pass one, or "
+                "train one into a new folder with "
+                "`vreact train forecaster --data DIR --out NEW_DIR`"
             )
     try:
         meta = json.loads(cfg_path.read_text())

@@ -318,8 +318,9 @@ def load_sampler(run_dir, name: str = SAMPLER_WEIGHTS, device: str = "cpu") -> S
     for p in (run / SAMPLER_CONFIG, run / name):
         if not p.is_file():
             raise FileNotFoundError(
-                f"sampler checkpoint incomplete: {p} is missing; train one with "
-                f"`vreact train sampler --forecaster RUN --out {run}`"
+                f"{run} is not a finished sampler run: {p} is missing; pass one, or "
+                "train one into a new folder with "
+                "`vreact train sampler --forecaster RUN --out NEW_DIR`"
             )
     try:
         meta = json.loads((run / SAMPLER_CONFIG).read_text())

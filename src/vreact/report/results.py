@@ -141,8 +141,8 @@ def render(
         {json.dumps(e.record.get("code_version"), sort_keys=True) for e in results.values()}
     )
     made = (
-        f"`vreact report {packed.name} --out FILE` from the records committed in "
-        f"`{packed.name}/` (`vreact report pack`)"
+        f"`vreact report {_shown(packed)} --out FILE` from the records committed in "
+        f"`{_shown(packed)}/` (`vreact report pack`)"
         if packed is not None
         else f"`vreact report {' '.join(map(str, roots))}`"
     )
@@ -292,3 +292,13 @@ def parser_options() -> dict:
         "records; `vreact report results --out docs/results.md` renders the page from them "
         "alone; `vreact report results --check` replays a sample of their episodes",
     }
+
+
+def _shown(packed: Path) -> str:
+    """How the page names its records' folder: relative to the source checkout when it is
+    in one (``results``, ``results/partial``), else by its name (never a machine path)."""
+    root = Path(__file__).resolve().parents[3]
+    try:
+        return packed.resolve().relative_to(root).as_posix()
+    except ValueError:
+        return packed.name
