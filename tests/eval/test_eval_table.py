@@ -50,9 +50,9 @@ def test_two_runs_in_one_cell_are_an_error(tmp_path):
     a = fake_run(tmp_path, "a", "oracle", 10, 0.25, 0.0)
     b = fake_run(tmp_path, "b", "oracle", 10, 0.30, 0.0)
     cfg = json.loads((tmp_path / "b" / "summary.json").read_text())
-    cfg["config"]["agent_config"]["horizon"] = 5
+    cfg["config"]["agent_config"]["height_offset"] = 0.5
     (tmp_path / "b" / "summary.json").write_text(json.dumps(cfg))
-    with pytest.raises(ValueError, match="agent_config.horizon"):
+    with pytest.raises(ValueError, match="agent_config.height_offset"):
         table.main({"dirs": [a, b]})
 
 
@@ -74,4 +74,8 @@ def test_method_label_defaults():
     cfg = {"agent": "oracle", "env_config": dataclasses.asdict(EnvConfig())}
     assert table.method_label(cfg) == "oracle"
     cfg["env_config"]["camera_mode"] = "oracle"
+    assert table.method_label(cfg) == "oracle (camera=oracle)"
+    cfg["agent_config"] = {"horizon": 48}  # a long planner's row says its H, 3's does not
+    assert table.method_label(cfg) == "oracle (H=48, camera=oracle)"
+    cfg["agent_config"] = {"horizon": 3}
     assert table.method_label(cfg) == "oracle (camera=oracle)"

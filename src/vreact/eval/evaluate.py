@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import sys
 from collections.abc import Iterable, Iterator
 from functools import partial
 from pathlib import Path
@@ -325,6 +326,12 @@ def evaluate(
                 records = run.load_journal(partial(_record_key, episodes, repeats))
             done = {(r["repeat"], r["episode"]) for r in records}
             tasks = make_tasks(seed, episodes, repeats, env_config, skip=done)
+            if done and progress:
+                print(
+                    f"resuming {out}: {len(done)} of {episodes * repeats} episodes recorded, "
+                    f"{len(tasks)} to play",
+                    file=sys.stderr,
+                )
             if tasks and run is not None and run.warn_if_mixed():
                 meta["code_version_resumed"] = run.version
             stream = run_episodes(

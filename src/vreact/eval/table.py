@@ -1,8 +1,8 @@
 """``vreact table DIR [DIR ...]``: the paper-style results table from evaluation runs.
 
-Rows are methods (the agent name, plus the camera mode, mobility and movement noise where
-they are not the defaults), columns the N (``n_samples``) values found, cells the success
-rate ``mean ± std`` over repeats, in percent. A cell from an unfinished run is starred.
+Rows are methods (the agent name, plus the horizon, camera mode, mobility and movement
+noise where they are not the defaults), columns the N (``n_samples``) values found, cells
+the success rate ``mean ± std`` over repeats, in percent. A cell from an unfinished run is starred.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from vreact.eval.configs import TableConfig
 from vreact.eval.evaluate import EPISODES_FILE, SUMMARY_FILE, config_diff
 
 _DEFAULT_ENV = EnvConfig()
+PAPER_HORIZON = 3  # control steps (the paper's MPC horizon): rows at another H say so
 
 
 def load_summary(run_dir: str | Path) -> dict:
@@ -41,9 +42,13 @@ def load_summary(run_dir: str | Path) -> dict:
 
 
 def method_label(config: dict) -> str:
-    """The agent name, plus the env knobs that differ from the defaults."""
+    """The agent name, plus the horizon where it is not the paper's H = 3 (the long
+    planners') and the env knobs that differ from the defaults."""
     env = config.get("env_config", {})
     extras = []
+    horizon = config.get("agent_config", {}).get("horizon")
+    if horizon is not None and horizon != PAPER_HORIZON:
+        extras.append(f"H={horizon}")
     if env.get("camera_mode", _DEFAULT_ENV.camera_mode) != _DEFAULT_ENV.camera_mode:
         extras.append(f"camera={env['camera_mode']}")
     if env.get("mobility", _DEFAULT_ENV.mobility) != _DEFAULT_ENV.mobility:
