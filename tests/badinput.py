@@ -349,6 +349,7 @@ CASES += [
     (["export", "--format", "robomimic", "{ds}", "{empty}", "--overwrite"], ["not a robomimic"]),
     (["export", "--format", "lerobot", "{ds}", "{empty}", "--overwrite"], ["no LeRobot dataset"]),
     (["export", "--format", "lerobot", "{ds}", "{file}", "--overwrite"], ["is a file"]),
+    (["export", "--format", "robomimic", "{ds}", "{file}", "--overwrite"], ["not HDF5"]),
     (
         ["export", "--format", "lerobot", "{ds}", "{tmp}/le", "--valid-fraction", "1.5"],
         [flag("--valid-fraction"), "1.5"],
@@ -458,6 +459,7 @@ CASES += [
     (EF[:3] + ["--data", "{empty}", "--out", "{tmp}/fe"], ["{empty}"]),
     (EF[:3] + ["--data", "{ds_bad}", "--out", "{tmp}/fe"], ["{ds_bad_shard}"]),
     (EF, ["is a shipped checkpoint", "pass --out DIR"]),  # never written into
+    (EF + ["--out", str(CKPT / "forecaster_cpu" / "eval")], ["lies in the shipped"]),
 ]
 CASES += _out_cases(EF)
 # ------------------------------------------------------------------ experiment

@@ -53,12 +53,16 @@ def test_a_replay_that_does_not_reproduce_is_refused(cell, tmp_path):
 
 
 def test_a_cell_from_before_policy_samples_replays_with_the_policy_drawing_all_n():
+    from vreact.agents import check_options
     from vreact.report.strips import recorded_agent_config
 
-    old = {"agent_config": {"n_samples": 1000, "horizon": 3}}  # no policy_samples key
+    old = {"agent": "ours-full", "agent_config": {"n_samples": 1000, "horizon": 3}}
     assert recorded_agent_config(old).policy_samples == 0  # all N: the code of the time
-    new = {"agent_config": {"n_samples": 1000, "policy_samples": None}}
+    new = {"agent": "ours-full", "agent_config": {"n_samples": 1000, "policy_samples": None}}
     assert recorded_agent_config(new).policy_samples is None  # as recorded
+    # another agent's old record gets no option it would refuse, so it still replays
+    oracle = {"agent": "oracle", "agent_config": {"n_samples": 1000, "horizon": 3}}
+    check_options("oracle", recorded_agent_config(oracle))
 
 
 def test_recorded_model_paths_are_found_again_after_the_tree_moved(tmp_path):

@@ -327,9 +327,10 @@ def evaluate(
             done = {(r["repeat"], r["episode"]) for r in records}
             tasks = make_tasks(seed, episodes, repeats, env_config, skip=done)
             if done and progress:
+                left = f"{len(tasks)} to play" if tasks else "finished before, nothing to play"
                 print(
-                    f"resuming {out}: {len(done)} of {episodes * repeats} episodes recorded, "
-                    f"{len(tasks)} to play",
+                    f"resuming {out}: {len(done)} of {episodes * repeats} episodes "
+                    f"recorded, {left}",
                     file=sys.stderr,
                 )
             if tasks and run is not None and run.warn_if_mixed():

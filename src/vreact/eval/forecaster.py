@@ -112,6 +112,11 @@ def main(cfg: dict | EvaluateForecasterConfig) -> dict:
             f"--run {run} is a shipped checkpoint, which is never written into; "
             "pass --out DIR for errors.json and forecast.png"
         )
+    if cfg.get("out") and _shipped(cfg["out"]):
+        raise UsageError(
+            f"--out {cfg['out']} lies in the shipped checkpoints, which are never written "
+            "into; pick a folder outside them"
+        )
     out = checks.out_dir(cfg.get("out") or Path(run) / "forecast_eval", create=False)
     res = forecast_errors(run, data, cfg.get("max_samples"))
     out.mkdir(parents=True, exist_ok=True)

@@ -67,11 +67,12 @@ def main(cfg: dict | ExportConfig) -> Path:
 
 
 def _check_replaceable(out: Path, fmt: str) -> None:
-    """``--overwrite`` replaces only what an export of ``fmt`` writes: a robomimic file, or
-    a LeRobot dataset folder (``meta/info.json``); never another kind of path."""
-    if fmt == "robomimic" and out.is_dir():
+    """``--overwrite`` replaces only what an export of ``fmt`` writes: a robomimic (HDF5)
+    file, or a LeRobot dataset folder (``meta/info.json``); never another kind of path."""
+    if fmt == "robomimic" and not _is_hdf5(out):
+        what = "a directory" if out.is_dir() else "a file that is not HDF5"
         raise UsageError(
-            f"--overwrite: {out} is a directory, not a robomimic file; "
+            f"--overwrite: {out} is {what}, not a robomimic file; "
             "remove it or pick another OUT (e.g. OUT.hdf5)"
         )
     if fmt == "lerobot" and not (out / "meta" / "info.json").is_file():
@@ -80,3 +81,13 @@ def _check_replaceable(out: Path, fmt: str) -> None:
             f"--overwrite: {out} is {what} (no meta/info.json), which a LeRobot export does "
             "not replace; remove it or pick another OUT"
         )
+
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"  # the first 8 bytes of an HDF5 file
+
+
+def _is_hdf5(path: Path) -> bool:
+    if not path.is_file():
+        return False
+    with open(path, "rb") as f:
+        return f.read(len(HDF5_SIGNATURE)) == HDF5_SIGNATURE

@@ -45,11 +45,12 @@ def recorded_agent_config(cfg: dict, cell_dir: Path | None = None):
     """The :class:`AgentConfig` an evaluation cell ran with (its ``config.json``), its
     model paths relocated (:func:`relocate`). Options added since keep the behaviour of
     the code that ran it: a cell from before ``policy_samples`` existed had ours-full draw
-    all N sequences from its policy (0)."""
+    all N sequences from its policy (0); the other agents never read it (and refuse it)."""
     from vreact.agents import AgentConfig
 
     ac = dict(cfg["agent_config"])
-    ac.setdefault("policy_samples", 0)
+    if cfg.get("agent") == "ours-full":
+        ac.setdefault("policy_samples", 0)
     for key in MODEL_KEYS:
         if ac.get(key):
             ac[key] = relocate(ac[key], cell_dir)
