@@ -90,3 +90,15 @@ def test_evaluate_records_model_runs_relative_but_resumes_an_old_absolute_record
     (old / "config.json").write_text(json.dumps({"agent_config": {"forecaster": str(fc)}}))
     recorded, _ = model_paths(ac, old)
     assert recorded.forecaster == str(fc)  # as that run recorded it: it resumes
+
+
+def test_a_path_inside_a_note_is_made_relative_to_the_run(tmp_path):
+    from vreact.jobs.paths import absolute_paths
+    from vreact.report.pack import rebase
+
+    run = (tmp_path / "exp").resolve()
+    note = f"retrained under condition default into {run}/models/default"
+    for file_dir in (run, run / "ours-full_N1000_retrained"):  # experiment.json, a cell's
+        out = rebase({"notes": [note]}, run, file_dir)
+        assert out == {"notes": ["retrained under condition default into models/default"]}
+        assert not absolute_paths(out)

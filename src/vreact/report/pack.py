@@ -65,6 +65,9 @@ def rebase(obj: Any, run: Path, file_dir: Path) -> Any:
     """A record of ``run`` (read in ``file_dir``) with no absolute path: paths under this
     tree as :func:`portable` writes them; an old record's paths by their last
     ``checkpoints`` folder (``checkpoints/NAME``) or by the run's folder name."""
+    if isinstance(obj, str) and " /" in obj:  # paths inside prose (a cell's notes): each
+        # word that is one, relative to the experiment dir (``models/<condition>``)
+        return " ".join(rebase(w, run, run) if w.startswith("/") else w for w in obj.split(" "))
     obj = portable(obj, file_dir)
     if isinstance(obj, dict):
         return {k: rebase(v, run, file_dir) for k, v in obj.items()}
