@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -98,6 +99,64 @@ def test_a_failed_step_is_not_journaled(tmp_path, monkeypatch):
     assert not (out / reproduce.JOURNAL).exists() or not (out / reproduce.JOURNAL).read_text()
     reproduce.main({"out": str(out)})  # reruns the step
     assert len(calls) == 2
+
+
+def test_a_step_resumed_after_a_kill_counts_the_time_of_every_run(tmp_path, monkeypatch, capsys):
+    seen = []
+
+    def work():
+        seen.append(json.loads((out / reproduce.CLOCK).read_text()))  # written as it starts
+        time.sleep(0.35)
+        seen.append(json.loads((out / reproduce.CLOCK).read_text()))  # rewritten while it runs
+
+    def pipeline(out, preset, parallel, models="train"):
+        return [
+            reproduce.Step("x", "x", 1.0, "test", fn=work),
+            reproduce.Step("y", "y", 1.0, "t", fn=lambda: None),
+        ]
+
+    monkeypatch.setattr(reproduce, "pipeline", pipeline)
+    monkeypatch.setattr(reproduce, "CLOCK_S", 0.1)
+    out = tmp_path / "r"
+    out.mkdir()
+    # a killed invocation left 100 s of step x on the clock
+    (out / reproduce.CLOCK).write_text(json.dumps({"step": "x", "seconds": 100.0, "runs": 1}))
+    reproduce.main({"out": str(out)})
+    assert seen[0]["step"] == "x" and seen[0]["runs"] == 2 and 100.0 <= seen[0]["seconds"] < 100.2
+    assert seen[1]["seconds"] >= 100.2  # the clock ran on while the step worked
+    recs = {
+        r["step"]: r for r in map(json.loads, (out / reproduce.JOURNAL).read_text().splitlines())
+    }
+    assert recs["x"]["runs"] == 2 and recs["x"]["seconds_last"] >= 0.3
+    assert recs["x"]["seconds"] == pytest.approx(100.0 + recs["x"]["seconds_last"], abs=0.11)
+    assert (
+        recs["y"]["runs"] == 1 and recs["y"]["seconds"] < 1
+    )  # another step's clock is not carried
+    assert not (out / reproduce.CLOCK).exists()  # no step in flight
+    reproduce.main({"out": str(out), "plan": True})
+    assert "(2 runs)" in capsys.readouterr().out
+
+
+def test_a_failed_step_keeps_its_time_on_the_clock(tmp_path, monkeypatch):
+    def boom():
+        raise UsageError("disk full")
+
+    monkeypatch.setattr(
+        reproduce, "pipeline", lambda *a, **k: [reproduce.Step("x", "x", 1.0, "t", fn=boom)]
+    )
+    out = tmp_path / "r"
+    for _ in range(2):
+        with pytest.raises(UsageError, match="disk full"):
+            reproduce.main({"out": str(out)})
+    clock = json.loads((out / reproduce.CLOCK).read_text())
+    assert clock["step"] == "x" and clock["runs"] == 2
+    (out / reproduce.CLOCK).write_text('{"step": "x", "seco')  # torn by a kill: starts over
+    monkeypatch.setattr(
+        reproduce, "pipeline", lambda *a, **k: [reproduce.Step("x", "x", 1.0, "t", fn=lambda: None)]
+    )
+    reproduce.main({"out": str(out)})
+    rec = json.loads((out / reproduce.JOURNAL).read_text())
+    assert rec["runs"] == 1 and rec["seconds"] < 1
 
 
 def test_bad_input(tmp_path):

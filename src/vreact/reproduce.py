@@ -16,7 +16,11 @@ One command runs the whole pipeline into one directory ``OUT``:
 Each step is one ``vreact`` command (``--plan`` prints them, with the time each took here),
 run as its own process; each of those commands resumes when rerun, and ``OUT/reproduce.jsonl``
 journals the steps that finished, so rerunning ``vreact reproduce`` after a kill skips
-the finished steps and resumes the one in flight. Every path a step uses is inside
+the finished steps and resumes the one in flight. A step's recorded time counts every
+invocation it took: while a step runs, ``OUT/reproduce_clock.json`` holds its time so far
+(rewritten every :data:`CLOCK_S` seconds), and the invocation that finishes it adds that
+time of the killed ones to its own (``seconds``; ``seconds_last`` is the last invocation's,
+``runs`` how many there were). Every path a step uses is inside
 ``OUT`` (as given: with a relative ``--out`` the steps get relative paths), so a copy of
 ``OUT`` continues on another machine, run from the same place relative to it.
 ``--models shipped`` leaves out the data and model steps: the experiments then evaluate the
@@ -28,8 +32,10 @@ still train theirs per condition). ``--only STEP [STEP ...]`` runs a subset (pat
 from __future__ import annotations
 
 import fnmatch
+import json
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -65,6 +71,8 @@ class ReproduceConfig:
 
 
 JOURNAL = "reproduce.jsonl"  # one line per finished step
+CLOCK = "reproduce_clock.json"  # the step in flight and its time so far, over invocations
+CLOCK_S = 15.0  # seconds between two writes of CLOCK (what a kill can lose of a step's time)
 PRESETS = PRESET_NAMES
 MODEL_SOURCES = ("train", "shipped")
 MODEL_STEPS = ("data-train", "data-val", "forecaster", "cpp", "kf", "sampler", "modelfree")
@@ -248,6 +256,8 @@ def format_plan(steps: list[Step], done: dict[str, dict]) -> str:
         rec = done.get(s.name)
         if rec is not None:
             t = f"done in {rec['seconds'] / 60:.1f} min"
+            if rec.get("runs", 1) > 1:
+                t += f" ({rec['runs']} runs)"
         else:
             t = f"~{s.minutes:g} min"
             total += s.minutes
@@ -255,6 +265,60 @@ def format_plan(steps: list[Step], done: dict[str, dict]) -> str:
         lines.append(f"{'':<22} {s.command()}")
     lines.append(f"left: ~{total / 60:.1f} h here (2 cores; sources: --plan --verbose)")
     return "\n".join(lines)
+
+
+class StepClock:
+    """Times one step over every invocation that works on it (see the module docstring).
+
+    ``with StepClock(out, name) as clock:`` carries the time that ``OUT/CLOCK`` holds for
+    ``name`` (killed invocations), rewrites it every :data:`CLOCK_S` seconds while the step
+    runs, and on leaving writes the time so far (a failed step's too: its finished work is
+    kept and resumed). :meth:`record` is the journal record of the finished step."""
+
+    def __init__(self, out: Path, step: str):
+        self.path, self.step = out / CLOCK, step
+        self.carried, self.runs = 0.0, 1
+        try:
+            held = json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            held = None  # none, or torn by a kill mid-write: the time before is lost, no more
+        if isinstance(held, dict) and held.get("step") == step:
+            self.carried = float(held.get("seconds", 0.0))
+            self.runs = int(held.get("runs", 0)) + 1
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._tick, daemon=True)
+
+    def _now(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def _write(self) -> None:
+        rec = {"step": self.step, "seconds": round(self.carried + self._now(), 1)}
+        write_json(self.path, rec | {"runs": self.runs})
+
+    def _tick(self) -> None:
+        while not self._stop.wait(CLOCK_S):
+            self._write()
+
+    def __enter__(self) -> StepClock:
+        self.t0 = time.perf_counter()
+        self._write()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        self._write()
+
+    def record(self) -> dict:
+        """``{step, seconds (all invocations), seconds_last, runs}``."""
+        last = self._now()
+        return {
+            "step": self.step,
+            "seconds": round(self.carried + last, 1),
+            "seconds_last": round(last, 1),
+            "runs": self.runs,
+        }
 
 
 def _run_argv(argv: tuple[str, ...]) -> None:
@@ -326,14 +390,15 @@ def reproduce(
                     f"--out {out} --only {' '.join(missing)}` (or without --only)"
                 )
             print(f"[reproduce] {s.name}: {s.command()}", flush=True)
-            t0 = time.perf_counter()
-            if s.argv:
-                _run_argv(s.argv)
-            else:
-                assert s.fn is not None
-                s.fn()
-            rec = {"step": s.name, "seconds": round(time.perf_counter() - t0, 1)}
+            with StepClock(out, s.name) as clock:
+                if s.argv:
+                    _run_argv(s.argv)
+                else:
+                    assert s.fn is not None
+                    s.fn()
+                rec = clock.record()
             run.append(rec)
+            clock.path.unlink(missing_ok=True)
             done[s.name] = rec
     write_json(out / "reproduce.json", {"preset": preset, "models": models, "steps": done})
     return done
