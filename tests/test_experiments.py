@@ -369,6 +369,10 @@ def test_retrain_plan_trains_per_condition_and_uses_the_models(fakes, tmp_path):
     )
     assert s["experiment_cell"]["models_source"] == "retrained"
     assert s["experiment_cell"]["condition"] == "default/sampler-mob0.6"
+    # the note names the models relative to the experiment dir (a copied dir stays true)
+    assert s["experiment_cell"]["notes"] == [
+        "retrained under condition default into models/default"
+    ]
     rec = json.loads((tmp_path / "exp" / "experiment.json").read_text())
     assert "mobility (retrained)" in rec["experiments"]
     assert {v["status"] for v in rec["retrain_steps"].values()} == {"done"}

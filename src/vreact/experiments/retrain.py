@@ -67,7 +67,8 @@ def retrain_steps(
     }
     steps.append(Step("forecaster", fcfg["out"], fcfg))
     models = {"forecaster": fcfg["out"]}
-    notes = [f"retrained under condition {cond} into {root}"]
+    # relative to the experiment dir, like every recorded path (a copied dir stays true)
+    notes = [f"retrained under condition {cond} into models/{cond}"]
     if method == "ours-full":
         mob = float(ev["mobility"])
         scfg = {
