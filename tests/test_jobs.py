@@ -114,3 +114,20 @@ def test_the_code_version_follows_the_package_source_not_the_commit():
     assert version_key({**v, "source": "1" * 40}) != version_key(v)
     old = {"vreact": v["vreact"], "git_commit": "abc", "git_dirty": False}  # before `source`
     assert version_key(old) == (v["vreact"], "abc")
+
+
+def test_config_diff_names_a_mapping_on_one_side_once():
+    from vreact.jobs.version import MISSING, config_diff
+
+    mix = {"p_oracle": 0.2, "noise": {"camera": 0.1}}
+    a = {"policy": "mixed", "mix": mix, "seed": 0, "code_version": "x"}
+    b = {"policy": "oracle", "mix": None, "seed": 0, "code_version": "y"}
+    # one entry for the mapping the other side lacks, not one per key inside it
+    assert config_diff(a, b) == {"mix": (mix, None), "policy": ("mixed", "oracle")}
+    assert config_diff(a, {"policy": "mixed", "seed": 0}) == {"mix": (mix, MISSING)}
+    # nested mappings on both sides still differ key by key
+    c = {**a, "mix": {"p_oracle": 0.3, "noise": {"camera": 0.1}}}
+    assert config_diff(a, c) == {"mix.p_oracle": (0.2, 0.3)}
+    assert config_diff({"m": {}}, {}) == {}  # an empty mapping is none
+    assert config_diff({"m": {}}, {"m": None}) == {"m": ({}, None)}
+    assert config_diff(a, c, ignore=("code_version", "mix.p_oracle")) == {}

@@ -73,11 +73,25 @@ MISSING = "<missing>"
 
 def config_diff(a: dict, b: dict, ignore: tuple[str, ...] = ("code_version",)) -> dict:
     """{dotted key: (value in a, value in b)} where two configs differ; top-level keys in
-    ``ignore`` (and dotted keys equal to one) do not count."""
-    fa = flatten({k: v for k, v in a.items() if k not in ignore})
-    fb = flatten({k: v for k, v in b.items() if k not in ignore})
-    return {
-        k: (fa.get(k, MISSING), fb.get(k, MISSING))
-        for k in sorted(set(fa) | set(fb))
-        if k not in ignore and fa.get(k, MISSING) != fb.get(k, MISSING)
-    }
+    ``ignore`` (and dotted keys equal to one) do not count. A mapping on one side only (the
+    other has none, or no such key) is one difference, named by its key, not one per entry
+    (an empty mapping equals none)."""
+    out: dict = {}
+
+    def walk(x: dict, y: dict, prefix: str) -> None:
+        for k in sorted(set(x) | set(y)):
+            key = f"{prefix}{k}"
+            if key in ignore:
+                continue
+            va, vb = x.get(k, MISSING), y.get(k, MISSING)
+            if isinstance(va, dict) and isinstance(vb, dict):
+                walk(va, vb, f"{key}.")
+            elif isinstance(va, dict) or isinstance(vb, dict):
+                one, other = (va, vb) if isinstance(va, dict) else (vb, va)
+                if flatten(one) or other is not MISSING:
+                    out[key] = (va, vb)
+            elif va != vb:
+                out[key] = (va, vb)
+
+    walk(a, b, "")
+    return out
