@@ -218,9 +218,28 @@ def test_a_different_config_is_refused_and_nothing_written(copy_of):
     assert "agent_config.n_samples" in msg and "env_config.image_size" in msg
     assert "--out" in msg and "delete" in msg
     assert "agent_config.horizon" not in msg
-    with pytest.raises(ValueError, match="episodes"):
-        run(copy_of, episodes=EPISODES + 1)
+    with pytest.raises(
+        ValueError, match=f"holds a run of {EPISODES} episodes.*--episodes {EPISODES}"
+    ):
+        run(copy_of, episodes=EPISODES - 1)  # fewer: the records beyond would stay
+    with pytest.raises(ValueError, match="agent_config.n_samples"):
+        run(copy_of, episodes=EPISODES + 1, n_samples=8)  # more, but not only more
     assert {p.name: p.read_bytes() for p in copy_of.iterdir()} == before
+
+
+def test_more_episodes_or_repeats_extend_a_run_as_a_larger_run_would(
+    copy_of, tmp_path, count_episodes
+):
+    s = run(copy_of, episodes=EPISODES + 1, repeats=REPEATS + 1)
+    new = {(r, e) for r in range(REPEATS + 1) for e in range(EPISODES + 1)}
+    new -= {(r, e) for r in range(REPEATS) for e in range(EPISODES)}
+    assert sorted(count_episodes) == sorted(new)  # only the added episodes were played
+    fresh = run(tmp_path / "big", episodes=EPISODES + 1, repeats=REPEATS + 1)
+    assert sorted(lines(copy_of)) == sorted(lines(tmp_path / "big"))
+    assert no_version(s) == no_version(fresh) and s["complete"]
+    cfg = json.loads((copy_of / ev.CONFIG_FILE).read_text())
+    assert (cfg["episodes"], cfg["repeats"]) == (EPISODES + 1, REPEATS + 1)
+    assert run(copy_of, episodes=EPISODES + 1, repeats=REPEATS + 1) == s  # resumes as any run
 
 
 def test_records_without_a_config_are_refused(tmp_path):

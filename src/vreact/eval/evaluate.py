@@ -14,7 +14,10 @@ computed from the records sorted by (repeat, episode)).
 **Resume.** Running again on the same ``out`` with the same config runs only the missing
 (repeat, episode) pairs; a last line cut short (the run was killed mid-write) is dropped
 with a warning and the file truncated back to its last whole line. A different config is
-refused before anything is written.
+refused before anything is written, except more episodes or repeats: since an episode
+depends only on (config, seed, r, i), a larger K or R extends the run (its records are the
+first K x R of the larger run), and ``config.json`` then names the new counts; fewer are
+refused (the records beyond them would stay in the summary).
 
 **Lockstep batches.** ``batch_size`` B > 1 (default 8): each worker steps B episodes
 together (:mod:`vreact.eval.batch`: B envs, one batched forecaster and sampler forward
@@ -48,6 +51,7 @@ from vreact.agents import AGENT_NAMES, AgentConfig, check_options, default_confi
 from vreact.agents.batch import CHUNKS_PER_WORKER, DEFAULT_BATCH_SIZE, check_batch_size
 from vreact.config import EnvConfig
 from vreact.configs import from_dict
+from vreact.errors import UsageError
 from vreact.eval import records
 from vreact.eval.configs import EvaluateConfig
 from vreact.eval.records import EpisodeTask, _distance
@@ -266,9 +270,37 @@ def _record_key(episodes: int, repeats: int, rec: dict) -> tuple[int, int]:
     return key
 
 
-def run_dir(out: str | Path, config: dict) -> RunDir:
-    """The run directory of an evaluation (:class:`vreact.jobs.RunDir`)."""
-    return RunDir(out, config, job="vreact evaluate", what="an evaluation")
+GROWABLE = ("episodes", "repeats")  # counts a resume may raise (the module docstring)
+
+
+def run_dir(out: str | Path, config: dict, growing: bool = False) -> RunDir:
+    """The run directory of an evaluation (:class:`vreact.jobs.RunDir`); ``growing``: the
+    counts of :data:`GROWABLE` are no part of the identity (see :func:`grows`)."""
+    ignore = GROWABLE if growing else ()
+    return RunDir(out, config, job="vreact evaluate", what="an evaluation", ignore=ignore)
+
+
+def grows(out: str | Path, config: dict) -> bool:
+    """Whether resuming ``out`` with ``config`` raises its episodes or repeats; raises a
+    UsageError where it would lower one."""
+    from vreact.jobs import read_json_dict
+
+    saved = read_json_dict(Path(out) / CONFIG_FILE)
+    if not isinstance(saved, dict):
+        return False  # new, or damaged: the run directory's check says which
+    grown = False
+    for k in GROWABLE:
+        had = saved.get(k)
+        if not isinstance(had, int) or isinstance(had, bool) or had == config[k]:
+            continue
+        if config[k] < had:
+            raise UsageError(
+                f"{out} holds a run of {had} {k}; --{k} {config[k]} would leave the records "
+                f"beyond it in its summary: use --{k} {had} (or more, to extend the run), or "
+                "a new --out"
+            )
+        grown = True
+    return grown
 
 
 # ---------------------------------------------------------------------------- entry points
@@ -307,7 +339,8 @@ def evaluate(
     try:
         check_backend(backend, ray_address, connect=True)
         config = run_config(agent, recorded, env_config, episodes, repeats, seed)
-        run = run_dir(out, config) if out is not None else None
+        grown = out is not None and grows(out, config)
+        run = run_dir(out, config, grown) if out is not None else None
         if run is not None:
             run.check()
     except BaseException:
@@ -323,6 +356,8 @@ def evaluate(
         with contextlib.ExitStack() as stack:
             if run is not None:
                 stack.enter_context(run.open())
+                if grown:
+                    run.save()  # config.json names the raised counts from now on
                 records = run.load_journal(partial(_record_key, episodes, repeats))
             done = {(r["repeat"], r["episode"]) for r in records}
             tasks = make_tasks(seed, episodes, repeats, env_config, skip=done)
