@@ -365,6 +365,8 @@ CASES += [
     (["throws", "--out", "{under}/t.parquet"], ["{under}"]),
     (["throws", "--out", "{ro}/t.parquet"], ["{ro}"]),
     (["throws", "--out", "{empty}"], ["{empty}"]),
+    (["throws", "--out", "{tmp}/t.csv"], ["t.csv", "must end in .parquet", "t.parquet"]),
+    (["throws", "--out", "{tmp}/table"], ["{tmp}/table", "table.parquet"]),
     (["throws", "--out", "{tmp}/t.parquet", "--seed", "-1"], [flag("--seed"), "-1"]),
     (["scenes", "--render", "{file}"], ["{file}"]),
     (["scenes", "--render", "{under}"], ["{under}"]),

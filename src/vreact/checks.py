@@ -175,11 +175,18 @@ def out_dir(path: Any, flag: str = "--out", create: bool = True) -> Path:
     return p
 
 
-def out_file(path: Any, flag: str = "--out") -> Path:
-    """An output file: its folder created now (clear errors as :func:`out_dir`)."""
+def out_file(path: Any, flag: str = "--out", suffix: str | None = None) -> Path:
+    """An output file: its folder created now (clear errors as :func:`out_dir`); with
+    ``suffix`` (e.g. ``".parquet"``), a name that ends in it (the file's format is fixed, and
+    a name that says another would mislead whoever opens it)."""
     p = Path(path)
     if p.is_dir():
         raise UsageError(f"{flag} {p} is a directory; give a file name")
+    if suffix is not None and p.suffix.lower() != suffix:
+        raise UsageError(
+            f"{flag} {p}: the file written is {suffix[1:]}, so its name must end in {suffix} "
+            f"(e.g. {p.with_suffix(suffix) if p.suffix else p.with_name(p.name + suffix)})"
+        )
     out_dir(p.parent, flag=f"{flag} {p}: folder")
     return p
 

@@ -386,7 +386,7 @@ def main(cfg: dict | ThrowsConfig) -> Path:
 
     seed = cfg.get("seed")
     seed = CANONICAL_SEED if seed is None else checks.count(seed, "--seed", 0)
-    checks.out_file(out)
+    checks.out_file(out, suffix=".parquet")
     t = canonical_table() if seed == CANONICAL_SEED else ThrowTable(make_throw_table(seed))
     path = t.write(out)
     for line in summary_lines(t):
