@@ -126,3 +126,14 @@ def test_committed_results_page_is_regenerated_byte_for_byte(tmp_path):
     out = tmp_path / "docs" / "results.md"
     report({"dir": [str(results)], "out": str(out)})
     assert out.read_text() == (REPO / "docs" / "results.md").read_text()
+
+
+def test_committed_records_replay_at_this_code():
+    """`vreact report results --check` in CI: the committed records' fixed sample (one cell
+    per method and model source) replays at this code, so a change of behaviour cannot
+    leave the committed tables stale."""
+    results = REPO / "results"
+    if not (results / "index.json").is_file():
+        pytest.skip("results/ is not committed yet (the full re-run of issue 15 fills it)")
+    got = C.check(results)
+    assert got["failures"] == [] and got["checked"] >= 10, got
