@@ -283,8 +283,10 @@ class StepClock:
         except (OSError, ValueError):
             held = None  # none, or torn by a kill mid-write: the time before is lost, no more
         if isinstance(held, dict) and held.get("step") == step:
-            self.carried = float(held.get("seconds", 0.0))
-            self.runs = int(held.get("runs", 0)) + 1
+            try:
+                self.carried, self.runs = float(held["seconds"]), int(held["runs"]) + 1
+            except (KeyError, TypeError, ValueError):
+                self.carried, self.runs = 0.0, 1  # not this file's shape: start the count over
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._tick, daemon=True)
 
