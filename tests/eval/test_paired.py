@@ -113,3 +113,30 @@ def test_verdicts_and_their_combination():
         paired.combine(["maybe"])
     with pytest.raises(ValueError, match="direction"):
         paired.verdict(0, 1, direction=0)
+
+
+def test_gain_difference_separates_a_shrinking_gain_from_a_constant_one():
+    rng = np.random.default_rng(7)
+    n = 500
+    # setting 1: A catches 60 %, B 20 %; setting 2: both about 55 %, on the same throws
+    skill = rng.random(n)
+    a1, b1 = skill < 0.6, skill < 0.2
+    a2, b2 = skill < 0.56, skill < 0.55
+    r = paired.gain_difference(a1, b1, a2, b2, n_resamples=1999)
+    assert r.n == n
+    assert r.gain_1 == pytest.approx(a1.mean() - b1.mean())
+    assert r.gain_2 == pytest.approx(a2.mean() - b2.mean())
+    assert r.difference == pytest.approx(r.gain_1 - r.gain_2)
+    assert r.low < r.difference < r.high and r.low > 0.3  # a 39-point drop of the gain
+    assert paired.verdict(r.low, r.high) == "holds"
+    # the same gain in both settings (setting 2 = setting 1 with other throws' noise)
+    c = paired.gain_difference(a1, b1, a1, b1)
+    assert (c.difference, c.low, c.high) == (0.0, 0.0, 0.0)
+    assert paired.verdict(c.low, c.high) == "fails"  # no larger gain in setting 1
+    noisy = rng.random(n) < 0.4
+    m = paired.gain_difference(noisy, rng.random(n) < 0.4, rng.random(n) < 0.4, noisy)
+    assert m.low < 0 < m.high  # no real change of the gain: the interval straddles 0
+    with pytest.raises(ValueError, match="same throws in all four"):
+        paired.gain_difference(a1, b1, a2[:10], b2)
+    with pytest.raises(ValueError, match="at least 2"):
+        paired.gain_difference([True], [False], [True], [True])

@@ -95,3 +95,34 @@ def test_bounds_give_the_ceiling_and_where_ours_beats_the_h3_oracle(tmp_path):
     per_throw = difficulty_per_throw(e, Evidence({}))
     assert "| share of throws % (per throw) | 50 | 50 | 0 |" in per_throw
     assert "| Ours, full % |" in per_throw
+
+
+def _main(tmp_path, rates: dict) -> ExperimentResult:
+    """A main experiment: ours-full and ours-uniform at some N, all on the same throws."""
+    skill = np.random.default_rng(2).random(400)
+    cells = []
+    for (method, n), rate in rates.items():
+        name = f"{method}_N{n}"
+        (tmp_path / name).mkdir(parents=True)
+        write_rows(tmp_path / name / ROWS_FILE, rows(skill < rate))
+        axes = {"method": method, "n": n}
+        cells.append(CellResult(name, name, axes, "done", summary={"success_rate": rate}))
+    return ExperimentResult("main", "main", False, tmp_path, {}, cells)
+
+
+def test_the_small_n_gain_is_judged_on_the_difference_of_gains(tmp_path):
+    shrinking = {
+        ("ours-full", 10): 0.55,
+        ("ours-uniform", 10): 0.15,
+        ("ours-full", 1000): 0.58,
+        ("ours-uniform", 1000): 0.56,
+    }
+    got = paired_verdicts({"main": _main(tmp_path / "a", shrinking)})
+    assert got["sampler"][0] == "holds", got["sampler"]
+    s = np.random.default_rng(2).random(400)  # the throws' skill of _main
+    want = 100 * ((s < 0.55).mean() - (s < 0.15).mean() - (s < 0.58).mean() + (s < 0.56).mean())
+    assert f"gain N=10 - gain N=1000 {want:+.1f} [" in got["sampler"][1]
+    growing = {**shrinking, ("ours-uniform", 10): 0.50, ("ours-uniform", 1000): 0.30}
+    assert paired_verdicts({"main": _main(tmp_path / "b", growing)})["sampler"][0] == "fails"
+    flat = {**shrinking, ("ours-uniform", 10): 0.54, ("ours-uniform", 1000): 0.57}
+    assert paired_verdicts({"main": _main(tmp_path / "c", flat)})["sampler"][0] == "inconclusive"

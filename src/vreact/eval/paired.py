@@ -4,7 +4,9 @@ Every method of an experiment is evaluated on the same throws (episode k of a ce
 k of the split), so two methods give *paired* binary outcomes. The right comparison is the
 difference of their success rates with a paired interval, and McNemar's exact test on the
 discordant throws (those one method caught and the other did not), not two independent
-intervals. Correlations (e.g. success against object mass) get a bootstrap interval.
+intervals. Correlations (e.g. success against object mass) get a bootstrap interval, and
+a difference of two such differences (A's gain over B at one setting against its gain at
+another, all four cells on the same throws) a paired bootstrap interval too.
 
 All of it is scipy.stats: ``binomtest`` (McNemar's exact test is a binomial test on the
 discordant pairs), ``bootstrap`` (paired resampling of throws, BCa interval) and
@@ -57,6 +59,23 @@ class Correlation:
     n: int
     rho: float
     low: float
+    high: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class GainDifference:
+    """(A1 - B1) - (A2 - B2) over the same throws: how much larger A's gain over B is in
+    setting 1 than in setting 2 (e.g. the learned sampler over uniform at N = 10 and at
+    N = 100000)."""
+
+    n: int  # throws all four cells ran
+    gain_1: float  # rate(A1) - rate(B1)
+    gain_2: float  # rate(A2) - rate(B2)
+    difference: float  # gain_1 - gain_2
+    low: float  # 95 % paired bootstrap interval of the difference
     high: float
 
     def to_dict(self) -> dict:
@@ -134,6 +153,37 @@ def paired_difference(
         b_only=b_only,
         p_value=p,
     )
+
+
+def gain_difference(
+    a1: Sequence[bool],
+    b1: Sequence[bool],
+    a2: Sequence[bool],
+    b2: Sequence[bool],
+    *,
+    seed: int = SEED,
+    n_resamples: int = N_RESAMPLES,
+) -> GainDifference:
+    """(A1 - B1) - (A2 - B2), index i of each being throw i, with a paired bootstrap interval
+    (the four outcomes of a throw are resampled together)."""
+    xs = [_outcomes(v, k) for v, k in ((a1, "a1"), (b1, "b1"), (a2, "a2"), (b2, "b2"))]
+    n = len(xs[0])
+    if any(len(x) != n for x in xs):
+        raise ValueError(
+            "a difference of gains needs the same throws in all four cells, got "
+            + ", ".join(str(len(x)) for x in xs)
+            + " outcomes"
+        )
+    if n < 2:
+        raise ValueError(f"a difference of gains needs at least 2 throws, got {n}")
+    f = [x.astype(float) for x in xs]
+    d = (f[0] - f[1]) - (f[2] - f[3])  # per throw; its mean is the difference of gains
+    g1, g2 = float(np.mean(f[0] - f[1])), float(np.mean(f[2] - f[3]))
+    if np.ptp(d) == 0:
+        lo = hi = float(d[0])  # every resample gives the same mean
+    else:
+        lo, hi = _bootstrap((d,), lambda x, axis=-1: np.mean(x, axis=axis), seed, n_resamples)
+    return GainDifference(n=n, gain_1=g1, gain_2=g2, difference=g1 - g2, low=lo, high=hi)
 
 
 def correlation(

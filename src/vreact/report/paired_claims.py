@@ -8,9 +8,12 @@ A comparison *holds* where its interval excludes no effect (lies wholly on the c
 side), *fails* where it excludes the claimed direction, and is *inconclusive* otherwise; a
 claim made of several comparisons combines them (:func:`vreact.eval.paired.combine`).
 A trend over levels (mobility, noise) is judged on its two ends, and fails as well where
-any adjacent pair significantly goes the other way. Claims with no per-episode records
-(or not of this kind: the small-N gain, unseen categories, forecast errors) are left to
-the point estimates (:mod:`vreact.report.claims`)."""
+any adjacent pair significantly goes the other way. The small-N gain (full over uniform
+AS) is judged on the difference of gains (:func:`vreact.eval.paired.gain_difference`):
+the gain at the smallest N must be positive and larger than at every other N. Claims with
+no per-episode records (or not of this kind: unseen categories, whose throws differ from
+the seen ones'; forecast errors, recorded as means) are left to the point estimates
+(:mod:`vreact.report.claims`)."""
 
 from __future__ import annotations
 
@@ -107,6 +110,35 @@ def ordering(ev: Evidence) -> tuple[str, str] | None:
     return _judge(parts)
 
 
+def small_n_gain(ev: Evidence, a: str = "ours-full", b: str = "ours-uniform"):
+    """A's gain over B is positive at the smallest N and larger there than at every other N
+    (each on the throws and repeats all four cells share)."""
+    e, cells = ev.cells("main")
+    by = {(c.axes.get("method"), c.axes.get("n")): c for c in cells}
+    rows = {k: ev.rows(e, c) for k, c in by.items() if k[0] in (a, b) and k[1] is not None}
+    ns = sorted({n for m, n in rows if rows.get((a, n)) and rows.get((b, n))})
+    if len(ns) < 2:
+        return None
+    lo_n, parts = ns[0], []
+    got = compare(rows[(a, lo_n)], rows[(b, lo_n)], a, b)
+    if got:
+        parts.append((got[0], f"N={lo_n}: {got[1]}"))
+    for n in ns[1:]:
+        four = [rows[(a, lo_n)], rows[(b, lo_n)], rows[(a, n)], rows[(b, n)]]
+        keys = sorted(set.intersection(*(set(r) for r in four)))
+        if len(keys) < 2:
+            continue
+        d = paired.gain_difference(*([r[k]["caught"] for k in keys] for r in four))
+        parts.append(
+            (
+                paired.verdict(d.low, d.high),
+                f"gain N={lo_n} - gain N={n} {100 * d.difference:+.1f} "
+                f"[{100 * d.low:+.1f}, {100 * d.high:+.1f}] (n={d.n})",
+            )
+        )
+    return _judge(parts)
+
+
 def levels(ev: Evidence, name: str, key: str, order: list, fmt=str) -> tuple[str, str] | None:
     """Success falls along ``order``: judged on the ends, failing on any adjacent rise."""
     e, cells = ev.cells(name)
@@ -177,6 +209,7 @@ def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str
     rank = {d: i for i, d in enumerate(DIFFICULTIES)}
     judges = {
         "ordering": lambda: ordering(ev),
+        "sampler": lambda: small_n_gain(ev),
         "mobility": lambda: levels(
             ev, "mobility", "mobility", [1.0, 0.8, 0.6, 0.4, 0.2], lambda x: f"{x:.0%}"
         ),

@@ -164,7 +164,9 @@ def render(
         "the difference, in percentage points; Spearman's rho with a bootstrap interval for "
         "trends): it holds where every interval lies on the claimed side of no effect, "
         "fails where one lies wholly on the other side, and is inconclusive "
-        "otherwise; a trend over levels is judged on its ends. The other claims are judged "
+        "otherwise; a trend over levels is judged on its ends, the small-N gain on the "
+        "difference of gains (the gain at the smallest N minus that at each other N, the "
+        "four cells on the same throws). The other claims are judged "
         "on the point estimates (success %). Where an experiment ran with both shipped and "
         "retrained models, the retrained run is used once all its cells are done.\n"
     )
