@@ -140,3 +140,24 @@ def test_gain_difference_separates_a_shrinking_gain_from_a_constant_one():
         paired.gain_difference(a1, b1, a2[:10], b2)
     with pytest.raises(ValueError, match="at least 2"):
         paired.gain_difference([True], [False], [True], [True])
+
+
+def test_rate_ratio_interval_covers_the_ratio_and_shrinks_with_more_throws():
+    rng = np.random.default_rng(11)
+    a, b = rng.random(500) < 0.42, rng.random(600) < 0.5
+    r = paired.rate_ratio(a, b, n_resamples=1999)
+    assert (r.n_a, r.n_b) == (500, 600)
+    assert r.ratio == pytest.approx(a.mean() / b.mean())
+    assert r.low < r.ratio < r.high
+    # a claim "A reaches at least 80 % of B": ~0.85 with about +-0.1 is inconclusive, while
+    # ten times the throws put the whole interval above 0.8
+    assert paired.verdict(r.low - 0.8, r.high - 0.8) == "inconclusive"
+    big = paired.rate_ratio(rng.random(5000) < 0.46, rng.random(6000) < 0.5, n_resamples=999)
+    assert big.high - big.low < (r.high - r.low) / 2
+    assert paired.verdict(big.low - 0.8, big.high - 0.8) == "holds"
+    low = paired.rate_ratio(rng.random(500) < 0.2, b, n_resamples=999)
+    assert paired.verdict(low.low - 0.8, low.high - 0.8) == "fails"
+    with pytest.raises(ValueError, match="caught no throw"):
+        paired.rate_ratio(a, np.zeros(10, bool))
+    with pytest.raises(ValueError, match="at least 2"):
+        paired.rate_ratio([True], b)

@@ -126,3 +126,18 @@ def test_the_small_n_gain_is_judged_on_the_difference_of_gains(tmp_path):
     assert paired_verdicts({"main": _main(tmp_path / "b", growing)})["sampler"][0] == "fails"
     flat = {**shrinking, ("ours-uniform", 10): 0.54, ("ours-uniform", 1000): 0.57}
     assert paired_verdicts({"main": _main(tmp_path / "c", flat)})["sampler"][0] == "inconclusive"
+
+
+def test_unseen_categories_are_judged_on_the_ratio_of_rates_with_its_interval(tmp_path):
+    rng = np.random.default_rng(4)
+    close = {"seen": rng.random(2000) < 0.5, "unseen": rng.random(2000) < 0.49}
+    got = paired_verdicts({"unseen": experiment(tmp_path / "a", "unseen", "categories", close)})
+    assert got["unseen"][0] == "holds", got["unseen"]
+    want = close["unseen"].mean() / close["seen"].mean()
+    assert f"ours-full unseen / seen {want:.2f} [" in got["unseen"][1]
+    far = {"seen": rng.random(500) < 0.5, "unseen": rng.random(500) < 0.2}
+    got = paired_verdicts({"unseen": experiment(tmp_path / "b", "unseen", "categories", far)})
+    assert got["unseen"][0] == "fails"
+    near = {"seen": rng.random(300) < 0.5, "unseen": rng.random(300) < 0.4}  # ~0.8 +- 0.15
+    got = paired_verdicts({"unseen": experiment(tmp_path / "c", "unseen", "categories", near)})
+    assert got["unseen"][0] == "inconclusive"

@@ -6,7 +6,9 @@ difference of their success rates with a paired interval, and McNemar's exact te
 discordant throws (those one method caught and the other did not), not two independent
 intervals. Correlations (e.g. success against object mass) get a bootstrap interval, and
 a difference of two such differences (A's gain over B at one setting against its gain at
-another, all four cells on the same throws) a paired bootstrap interval too.
+another, all four cells on the same throws) a paired bootstrap interval too. Cells on
+different throws (unseen categories against seen ones) compare by the ratio of their
+success rates, with a two-sample (unpaired) bootstrap interval.
 
 All of it is scipy.stats: ``binomtest`` (McNemar's exact test is a binomial test on the
 discordant pairs), ``bootstrap`` (paired resampling of throws, BCa interval) and
@@ -93,16 +95,35 @@ def _outcomes(values: Sequence, name: str) -> np.ndarray:
     return arr
 
 
-def _bootstrap(data: tuple[np.ndarray, ...], statistic, seed: int, n_resamples: int):
-    """The paired bootstrap's 95 % interval: BCa, or the percentile interval where BCa's
-    jackknife is degenerate (a statistic that barely varies: scipy warns, returns nan)."""
+@dataclass(frozen=True)
+class RateRatio:
+    """Success rate of A over that of B, each cell on its own throws (not paired)."""
+
+    n_a: int
+    n_b: int
+    rate_a: float
+    rate_b: float
+    ratio: float  # rate_a / rate_b
+    low: float  # 95 % two-sample bootstrap interval of the ratio
+    high: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _bootstrap(
+    data: tuple[np.ndarray, ...], statistic, seed: int, n_resamples: int, paired: bool = True
+):
+    """The bootstrap's 95 % interval (``paired``: the samples are resampled together, else
+    each on its own): BCa, or the percentile interval where BCa's jackknife is degenerate
+    (a statistic that barely varies: scipy warns, returns nan)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for method in ("BCa", "percentile"):
             res = stats.bootstrap(
                 data,
                 statistic,
-                paired=True,
+                paired=paired,
                 vectorized=True,
                 confidence_level=CONFIDENCE,
                 n_resamples=n_resamples,
@@ -184,6 +205,34 @@ def gain_difference(
     else:
         lo, hi = _bootstrap((d,), lambda x, axis=-1: np.mean(x, axis=axis), seed, n_resamples)
     return GainDifference(n=n, gain_1=g1, gain_2=g2, difference=g1 - g2, low=lo, high=hi)
+
+
+def rate_ratio(
+    a: Sequence[bool],
+    b: Sequence[bool],
+    *,
+    seed: int = SEED,
+    n_resamples: int = N_RESAMPLES,
+) -> RateRatio:
+    """A's success rate over B's, A and B on different throws, with a two-sample bootstrap
+    interval (each cell's throws resampled on their own)."""
+    xa, xb = _outcomes(a, "a").astype(float), _outcomes(b, "b").astype(float)
+    if len(xa) < 2 or len(xb) < 2:
+        raise ValueError(f"a ratio of rates needs at least 2 throws each, got {len(xa)}, {len(xb)}")
+    if not xb.any():
+        raise ValueError("B caught no throw: the ratio of rates is undefined")
+    ratio = float(xa.mean() / xb.mean())
+
+    def stat(ra, rb, axis=-1):
+        mb = rb.mean(axis=axis)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(mb > 0, ra.mean(axis=axis) / mb, np.inf)
+
+    if np.ptp(xa) == 0 and np.ptp(xb) == 0:
+        lo = hi = ratio  # every resample gives the same rates
+    else:
+        lo, hi = _bootstrap((xa, xb), stat, seed, n_resamples, paired=False)
+    return RateRatio(len(xa), len(xb), float(xa.mean()), float(xb.mean()), ratio, lo, hi)
 
 
 def correlation(

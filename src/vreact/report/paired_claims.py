@@ -10,10 +10,11 @@ claim made of several comparisons combines them (:func:`vreact.eval.paired.combi
 A trend over levels (mobility, noise) is judged on its two ends, and fails as well where
 any adjacent pair significantly goes the other way. The small-N gain (full over uniform
 AS) is judged on the difference of gains (:func:`vreact.eval.paired.gain_difference`):
-the gain at the smallest N must be positive and larger than at every other N. Claims with
-no per-episode records (or not of this kind: unseen categories, whose throws differ from
-the seen ones'; forecast errors, recorded as means) are left to the point estimates
-(:mod:`vreact.report.claims`)."""
+the gain at the smallest N must be positive and larger than at every other N. Unseen
+categories play other throws than the seen ones, so that claim compares the ratio of the
+two success rates with a two-sample bootstrap interval (:func:`vreact.eval.paired.rate_ratio`)
+against its threshold. Claims with no per-episode records (or not of this kind: forecast
+errors, recorded as means) are left to the point estimates (:mod:`vreact.report.claims`)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from vreact.eval import paired
-from vreact.report.claims import ORDER
+from vreact.report.claims import ORDER, UNSEEN_MIN_RATIO
 from vreact.report.pack import ROWS_FILE, read_rows, throw_id
 from vreact.report.records import DIFFICULTIES, CellResult, ExperimentResult, object_masses, pick
 
@@ -139,6 +140,35 @@ def small_n_gain(ev: Evidence, a: str = "ours-full", b: str = "ours-uniform"):
     return _judge(parts)
 
 
+def unseen(ev: Evidence):
+    """Per method: unseen success / seen success >= UNSEEN_MIN_RATIO (different throws)."""
+    e, cells = ev.cells("unseen")
+    parts = []
+    for method in sorted({c.axes.get("method") for c in cells}):
+        by = {c.axes.get("categories"): c for c in cells if c.axes.get("method") == method}
+        if "seen" not in by or "unseen" not in by:
+            continue
+        rs, ru = ev.rows(e, by["seen"]), ev.rows(e, by["unseen"])
+        if not rs or not ru:
+            continue
+        try:
+            r = paired.rate_ratio(
+                [x["caught"] for x in ru.values()], [x["caught"] for x in rs.values()]
+            )
+        except ValueError as err:
+            parts.append(("inconclusive", f"{method}: {err}"))
+            continue
+        v = paired.verdict(r.low - UNSEEN_MIN_RATIO, r.high - UNSEEN_MIN_RATIO)
+        parts.append(
+            (
+                v,
+                f"{method} unseen / seen {r.ratio:.2f} [{r.low:.2f}, {r.high:.2f}] "
+                f"(n={r.n_a} / {r.n_b}, two-sample bootstrap)",
+            )
+        )
+    return _judge(parts)
+
+
 def levels(ev: Evidence, name: str, key: str, order: list, fmt=str) -> tuple[str, str] | None:
     """Success falls along ``order``: judged on the ends, failing on any adjacent rise."""
     e, cells = ev.cells(name)
@@ -210,6 +240,7 @@ def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str
     judges = {
         "ordering": lambda: ordering(ev),
         "sampler": lambda: small_n_gain(ev),
+        "unseen": lambda: unseen(ev),
         "mobility": lambda: levels(
             ev, "mobility", "mobility", [1.0, 0.8, 0.6, 0.4, 0.2], lambda x: f"{x:.0%}"
         ),

@@ -166,7 +166,9 @@ def render(
         "fails where one lies wholly on the other side, and is inconclusive "
         "otherwise; a trend over levels is judged on its ends, the small-N gain on the "
         "difference of gains (the gain at the smallest N minus that at each other N, the "
-        "four cells on the same throws). The other claims are judged "
+        "four cells on the same throws), unseen categories (other throws than the seen "
+        "ones) on the ratio of the two rates with a two-sample bootstrap interval against "
+        "its threshold. The other claims are judged "
         "on the point estimates (success %). Where an experiment ran with both shipped and "
         "retrained models, the retrained run is used once all its cells are done.\n"
     )
