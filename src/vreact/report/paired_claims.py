@@ -140,12 +140,17 @@ def small_n_gain(ev: Evidence, a: str = "ours-full", b: str = "ours-uniform"):
     return _judge(parts)
 
 
+def per_method(cells: list[CellResult], key: str):
+    """(method, {the cell's ``key`` axis: cell}) for each method of ``cells``, in order."""
+    for method in sorted({c.axes.get("method") for c in cells}):
+        yield method, {c.axes.get(key): c for c in cells if c.axes.get("method") == method}
+
+
 def unseen(ev: Evidence):
     """Per method: unseen success / seen success >= UNSEEN_MIN_RATIO (different throws)."""
     e, cells = ev.cells("unseen")
     parts = []
-    for method in sorted({c.axes.get("method") for c in cells}):
-        by = {c.axes.get("categories"): c for c in cells if c.axes.get("method") == method}
+    for method, by in per_method(cells, "categories"):
         if "seen" not in by or "unseen" not in by:
             continue
         rs, ru = ev.rows(e, by["seen"]), ev.rows(e, by["unseen"])
@@ -173,8 +178,7 @@ def levels(ev: Evidence, name: str, key: str, order: list, fmt=str) -> tuple[str
     """Success falls along ``order``: judged on the ends, failing on any adjacent rise."""
     e, cells = ev.cells(name)
     parts = []
-    for method in sorted({c.axes.get("method") for c in cells}):
-        by = {c.axes.get(key): c for c in cells if c.axes.get("method") == method}
+    for method, by in per_method(cells, key):
         xs = [x for x in order if x in by and ev.rows(e, by[x])]
         if len(xs) < 2:
             continue
@@ -193,8 +197,7 @@ def levels(ev: Evidence, name: str, key: str, order: list, fmt=str) -> tuple[str
 def chain(ev: Evidence, name: str, key: str, keys: tuple, labels: tuple):
     e, cells = ev.cells(name)
     parts = []
-    for method in sorted({c.axes.get("method") for c in cells}):
-        by = {c.axes.get(key): c for c in cells if c.axes.get("method") == method}
+    for method, by in per_method(cells, key):
         for (ka, la), (kb, lb) in zip(
             zip(keys, labels, strict=True), list(zip(keys, labels, strict=True))[1:], strict=False
         ):
@@ -208,8 +211,7 @@ def chain(ev: Evidence, name: str, key: str, keys: tuple, labels: tuple):
 def horizon(ev: Evidence):
     e, cells = ev.cells("horizon")
     parts = []
-    for method in sorted({c.axes.get("method") for c in cells}):
-        by = {c.axes.get("horizon"): c for c in cells if c.axes.get("method") == method}
+    for method, by in per_method(cells, "horizon"):
         if 3 not in by or not ev.rows(e, by[3]):
             continue
         for h in sorted(k for k in by if k and k > 3):
