@@ -136,6 +136,14 @@ def _bootstrap(
     return float(lo), float(hi)
 
 
+def _mean_interval(d: np.ndarray, seed: int, n_resamples: int) -> tuple[float, float]:
+    """The bootstrap interval of the mean of the per-throw values ``d`` (a constant ``d``:
+    every resample gives the same mean, so the interval is that point)."""
+    if np.ptp(d) == 0:
+        return float(d[0]), float(d[0])
+    return _bootstrap((d,), lambda x, axis=-1: np.mean(x, axis=axis), seed, n_resamples)
+
+
 def paired_difference(
     a: Sequence[bool],
     b: Sequence[bool],
@@ -155,14 +163,9 @@ def paired_difference(
     a_only = int(np.sum(xa & ~xb))
     b_only = int(np.sum(~xa & xb))
     diff = (a_only - b_only) / n
-    if a_only + b_only == 0:
-        # identical outcomes on every throw: every resample gives 0
-        lo = hi = 0.0
-        p = 1.0
-    else:
-        d = xa.astype(float) - xb.astype(float)
-        lo, hi = _bootstrap((d,), lambda x, axis=-1: np.mean(x, axis=axis), seed, n_resamples)
-        p = float(stats.binomtest(a_only, a_only + b_only, 0.5).pvalue)
+    lo, hi = _mean_interval(xa.astype(float) - xb.astype(float), seed, n_resamples)
+    # identical outcomes on every throw (no discordant pair): nothing to test
+    p = float(stats.binomtest(a_only, a_only + b_only, 0.5).pvalue) if a_only + b_only else 1.0
     return PairedDifference(
         n=n,
         rate_a=float(xa.mean()),
@@ -200,10 +203,7 @@ def gain_difference(
     f = [x.astype(float) for x in xs]
     d = (f[0] - f[1]) - (f[2] - f[3])  # per throw; its mean is the difference of gains
     g1, g2 = float(np.mean(f[0] - f[1])), float(np.mean(f[2] - f[3]))
-    if np.ptp(d) == 0:
-        lo = hi = float(d[0])  # every resample gives the same mean
-    else:
-        lo, hi = _bootstrap((d,), lambda x, axis=-1: np.mean(x, axis=axis), seed, n_resamples)
+    lo, hi = _mean_interval(d, seed, n_resamples)
     return GainDifference(n=n, gain_1=g1, gain_2=g2, difference=g1 - g2, low=lo, high=hi)
 
 
