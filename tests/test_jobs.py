@@ -89,6 +89,29 @@ def test_a_run_dir_refuses_another_config_naming_the_keys_but_not_paths_or_speed
     assert "seed" not in str(e.value).split("(")[0] and "delete" in str(e.value)
 
 
+def test_a_run_dir_lets_a_resume_raise_a_growable_count_but_not_lower_it(tmp_path):
+    cfg = {"seed": 0, "episodes": 10, "repeats": 2}
+
+    def rundir(**changes):
+        return RunDir(tmp_path, {**cfg, **changes}, job="t", what="a run", growable=("episodes",))
+
+    with rundir().open():
+        pass
+    same = rundir()
+    same.check()
+    assert not same.grown
+    more = rundir(episodes=12)
+    assert more.check()["episodes"] == 10 and more.grown  # the saved config, to extend
+    with pytest.raises(UsageError, match="holds a run of 10 episodes; --episodes 8.*--episodes 10"):
+        rundir(episodes=8).check()
+    with pytest.raises(UsageError, match="repeats: 2 there, 3 now"):
+        rundir(repeats=3).check()  # not growable: any change is another run
+    with pytest.raises(UsageError, match="seed: 0 there, 1 now"):
+        rundir(episodes=12, seed=1).check()  # more, but not only more
+    with pytest.raises(UsageError, match="episodes: 10 there, 'x' now"):
+        rundir(episodes="x").check()  # not a count: the config diff names it
+
+
 def test_a_run_dir_is_locked_and_its_journal_repairs_a_cut_last_line(tmp_path):
     run = RunDir(tmp_path, {"x": 1}, job="vreact test", what="a test run")
     run.check()

@@ -51,7 +51,6 @@ from vreact.agents import AGENT_NAMES, AgentConfig, check_options, default_confi
 from vreact.agents.batch import CHUNKS_PER_WORKER, DEFAULT_BATCH_SIZE, check_batch_size
 from vreact.config import EnvConfig
 from vreact.configs import from_dict
-from vreact.errors import UsageError
 from vreact.eval import records
 from vreact.eval.configs import EvaluateConfig
 from vreact.eval.records import EpisodeTask, _distance
@@ -273,34 +272,10 @@ def _record_key(episodes: int, repeats: int, rec: dict) -> tuple[int, int]:
 GROWABLE = ("episodes", "repeats")  # counts a resume may raise (the module docstring)
 
 
-def run_dir(out: str | Path, config: dict, growing: bool = False) -> RunDir:
-    """The run directory of an evaluation (:class:`vreact.jobs.RunDir`); ``growing``: the
-    counts of :data:`GROWABLE` are no part of the identity (see :func:`grows`)."""
-    ignore = GROWABLE if growing else ()
-    return RunDir(out, config, job="vreact evaluate", what="an evaluation", ignore=ignore)
-
-
-def grows(out: str | Path, config: dict) -> bool:
-    """Whether resuming ``out`` with ``config`` raises its episodes or repeats; raises a
-    UsageError where it would lower one."""
-    from vreact.jobs import read_json_dict
-
-    saved = read_json_dict(Path(out) / CONFIG_FILE)
-    if not isinstance(saved, dict):
-        return False  # new, or damaged: the run directory's check says which
-    grown = False
-    for k in GROWABLE:
-        had = saved.get(k)
-        if not isinstance(had, int) or isinstance(had, bool) or had == config[k]:
-            continue
-        if config[k] < had:
-            raise UsageError(
-                f"{out} holds a run of {had} {k}; --{k} {config[k]} would leave the records "
-                f"beyond it in its summary: use --{k} {had} (or more, to extend the run), or "
-                "a new --out"
-            )
-        grown = True
-    return grown
+def run_dir(out: str | Path, config: dict) -> RunDir:
+    """The run directory of an evaluation (:class:`vreact.jobs.RunDir`); a resume may raise
+    the counts of :data:`GROWABLE` (extending the run), never lower them."""
+    return RunDir(out, config, job="vreact evaluate", what="an evaluation", growable=GROWABLE)
 
 
 # ---------------------------------------------------------------------------- entry points
@@ -339,8 +314,7 @@ def evaluate(
     try:
         check_backend(backend, ray_address, connect=True)
         config = run_config(agent, recorded, env_config, episodes, repeats, seed)
-        grown = out is not None and grows(out, config)
-        run = run_dir(out, config, grown) if out is not None else None
+        run = run_dir(out, config) if out is not None else None
         if run is not None:
             run.check()
     except BaseException:
@@ -356,7 +330,7 @@ def evaluate(
         with contextlib.ExitStack() as stack:
             if run is not None:
                 stack.enter_context(run.open())
-                if grown:
+                if run.grown:
                     run.save()  # config.json names the raised counts from now on
                 records = run.load_journal(partial(_record_key, episodes, repeats))
             done = {(r["repeat"], r["episode"]) for r in records}

@@ -4,7 +4,9 @@ A :class:`RunDir` owns
 
 - the **config file** (``config.json`` unless named otherwise): what defines the results,
   plus the code version that started them. A directory with another config is refused
-  *before anything is written*, naming every differing key with both values. Keys that only
+  *before anything is written*, naming every differing key with both values. A job's
+  *growable* counts (an evaluation's episodes and repeats) may be raised on a resume, which
+  extends the run, but never lowered. Keys that only
   say where or how fast a run goes (:data:`NOT_CONFIG`: the output path, workers, backend,
   Ray address, progress, ...) never count, so a moved or copied directory resumes;
 - the **lock** (``.lock``): one writer at a time, refused with a clear error otherwise;
@@ -34,6 +36,10 @@ LOCK_FILE = ".lock"
 NOT_CONFIG = ("code_version", "out", "workers", "backend", "ray_address", "progress")
 
 
+def _is_count(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
 class ForeignRecordError(UsageError):
     """A journal line that parses but cannot belong to this run (raised by a ``key``)."""
 
@@ -48,7 +54,9 @@ class RunDir:
     this job at all; ``owned(path)``: whether ``path`` (a directory without a config file)
     holds this job's outputs, so that it is not silently adopted; ``defaults``: the values
     of options added since a run started (a saved config without them had these);
-    ``keep``: keys of :data:`NOT_CONFIG` that do change this job's results.
+    ``keep``: keys of :data:`NOT_CONFIG` that do change this job's results; ``growable``:
+    integer keys a resume may raise (extending the run: :attr:`grown` says so after
+    :meth:`check`) but not lower.
     """
 
     def __init__(
@@ -66,6 +74,7 @@ class RunDir:
         owned: Callable[[Path], bool] | None = None,
         defaults: dict | None = None,
         keep: Iterable[str] = (),
+        growable: Iterable[str] = (),
     ):
         self.path = Path(path)
         self.config = config
@@ -76,6 +85,8 @@ class RunDir:
         self.strict_version = strict_version
         self.validate, self.owned = validate, owned
         self.defaults = dict(defaults or {})
+        self.growable = tuple(growable)
+        self.grown = False  # whether the last check found a raised growable count
         self.version = code_version()
         self.saved: dict | None = None
         self._journal = None
@@ -117,15 +128,32 @@ class RunDir:
                 f"{out} was made by code version {saved.get('code_version')}, this is "
                 f"{self.version}; results of two code versions must not mix: {self.fresh}"
             )
-        diff = config_diff(saved, self.config, ignore=self.ignore)
+        grown = self._grown(saved)
+        diff = config_diff(saved, self.config, ignore=self.ignore + grown)
         if diff:
             shown = "; ".join(f"{k}: {a!r} there, {b!r} now" for k, (a, b) in diff.items())
             raise UsageError(
                 f"{out} holds {self.what} with a different config, differing in "
                 f"{', '.join(diff)} ({shown}); resuming would mix results: {self.fresh}"
             )
-        self.saved = saved
+        self.saved, self.grown = saved, bool(grown)
         return saved
+
+    def _grown(self, saved: dict) -> tuple[str, ...]:
+        """The growable keys this config raises; a UsageError where it lowers one."""
+        grown = []
+        for k in self.growable:
+            had, now = saved.get(k), self.config.get(k)
+            if not (_is_count(had) and _is_count(now)) or had == now:
+                continue  # equal, or not counts: the config diff judges them
+            if now < had:
+                raise UsageError(
+                    f"{self.path} holds a run of {had} {k}; --{k} {now} would leave the "
+                    f"records beyond it out of its results: use --{k} {had} (or more, to "
+                    f"extend the run), or a new --out"
+                )
+            grown.append(k)
+        return tuple(grown)
 
     @property
     def saved_version(self) -> Any:
