@@ -71,6 +71,36 @@ def test_the_page_comes_from_the_pack_alone_byte_for_byte(run, tmp_path):
     assert "MPC upper bound (oracle)" in text
 
 
+def test_a_reproduce_runs_step_times_are_packed_and_rendered(run, tmp_path):
+    made = tmp_path / "repro"  # as `vreact reproduce --out repro` leaves it
+    shutil.copytree(run, made / "experiments")
+    journal = made / "reproduce.jsonl"
+    journal.write_text(
+        json.dumps({"step": "exp-main", "seconds": 1860.0, "seconds_last": 600.0, "runs": 3})
+        + "\n"
+        + json.dumps({"step": "exp-camera", "seconds": 459.0, "extra": "/abs/x"})
+        + "\n"
+    )
+    res = tmp_path / "results"
+    index = pack([made / "experiments"], res)
+    assert index["runs"][0]["steps"] == "reproduce.jsonl"
+    packed_steps = (res / "experiments" / "reproduce.jsonl").read_text()
+    assert "/abs/x" not in packed_steps and '"runs": 3' in packed_steps  # only step fields
+    out = tmp_path / "docs" / "results.md"
+    report({"dir": [str(res)], "out": str(out)})
+    page = out.read_text()
+    assert "## Step times" in page
+    assert "| `experiments` | `exp-main` | 31.0 | 3 |" in page
+    assert "| `experiments` | `exp-camera` | 7.7 | 1* |" in page and "\\* recorded by" in page
+    # a run that `vreact experiment` made has no step journal, and its page no section
+    assert pack([run], tmp_path / "plain")["runs"][0]["steps"] is None
+    report({"dir": [str(tmp_path / "plain")], "out": str(tmp_path / "plain.md")})
+    assert "## Step times" not in (tmp_path / "plain.md").read_text()
+    journal.write_text('{"step": "exp-main", "seconds": "long"}\n')
+    with pytest.raises(UsageError, match="line 1: not a step record"):
+        pack([made / "experiments"], tmp_path / "bad")
+
+
 def test_check_replays_the_sample_and_names_a_stale_episode(run, tmp_path):
     res = packed(run, tmp_path)
     got = C.check(res, "all")

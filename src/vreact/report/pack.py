@@ -12,7 +12,8 @@ in two cells has the same id: methods are compared on it); ``throw_difficulty`` 
 ``throw_reachable`` come from the drone-free flight of the throw
 (:mod:`vreact.task.throwfacts`), the same for every agent. ``INTO/index.json`` lists the
 runs with their code versions and the kernel set each cell ran on
-(:func:`vreact.jobs.kernels.kernel_set`)."""
+(:func:`vreact.jobs.kernels.kernel_set`); a run made by ``vreact reproduce`` keeps the time
+of each of its steps (:mod:`vreact.report.steps`)."""
 
 from __future__ import annotations
 
@@ -28,6 +29,7 @@ from typing import Any
 from vreact.errors import UsageError
 from vreact.experiments.records import CELL_FILE, EXPERIMENT_FILE
 from vreact.jobs.paths import SHIPPED, absolute_paths, portable, record_path
+from vreact.report.steps import pack_steps
 
 INDEX_FILE, ROWS_FILE, PREAMBLE_FILE = "index.json", "episodes.csv.gz", "preamble.md"
 FORMAT = 1
@@ -206,6 +208,7 @@ def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
         )
     return {
         "run": dest.name,
+        "steps": pack_steps(run, dest),
         "code_version": record.get("code_version"),
         "preset": record.get("preset"),
         "kernels": kernels,

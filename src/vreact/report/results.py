@@ -9,7 +9,8 @@ are listed as "not run"; cells not finished are starred, cells not run say so.
 **Committed records.** ``vreact report pack RUN ... --into results`` packs runs into the
 compact records committed under ``results/`` (:mod:`~vreact.report.pack`);
 ``vreact report results --out docs/results.md`` renders the page from that folder alone
-(its ``preamble.md`` too; the page names paths relative to it, so the bytes do not depend
+(its ``preamble.md`` and the step times of the runs ``vreact reproduce`` made,
+:mod:`~vreact.report.steps`, too; the page names paths relative to it, so the bytes do not depend
 on where the checkout is), and ``vreact report results --check`` replays a fixed sample
 of its episodes at the current code (:mod:`~vreact.report.check`).
 
@@ -34,6 +35,7 @@ from vreact.configs import arg, check_keys, field_names, settings
 from vreact.errors import UsageError
 from vreact.experiments.catalogue import EXPERIMENTS
 from vreact.experiments.records import EXPERIMENT_FILE
+from vreact.report import steps
 from vreact.report.bounds import bounds_section
 from vreact.report.claims import (
     CLAIM_NAMES,
@@ -136,6 +138,9 @@ def render(
         if not pre.is_file():
             raise FileNotFoundError(f"--preamble {pre}: no such file")
         parts.append(pre.read_text().rstrip() + "\n")
+    step_times = steps.table(packed, read_index(packed)) if packed is not None else None
+    if step_times:
+        parts.append(step_times)
     presets = sorted({str(e.record.get("preset")) for e in results.values()})
     versions = sorted(
         {json.dumps(e.record.get("code_version"), sort_keys=True) for e in results.values()}
