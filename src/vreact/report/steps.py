@@ -77,7 +77,7 @@ def table(packed: Path, index: dict) -> str | None:
             old = old or runs is None
             lines.append(
                 f"| `{entry['run']}` | `{s['step']}` | {s['seconds'] / 60:.1f} | "
-                f"{runs if runs is not None else '1*'} |"
+                f"{runs if runs is not None else '-'} |"
             )
     if not lines:
         return None
@@ -91,7 +91,7 @@ def table(packed: Path, index: dict) -> str | None:
     ]
     if old:
         out.append(
-            "\n\\* recorded by a vreact that timed only the invocation that finished the "
-            "step: a step resumed after a kill took longer than its minutes here."
+            "\nInvocations `-`: recorded by a vreact that timed only the invocation that "
+            "finished the step, so a step resumed after a kill took longer than its minutes."
         )
     return "\n".join(out) + "\n"
