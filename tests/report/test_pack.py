@@ -156,6 +156,9 @@ def test_committed_results_page_is_regenerated_byte_for_byte(tmp_path):
     out = tmp_path / "docs" / "results.md"
     report({"dir": [str(results)], "out": str(out)})
     assert out.read_text() == (REPO / "docs" / "results.md").read_text()
+    # unseen throws are not the seen ones: that claim's intervals are named two-sample
+    assert "(two-sample: ours-full unseen / seen" in out.read_text()
+    assert "(paired: ours-full unseen" not in out.read_text()
 
 
 def test_committed_records_replay_at_this_code():

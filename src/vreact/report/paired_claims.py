@@ -233,6 +233,9 @@ def per_episode_trend(ev: Evidence, name: str, x, label: str, direction: int):
     return _judge(parts)
 
 
+UNPAIRED = ("unseen",)  # claims judged on different throws: two-sample, not paired, intervals
+
+
 def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str, str]]:
     """{claim name (:data:`vreact.report.claims.CLAIM_NAMES`): (verdict, intervals)} for
     the claims that per-episode records can judge."""

@@ -56,7 +56,7 @@ from vreact.report.claims import (
     spearman,
 )
 from vreact.report.pack import PREAMBLE_FILE, pack, read_index
-from vreact.report.paired_claims import paired_verdicts
+from vreact.report.paired_claims import UNPAIRED, paired_verdicts
 from vreact.report.paper import PAPER
 from vreact.report.records import (
     CellResult,
@@ -180,8 +180,9 @@ def render(
     for spec, c in zip(CLAIMS, cl, strict=True):
         if spec.name in pv:
             verdict, text = pv[spec.name]
+            kind = "two-sample" if spec.name in UNPAIRED else "paired"
             parts.append(
-                f"- **{c.title}**: **{verdict}** (paired: {text}). Point estimates: "
+                f"- **{c.title}**: **{verdict}** ({kind}: {text}). Point estimates: "
                 f"{c.verdict}; {c.detail}. Paper: {c.paper}."
             )
         else:
