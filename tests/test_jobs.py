@@ -102,13 +102,17 @@ def test_a_run_dir_lets_a_resume_raise_a_growable_count_but_not_lower_it(tmp_pat
     assert not same.grown
     more = rundir(episodes=12)
     assert more.check()["episodes"] == 10 and more.grown  # the saved config, to extend
-    with pytest.raises(UsageError, match="holds a run of 10 episodes; --episodes 8.*--episodes 10"):
+    with more.open():
+        pass
+    assert json.loads((tmp_path / "config.json").read_text())["episodes"] == 12
+    cfg = {**cfg, "episodes": 12}
+    with pytest.raises(UsageError, match="holds a run of 12 episodes; --episodes 8.*--episodes 12"):
         rundir(episodes=8).check()
     with pytest.raises(UsageError, match="repeats: 2 there, 3 now"):
         rundir(repeats=3).check()  # not growable: any change is another run
     with pytest.raises(UsageError, match="seed: 0 there, 1 now"):
-        rundir(episodes=12, seed=1).check()  # more, but not only more
-    with pytest.raises(UsageError, match="episodes: 10 there, 'x' now"):
+        rundir(episodes=14, seed=1).check()  # more, but not only more
+    with pytest.raises(UsageError, match="episodes: 12 there, 'x' now"):
         rundir(episodes="x").check()  # not a count: the config diff names it
 
 

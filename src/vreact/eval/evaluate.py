@@ -329,9 +329,7 @@ def evaluate(
     try:
         with contextlib.ExitStack() as stack:
             if run is not None:
-                stack.enter_context(run.open())
-                if run.grown:
-                    run.save()  # config.json names the raised counts from now on
+                stack.enter_context(run.open())  # a raised count is saved here
                 records = run.load_journal(partial(_record_key, episodes, repeats))
             done = {(r["repeat"], r["episode"]) for r in records}
             tasks = make_tasks(seed, episodes, repeats, env_config, skip=done)

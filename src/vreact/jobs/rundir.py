@@ -179,11 +179,12 @@ class RunDir:
     @contextlib.contextmanager
     def open(self, extra: dict | None = None):
         """Create the directory, take its lock and write the config file if it is new
-        (with ``extra`` entries); yields self. Call :meth:`check` first."""
+        (with ``extra`` entries) or its growable counts were raised (it names the raised
+        counts from then on); yields self. Call :meth:`check` first."""
         self.path.mkdir(parents=True, exist_ok=True)
         busy = f"another `{self.job}` is writing to {self.path}; wait for it or use another --out"
         with exclusive_lock(self.path / LOCK_FILE, busy, mode="a"):
-            if self.saved is None and not self.config_path.is_file():
+            if self.grown or (self.saved is None and not self.config_path.is_file()):
                 self.save(extra)
             try:
                 yield self

@@ -120,7 +120,8 @@ def render(
             raise FileNotFoundError(f"{r}: no such directory (run `vreact experiment` first)")
     if preamble and not Path(preamble).is_file():
         raise FileNotFoundError(f"--preamble {preamble}: no such file")
-    packed = roots[0] if len(roots) == 1 and read_index(roots[0]) is not None else None
+    index = read_index(roots[0]) if len(roots) == 1 else None
+    packed = roots[0] if index is not None else None
     if packed is not None and preamble is None and (packed / PREAMBLE_FILE).is_file():
         preamble = packed / PREAMBLE_FILE
     results, notes = load_all(roots, packed)
@@ -138,7 +139,7 @@ def render(
         if not pre.is_file():
             raise FileNotFoundError(f"--preamble {pre}: no such file")
         parts.append(pre.read_text().rstrip() + "\n")
-    step_times = steps.table(packed, read_index(packed)) if packed is not None else None
+    step_times = steps.table(packed, index) if packed is not None else None
     if step_times:
         parts.append(step_times)
     presets = sorted({str(e.record.get("preset")) for e in results.values()})
