@@ -7,11 +7,12 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
-# Torch is pinned: pip takes these exact wheels from this machine's local disk;
+# Torch is pinned (in the lock too; `make lock` keeps these): pip takes these exact wheels from
+# this machine's local disk;
 # an unpinned torch pulls several GB.
 TORCH_PINS := torch==2.14.1 torchvision==0.29.1
 
-.PHONY: all install check-system demo test lint format bench calibrate clean
+.PHONY: all install lock check-system demo test lint format bench calibrate clean
 
 all: install
 
@@ -22,16 +23,34 @@ check-system:
 	    echo "fix:   apt-get update && apt-get install -y libegl1 libgl1-mesa-dri"; exit 1; }; \
 	done
 
-$(STAMP): pyproject.toml Makefile
+# The lock decides what is installed (tools/lock.py; docs/reproducibility.md): every package
+# at an exact version with its hashes, then the project itself with --no-deps, then the
+# check that the lock satisfies pyproject.toml and is what the venv holds.
+LOCKS := requirements.lock requirements-nodeps.lock
+
+$(STAMP): pyproject.toml Makefile $(LOCKS)
 	@$(MAKE) --no-print-directory check-system
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q $(TORCH_PINS)
-	$(PY) -m pip install -q -e '.[all,dev]'
-	$(PY) -m pip install -q --no-deps robomimic==0.3.0
+	$(PY) -m pip install -q --require-hashes --no-deps -r requirements.lock
+	$(PY) -m pip install -q --require-hashes --no-deps -r requirements-nodeps.lock
+	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
+	$(PY) tools/lock.py check --installed
 	touch $(STAMP)
 
 install: $(STAMP)
+
+# Rewrite requirements.lock from pyproject.toml (pip-tools), keeping every pin that still
+# satisfies it; UPGRADE="NAME==VERSION ..." moves those packages on purpose. A changed lock
+# is committed together with the records that `vreact report results --check` then calls
+# stale, re-recorded.
+UPGRADE ?=
+lock: install
+	CUSTOM_COMPILE_COMMAND="make lock" $(VENV)/bin/pip-compile --quiet --extra train \
+	  --extra ray --extra dev --generate-hashes --allow-unsafe --strip-extras \
+	  --no-emit-index-url --no-emit-find-links --no-emit-trusted-host \
+	  $(foreach p,$(TORCH_PINS) $(UPGRADE),-P $(p)) -o requirements.lock pyproject.toml
+	$(PY) tools/lock.py nodeps
+	$(PY) tools/lock.py check
 
 demo: install
 	$(VENV)/bin/vreact demo --out runs/demo
@@ -40,12 +59,12 @@ test: install
 	$(PY) -m pytest
 
 lint: install
-	$(VENV)/bin/ruff check src tests benchmarks
-	$(VENV)/bin/ruff format --check src tests benchmarks
+	$(VENV)/bin/ruff check src tests benchmarks tools
+	$(VENV)/bin/ruff format --check src tests benchmarks tools
 
 format: install
-	$(VENV)/bin/ruff format src tests benchmarks
-	$(VENV)/bin/ruff check --fix src tests benchmarks
+	$(VENV)/bin/ruff format src tests benchmarks tools
+	$(VENV)/bin/ruff check --fix src tests benchmarks tools
 
 bench: install
 	$(PY) benchmarks/env_throughput.py

@@ -103,36 +103,93 @@ def test_a_reproduce_runs_step_times_are_packed_and_rendered(run, tmp_path):
 
 def test_check_replays_the_sample_and_names_a_stale_episode(run, tmp_path):
     res = packed(run, tmp_path)
-    got = C.check(res, "all")
-    assert got["checked"] == 2 and got["failures"] == [] and got["across_kernel_sets"] == 0
+    got = C.check(res, workers=1)
+    assert got["checked"] == 5 and got["failures"] == [] and got["across_kernel_sets"] == 0
+    assert got["emulated"] == 0 and got["cells"] == 1
     rows = read_rows(res / "exp" / CELL / ROWS_FILE)
+    assert len(C.sample(rows)) == 5 and {r["repeat"] for r in C.sample(rows)} == {0, 1, 2}
     picked = C.sample(rows)[0]
     for r in rows:  # a record this code no longer makes: another min distance
         if (r["repeat"], r["episode"]) == (picked["repeat"], picked["episode"]):
             r["min_distance"] += 0.01
     write_rows(res / "exp" / CELL / ROWS_FILE, rows)
     with pytest.raises(C.StaleRecords, match=f"exp/{CELL} episode {picked['episode']}"):
-        C.check(res, "all")
+        C.check(res, workers=1)
+    # --cells: every episode of the named cell (6 here), by its short or its full name
+    with pytest.raises(C.StaleRecords, match="native kernels"):
+        C.check(res, cells=[CELL], workers=1)
+    with pytest.raises(UsageError, match="--cells nope: no cell"):
+        C.check(res, cells=["nope"])
 
 
-def test_check_tolerates_the_measured_drift_across_kernel_sets_only(run, tmp_path, monkeypatch):
-    res = packed(run, tmp_path)
+def _edit_summary(res: Path, **fields) -> None:
     s = res / "exp" / CELL / "summary.json"
-    rec = json.loads(s.read_text())
-    other = "AVX512" if rec["kernels"]["torch_cpu_capability"] == "AVX2" else "AVX2"
-    rec["kernels"] = {**rec["kernels"], "torch_cpu_capability": other}  # made elsewhere
-    s.write_text(json.dumps(rec))
+    s.write_text(json.dumps({**json.loads(s.read_text()), **fields}))
+
+
+def test_check_refuses_another_library_version_before_replaying(run, tmp_path, monkeypatch):
+    res = packed(run, tmp_path)
+    rec = json.loads((res / "exp" / CELL / "summary.json").read_text())
+    assert set(rec["versions"]) == {"mujoco", "numpy", "torch"}  # evaluate records them
+    _edit_summary(res, versions={**rec["versions"], "mujoco": "0.0.1"})
+
+    def no_replay(*a, **k):
+        raise AssertionError("replayed despite the version mismatch")
+
+    monkeypatch.setattr(C, "run_children", no_replay)
+    with pytest.raises(C.StaleRecords, match="recorded with mujoco 0.0.1, this environment has"):
+        C.check(res)
+    with pytest.raises(C.StaleRecords, match=f"exp/{CELL}/summary.json.*run `make install`"):
+        C.check(res)
+    # a record from before versions were kept names MuJoCo in its kernel set
+    rec2 = {k: v for k, v in rec.items() if k != "versions"}
+    rec2["kernels"] = {**rec["kernels"], "mujoco": "0.0.2"}
+    (res / "exp" / CELL / "summary.json").write_text(json.dumps(rec2))
+    with pytest.raises(C.StaleRecords, match="recorded with mujoco 0.0.2"):
+        C.check(res)
+
+
+def test_check_tolerates_the_measured_drift_only_where_it_cannot_emulate(run, tmp_path):
+    res = packed(run, tmp_path)
+    rec = json.loads((res / "exp" / CELL / "summary.json").read_text())
     rows = read_rows(res / "exp" / CELL / ROWS_FILE)
     first = C.sample(rows)[0]
     for r in rows:
         if (r["repeat"], r["episode"]) == (first["repeat"], first["episode"]):
             r["min_distance"] += 0.01
     write_rows(res / "exp" / CELL / ROWS_FILE, rows)
-    with pytest.raises(C.StaleRecords):  # the oracle replayed exactly across kernel sets
-        C.check(res, "all")
-    monkeypatch.setattr(C, "EXACT_ACROSS_KERNELS", ())
-    got = C.check(res, "all")  # a learned agent's min_distance may drift there
-    assert got["across_kernel_sets"] == 2 and len(got["drift"]) == 1
+    # made on another machine type: no emulation, the measured tolerance; the oracle may
+    # drift in min_distance there, never in caught or steps
+    _edit_summary(res, kernels={**rec["kernels"], "machine": "other"})
+    got = C.check(res, workers=1)
+    assert got["across_kernel_sets"] == 5 and len(got["drift"]) == 1 and got["emulated"] == 0
+    for r in rows:
+        if (r["repeat"], r["episode"]) == (first["repeat"], first["episode"]):
+            r["steps"] += 1
+    write_rows(res / "exp" / CELL / ROWS_FILE, rows)
+    with pytest.raises(C.StaleRecords, match="across kernels"):
+        C.check(res, workers=1)
+
+
+def test_check_emulates_a_lower_recorded_kernel_set_and_then_compares_exactly(run, tmp_path):
+    from vreact.jobs.kernels import X86_LEVELS, kernel_set, simd_level
+
+    here = kernel_set()
+    if simd_level(here["numpy_simd"]) != "X86_V4":
+        pytest.skip("needs an AVX-512 CPU to emulate an AVX2 one")
+    res = packed(run, tmp_path)
+    lower = [f for f in here["numpy_simd"] if not f.startswith(("AVX512", "X86_V4"))]
+    assert "X86_V3" in lower and X86_LEVELS["X86_V3"]["OPENBLAS_CORETYPE"] == "Haswell"
+    kernels = {**here, "numpy_simd": lower, "torch_cpu_capability": "AVX2"}
+    kernels.pop("numpy_blas")  # as the records from before the BLAS was kept
+    _edit_summary(res, kernels=kernels)
+    # recorded here on AVX-512 but labelled AVX2: replayed under AVX2 emulation, the oracle's
+    # min_distance moves in its last bits (OpenBLAS's Haswell kernels), and an emulated
+    # replay is compared exactly, so the check names the episodes
+    with pytest.raises(C.StaleRecords, match=r"min_distance recorded .* \(emulated kernels\)"):
+        C.check(res, workers=1)
+    got = C.check(res, workers=1, emulate=False)  # on this CPU's own kernels: tolerated
+    assert got["emulated"] == 0 and got["across_kernel_sets"] == 5 and got["drift"] == []
 
 
 def test_check_refuses_a_folder_that_is_not_packed(tmp_path):
@@ -162,11 +219,13 @@ def test_committed_results_page_is_regenerated_byte_for_byte(tmp_path):
 
 
 def test_committed_records_replay_at_this_code():
-    """`vreact report results --check` in CI: the committed records' fixed sample (one cell
-    per method and model source) replays at this code, so a change of behaviour cannot
-    leave the committed tables stale."""
+    """`vreact report results --check` in CI: the committed records' fixed sample (5
+    episodes of every cell) replays at this code, so a change of behaviour cannot leave the
+    committed tables stale. Cells recorded on another kernel set that this CPU can emulate
+    are compared exactly (docs/reproducibility.md)."""
     results = REPO / "results"
     if not (results / "index.json").is_file():
         pytest.skip("results/ is not committed yet (the full re-run of issue 15 fills it)")
     got = C.check(results)
-    assert got["failures"] == [] and got["checked"] >= 10, got
+    assert got["failures"] == [] and got["checked"] >= 5 * (got["cells"] - len(got["skipped"]))
+    assert got["checked"] >= 300, got

@@ -365,10 +365,11 @@ def evaluate(
         if prebuilt is not None:
             prebuilt.close()
 
-    from vreact.jobs.kernels import kernel_set
+    from vreact.jobs.kernels import kernel_set, versions
 
     summary = summarize(records, **meta)
     summary["kernels"] = kernel_set()  # the float kernels: exact replay needs the same set
+    summary["versions"] = versions()  # mujoco, numpy, torch: a record of another is stale
     summary["episodes_expected"] = episodes * repeats
     summary["complete"] = summary["episodes_done"] == episodes * repeats
     if out is not None:

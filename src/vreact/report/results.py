@@ -263,10 +263,18 @@ class ReportConfig:
     check: bool = arg(
         False, "replay a fixed sample of the recorded episodes at this code; fail on a change"
     )
-    check_cells: str | None = arg(
+    cells: list[str] | None = arg(
         None,
-        "--check: one cell per method and model source (agent, default) or every cell",
-        choices=("agent", "all"),
+        "--check: replay every episode of these cells (RUN/CELL, or a CELL name unique in "
+        "the pack) instead of the sample of every cell",
+        nargs="+",
+    )
+    all: bool = arg(False, "--check: replay every episode of every cell (hours here)")
+    workers: int = arg(2, "--check: replay processes")
+    native: bool = arg(
+        False,
+        "--check: replay on this CPU's own float kernels, never emulating a recorded set "
+        "(then compared with the measured drift tolerance)",
     )
 
 
@@ -289,7 +297,13 @@ def main(cfg: dict | ReportConfig) -> dict:
     if cfg.get("check"):
         from vreact.report.check import check
 
-        return check(root, cfg.get("check_cells") or "agent")
+        return check(
+            root,
+            cells=cfg.get("cells"),
+            every=bool(cfg.get("all")),
+            workers=int(cfg.get("workers") or 2),
+            emulate=not cfg.get("native"),
+        )
     out = cfg.get("out") or roots_of(root)[0] / "results.md"
     return render(root, out, cfg.get("figures"), bool(cfg.get("strips")), cfg.get("preamble"))
 
