@@ -9,6 +9,14 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+# the suite's own evaluations on test are not this project's looks (vreact.eval.looks): they
+# go to a log of the test session, never into the checkout's results/test_looks.jsonl
+if "VREACT_TEST_LOOKS" not in os.environ:
+    import tempfile
+
+    os.environ["VREACT_TEST_LOOKS"] = os.path.join(
+        tempfile.mkdtemp(prefix="vreact-looks-"), "test_looks.jsonl"
+    )
 
 import dataclasses  # noqa: E402
 
@@ -109,3 +117,49 @@ def place_object():
 def run_episode():
     """``run_episode(env, seed, action, options)``: one whole episode (see _run_episode)."""
     return _run_episode
+
+
+# ------------------------------------------------------------------ markers
+# (pyproject.toml names them; `make test-fast` runs the rest). By file, then by test name.
+FILE_MARKS = {
+    "test_ray.py": "ray",
+    "test_train_remote.py": "ray",
+    "test_kill_commands.py": "kill",
+    "test_kill_resume.py": "kill",
+    "test_wheel.py": "packaging",
+    "test_first_hour.py": "packaging",
+}
+NAME_MARKS = {"ray": "ray", "kill": "kill"}
+# measured with `pytest --durations=0` on the 2-core machine: tests (or their module's
+# fixture) over about 10 s
+SLOW_FILES = {
+    "test_experiments.py",
+    "test_reproduce.py",
+    "test_records_travel.py",
+    "test_pack.py",
+    "test_report_results.py",
+    "test_report_strips.py",
+    "test_train_sampler.py",
+    "test_train_modelfree.py",
+    "test_train_long_head.py",
+    "test_generate_learner.py",
+    "test_batch_eval.py",
+    "test_eval_throughput_bench.py",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        fname = item.path.name
+        marks = {FILE_MARKS[fname]} if fname in FILE_MARKS else set()
+        words = set(item.name.lower().replace("[", "_").split("_"))
+        marks |= {m for w, m in NAME_MARKS.items() if w in words}
+        if fname in SLOW_FILES:
+            marks.add("slow")
+        for m in sorted(marks):
+            item.add_marker(getattr(pytest.mark, m))
+        # Ray clusters and kill timings share the machine badly: one xdist worker each
+        for m in ("ray", "kill"):
+            if m in marks:
+                item.add_marker(pytest.mark.xdist_group(m))
+                break

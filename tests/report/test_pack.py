@@ -71,6 +71,21 @@ def test_the_page_comes_from_the_pack_alone_byte_for_byte(run, tmp_path):
     assert "MPC upper bound (oracle)" in text
 
 
+def test_the_cells_looks_are_collected_and_the_page_counts_them_per_agent(run, tmp_path):
+    res = packed(run, tmp_path)
+    (look,) = [json.loads(x) for x in (res / "test_looks.jsonl").read_text().splitlines()]
+    assert look["kind"] == "cell" and look["agent"] == "oracle" and look["episodes"] == 6
+    packed(run, tmp_path)  # packing again adds no second reading
+    assert len((res / "test_looks.jsonl").read_text().splitlines()) == 1
+    with (res / "test_looks.jsonl").open("a") as f:  # one reconstructed from the history
+        f.write(json.dumps({"kind": "history", "agent": "ours-long", "source": "x"}) + "\n")
+    out = tmp_path / "docs" / "results.md"
+    report({"dir": [str(res)], "out": str(out)})
+    page = out.read_text()
+    assert "## Test looks" in page
+    assert "| oracle | 1 | 1 | 0 | 0 |" in page and "| ours-long | 0 | 0 | 0 | 1 |" in page
+
+
 def test_a_reproduce_runs_step_times_are_packed_and_rendered(run, tmp_path):
     made = tmp_path / "repro"  # as `vreact reproduce --out repro` leaves it
     shutil.copytree(run, made / "experiments")

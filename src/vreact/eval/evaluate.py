@@ -374,6 +374,9 @@ def evaluate(
     summary["complete"] = summary["episodes_done"] == episodes * repeats
     if out is not None:
         write_json(Path(out) / SUMMARY_FILE, summary)
+    from vreact.eval.looks import log_look
+
+    log_look(summary, records, out)  # a finished run on test is a look (eval/looks.py)
     return summary
 
 

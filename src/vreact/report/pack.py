@@ -244,6 +244,7 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
             if (into / d.name).exists():
                 shutil.rmtree(into / d.name)
             entries.append(pack_run(d, into / d.name, facts))
+            collect_looks(d, into)
             print(f"[pack] {d} -> {into / d.name}", flush=True)
     finally:
         facts.close()
@@ -254,6 +255,19 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
     size = sum(p.stat().st_size for p in into.rglob("*") if p.is_file())
     print(f"[pack] wrote {into} ({len(entries)} run(s), {size / 1e6:.2f} MB)")
     return index
+
+
+def collect_looks(run: Path, into: Path) -> int:
+    """Add the look records of ``run``'s cells (``CELL/test_looks.jsonl``, written by
+    :mod:`vreact.eval.looks`) to the pack's look log ``into/test_looks.jsonl``, each reading
+    once; the number added."""
+    from vreact.eval.looks import LOOK_FILE, append_look, read_looks
+
+    added = 0
+    for f in sorted(Path(run).glob(f"*/{LOOK_FILE}")):
+        for rec in read_looks(f):
+            added += append_look(into / LOOK_FILE, rec)
+    return added
 
 
 def read_index(root: Path) -> dict | None:

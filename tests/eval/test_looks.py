@@ -1,0 +1,76 @@
+"""Test looks (vreact.eval.looks): a finished evaluation on the test split leaves a look
+record in its run and in the look log, once per reading; other splits leave none."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from vreact.agents import AgentConfig
+from vreact.config import EnvConfig
+from vreact.errors import UsageError
+from vreact.eval import evaluate as ev
+from vreact.eval import looks
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def run(out, split="test", episodes=2, seed=3):
+    return ev.evaluate(
+        "random",
+        AgentConfig(seed=seed),
+        EnvConfig(split=split, image_size=16),
+        episodes=episodes,
+        seed=seed,
+        out=out,
+        progress=False,
+    )
+
+
+def lines(path: Path) -> list[dict]:
+    return [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
+
+
+def test_a_test_evaluation_is_logged_once_per_reading(tmp_path, monkeypatch):
+    log = tmp_path / "log" / "test_looks.jsonl"
+    monkeypatch.setenv(looks.LOG_ENV, str(log))
+    s = run(tmp_path / "a")
+    (rec,) = lines(log)
+    assert lines(tmp_path / "a" / looks.LOOK_FILE) == [rec]
+    assert rec["agent"] == "random" and rec["seed"] == 3 and rec["throws"] == 2
+    assert rec["episodes"] == 2 and rec["success"] == s["success_rate"]
+    assert rec["settings"]["seed"] == 3 and "split" not in rec["env"]
+    assert rec["date"].endswith("Z") and len(rec["throws_sha"]) == 16
+    assert not Path(rec["out"]).is_absolute()
+    run(tmp_path / "a")  # the finished run again: nothing played, the same reading
+    assert len(lines(log)) == 1
+    run(tmp_path / "a", episodes=3)  # extended: a new reading
+    assert [r["episodes"] for r in lines(log)] == [2, 3]
+    assert lines(log)[1]["throws_sha"] != rec["throws_sha"]
+    run(tmp_path / "b", episodes=2)  # another run of the same draw is another look
+    assert len(lines(log)) == 3 and lines(log)[2]["throws_sha"] == rec["throws_sha"]
+
+
+def test_val_runs_are_not_looks_and_an_empty_log_path_logs_nowhere(tmp_path, monkeypatch):
+    log = tmp_path / "test_looks.jsonl"
+    monkeypatch.setenv(looks.LOG_ENV, str(log))
+    run(tmp_path / "v", split="val")
+    assert not log.exists() and not (tmp_path / "v" / looks.LOOK_FILE).exists()
+    monkeypatch.setenv(looks.LOG_ENV, "")
+    assert looks.log_path() is None
+    run(tmp_path / "t")
+    assert len(lines(tmp_path / "t" / looks.LOOK_FILE)) == 1 and not log.exists()
+
+
+def test_the_checkouts_log_is_results_test_looks_jsonl(monkeypatch):
+    monkeypatch.delenv(looks.LOG_ENV, raising=False)
+    assert looks.checkout_log() == REPO / "results" / "test_looks.jsonl"
+    assert looks.log_path() == looks.checkout_log()
+
+
+def test_a_damaged_log_line_is_named(tmp_path):
+    p = tmp_path / "test_looks.jsonl"
+    p.write_text('{"agent": "x"}\n{oops\n')
+    with pytest.raises(UsageError, match=r"test_looks.jsonl line 2: not a look record"):
+        looks.read_looks(p)
+    assert looks.read_looks(tmp_path / "none.jsonl") == []
