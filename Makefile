@@ -12,7 +12,7 @@ export MUJOCO_GL ?= egl
 # an unpinned torch pulls several GB.
 TORCH_PINS := torch==2.14.1 torchvision==0.29.1
 
-.PHONY: all install lock check-system demo test lint format bench calibrate clean
+.PHONY: all install lock check-system demo test test-fast lint format bench calibrate clean
 
 all: install
 
@@ -55,8 +55,14 @@ lock: install
 demo: install
 	$(VENV)/bin/vreact demo --out runs/demo
 
+# both cores (pytest-xdist); Ray and kill tests each on one worker (loadgroup)
+XDIST := -n 2 --dist loadgroup
 test: install
-	$(PY) -m pytest
+	$(PY) -m pytest $(XDIST)
+
+# the inner loop: everything but the slow, Ray, packaging and kill tests (tests/conftest.py)
+test-fast: install
+	$(PY) -m pytest $(XDIST) -m "not slow and not ray and not packaging and not kill"
 
 lint: install
 	$(VENV)/bin/ruff check src tests benchmarks tools
@@ -71,7 +77,7 @@ bench: install
 	$(PY) benchmarks/mpc_latency.py
 
 calibrate: install
-	$(VENV)/bin/vreact calibrate --split test --throws 1000 --out runs/calibration
+	$(VENV)/bin/vreact calibrate --split val --throws 1000 --out runs/calibration
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

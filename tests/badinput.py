@@ -111,6 +111,15 @@ def build_fixtures(tmp: Path) -> dict[str, str]:
         fr = g["obs/frames"]
         fr[0, 0, 0, 0] = (int(fr[0, 0, 0, 0]) + 77) % 256
     p["ds_bad"], p["ds_bad_shard"] = str(bad), shard.name
+    p["ds_shard"] = str(sorted(ds.glob("shard_*.h5"))[0])
+    # a copy with a NaN flipped into the states (its CRC no longer matches)
+    nan = tmp / "ds_nan"
+    shutil.copytree(ds, nan)
+    shard = sorted(nan.glob("shard_*.h5"))[0]
+    with h5py.File(shard, "r+") as f:
+        g = next(iter(f["data"].values()))
+        g["obs/object_pos"][1, 0] = float("nan")
+    p["ds_nan"], p["ds_nan_shard"] = str(nan), shard.name
     # forecaster training runs: a truncated train_config.json, a truncated state.pt
     run = tmp / "run_cfg"
     run.mkdir()
@@ -300,6 +309,10 @@ CASES += [
     (EV + ["--split", "train"], ["train"]),
 ]
 CASES += _out_cases(["evaluate", "--agent", "still", "--episodes", "1", "--no-progress"])
+CASES += [
+    (["evaluate", "--agent", "still", "--episodes", "1", "--out", ""], ["--out is empty"]),
+    (["generate", "--split", "val", "--episodes", "1", "--out", " "], ["--out is empty"]),
+]
 # ------------------------------------------------------------------ generate
 CASES += _count_cases(
     GEN,
@@ -345,6 +358,14 @@ CASES += [
     (["export", "--format", "lerobot", "{ds}", "{ro}/le"], ["{ro}"]),
     (["export", "--format", "robomimic", "{ds}", "{ro}/x.hdf5"], ["{ro}"]),
     (["export", "--format", "bogus", "{ds}", "{tmp}/x"], ["bogus"]),
+    # no data lost to a wrong path: an output inside the input, or on top of a record
+    (
+        ["export", "--format", "robomimic", "--overwrite", "{ds}", "{ds_shard}"],
+        ["is inside the input DATA", "{ds}"],
+    ),
+    (["export", "--format", "lerobot", "{ds}", ""], ["OUT is empty"]),
+    (["report", "{ds}", "--out", "{tmp}/experiment.json"], ["must end in .md"]),
+    (["stats", "{ds_nan}"], ["{ds_nan_shard}"]),
     # --overwrite replaces only what that export writes, never another kind of path
     (["export", "--format", "robomimic", "{ds}", "{empty}", "--overwrite"], ["not a robomimic"]),
     (["export", "--format", "lerobot", "{ds}", "{empty}", "--overwrite"], ["no LeRobot dataset"]),
@@ -388,6 +409,14 @@ CASES += _count_cases(
 )
 CASES += [
     (["train", "forecaster", "--data", "{missing}", "--out", "{tmp}/tf"], ["{missing}"]),
+    (
+        ["train", "forecaster", "--data", "{ds}", "--out", "{ds}/run", "--image-size", "16"],
+        ["is inside the input --data"],
+    ),
+    (
+        ["train", "forecaster", "--data", "{ds_nan}", "--out", "{tmp}/tf_nan"],
+        ["{ds_nan_shard}"],
+    ),
     (["train", "forecaster", "--data", "{file}", "--out", "{tmp}/tf"], ["{file}"]),
     (["train", "forecaster", "--data", "{empty}", "--out", "{tmp}/tf"], ["{empty}"]),
     (TF + ["--val-data", "{missing}"], ["{missing}"]),

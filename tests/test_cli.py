@@ -2,6 +2,7 @@
 
 import json
 
+import vreact
 from vreact.cli import main
 from vreact.task.calibrate import calibrate
 
@@ -64,3 +65,72 @@ def test_experiment_and_report_commands_are_registered():
     args = p.parse_args(["report", "D", "--out", "docs/results.md"])
     assert args.dir == ["D"] and args.out == "docs/results.md"
     assert p.parse_args(["report", "A", "B"]).dir == ["A", "B"]
+
+
+def test_the_top_level_starts_without_importing_any_job(tmp_path):
+    """`vreact --help` / `--version` build no subcommand: no torch, no mujoco, on a core
+    install too."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from vreact.cli import main\n"
+        "for argv in (['--help'], ['--version']):\n"
+        "    try:\n"
+        "        main(argv)\n"
+        "    except SystemExit as e:\n"
+        "        assert e.code == 0, e.code\n"
+        "heavy = sorted(m for m in ('torch', 'mujoco', 'matplotlib', 'h5py', 'vreact.agents')"
+        " if m in sys.modules)\n"
+        "print('HEAVY', heavy)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "HEAVY []" in r.stdout
+    assert f"vreact {vreact.__version__}" in r.stdout and "evaluate-forecaster" in r.stdout
+    assert "``" not in r.stdout  # no RST markup in the help
+
+
+def test_each_commands_one_line_help_is_its_config_docs():
+    from vreact import cli
+
+    assert set(cli.SUMMARY) == set(cli.ORDER)
+    for name, (refs, _, opts) in cli.COMMANDS.items():
+        first, _ = cli._docs(cli._load(refs[0]))
+        assert cli.SUMMARY[name] == opts.get("help", first), name
+    assert cli.SUMMARY["train"] == cli.TRAIN_HELP
+
+
+def test_a_closed_pipe_ends_quietly():
+    import subprocess
+    import sys
+
+    r = subprocess.run(
+        f"{sys.executable} -m vreact.cli objects | head -1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.stdout.startswith("category") and r.stderr == ""
+
+
+def test_ctrl_c_exits_130_with_one_line_and_how_to_resume(monkeypatch, capsys):
+    from vreact import cli
+
+    def interrupted(cfg):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(
+        cli.COMMANDS, "evaluate", (cli.COMMANDS["evaluate"][0], "vreact.cli:_stub", {})
+    )
+    monkeypatch.setattr(cli, "_stub", interrupted, raising=False)
+    assert cli.main(["evaluate", "--agent", "still", "--out", "x"]) == 130
+    err = capsys.readouterr().err
+    assert err.strip() == "vreact evaluate: interrupted; rerun the same command to resume"
+    monkeypatch.setitem(
+        cli.COMMANDS, "objects", (cli.COMMANDS["objects"][0], "vreact.cli:_stub", {})
+    )
+    assert cli.main(["objects"]) == 130
+    assert capsys.readouterr().err.strip() == "vreact objects: interrupted"

@@ -14,7 +14,7 @@ os.environ.setdefault(
 # frame; at our frame sizes the pool brings no speed (benchmarks/env_throughput.py).
 os.environ.setdefault("LP_NUM_THREADS", "0")
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENV_ID = "vreact/DroneCatch-v0"
 # env.step calls in an episode: 50 control steps (rules.MAX_STEPS) of which reset takes the

@@ -132,11 +132,40 @@ def device(name: Any, flag: str = "--device", allow_auto: bool = False) -> str:
     raise UsageError(f"{flag} {name!r} is not supported; use one of {choices}")
 
 
+def not_empty(path: Any, flag: str = "--out") -> Path:
+    """``path`` as a Path, refusing an empty one (``Path("")`` is the current directory: an
+    empty ``--out ""`` would write there)."""
+    if path is None or not str(path).strip():
+        raise UsageError(
+            f"{flag} is empty; name the path to write (an empty path would write into the "
+            "current directory)"
+        )
+    return Path(path)
+
+
+def not_inside(out: Any, inputs: dict[str, Any], flag: str = "--out") -> Path:
+    """Refuse an output that is one of the ``inputs`` ({flag: path}), lies inside one, or
+    holds one (writing there would replace or mix with what is read)."""
+    o = Path(out).resolve()
+    for name, path in inputs.items():
+        if path is None or not str(path).strip():
+            continue
+        i = Path(path).resolve()
+        if o == i or i in o.parents or o in i.parents:
+            where = "is" if o == i else ("is inside" if i in o.parents else "holds")
+            raise UsageError(
+                f"{flag} {out} {where} the input {name} {path}; write the output somewhere "
+                "outside what is read"
+            )
+    return Path(out)
+
+
 def out_dir(path: Any, flag: str = "--out", create: bool = True) -> Path:
     """Create (or accept) the output directory ``path`` now, with a clear error when it
-    cannot be one (an existing file, a path under a file, no permission). ``create=False``
-    only checks (nothing is written while the rest of the input is checked)."""
-    p = Path(path)
+    cannot be one (an empty path, an existing file, a path under a file, no permission).
+    ``create=False`` only checks (nothing is written while the rest of the input is
+    checked)."""
+    p = not_empty(path, flag)
     if p.exists() and not p.is_dir():
         raise UsageError(f"{flag} {p} exists and is not a directory; pick another path")
     for parent in p.parents:
@@ -179,7 +208,7 @@ def out_file(path: Any, flag: str = "--out", suffix: str | None = None) -> Path:
     """An output file: its folder created now (clear errors as :func:`out_dir`); with
     ``suffix`` (e.g. ``".parquet"``), a name that ends in it (the file's format is fixed, and
     a name that says another would mislead whoever opens it)."""
-    p = Path(path)
+    p = not_empty(path, flag)
     if p.is_dir():
         raise UsageError(f"{flag} {p} is a directory; give a file name")
     if suffix is not None and p.suffix.lower() != suffix:

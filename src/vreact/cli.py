@@ -3,7 +3,14 @@ also callable from Python with a plain dict or the job's config dataclass.
 
 Every subcommand's options are generated from its job's config dataclass
 (:mod:`vreact.configs`): the flag, its help, choices and default live in the dataclass
-field, nowhere else. Only the subcommand that runs is built (its config module imported).
+field, nowhere else. Only the subcommand that runs is built (its config module imported);
+the top level (``vreact --help``, ``--version``, the command list) imports none of them, so
+it starts at once, on a core install too (its one-line helps are :data:`SUMMARY`, kept equal
+to the config classes' by a test).
+
+Exits: 0 done; 2 a user error (one line, ``vreact CMD: error: ...``); 130 interrupted
+(Ctrl-C: one line, and for a command that resumes, how to resume); a closed pipe on stdout
+(``vreact objects | head``) ends quietly.
 """
 
 from __future__ import annotations
@@ -12,6 +19,36 @@ import argparse
 import importlib
 import sys
 from collections.abc import Callable
+
+DESCRIPTION = (
+    "vreact: Visual Reaction (learning to play catch with your drone) on MuJoCo. One "
+    "subcommand per job; each is also callable from Python as vreact.<module>.main(cfg)."
+)
+# the top level's one-line help per command (each equals its config class's first
+# docstring paragraph, or its spec's help: tests/test_cli.py checks)
+SUMMARY = {
+    "objects": "print the per-category physics table",
+    "scenes": "print the 30 rooms (size, furniture) or render previews",
+    "calibrate": "collision shares and reachability with a still drone",
+    "throw-facts": "per-throw free-flight difficulty and physical ceiling of a split's throws",
+    "demo": "ours-full, ours-uniform, cpp-kf, the oracle and the long-horizon agents "
+    "(ours-long, oracle-long) on a few dozen test throws: success table + videos of a catch "
+    "and a miss",
+    "evaluate": "evaluate an agent on K throws x R repeats (resumable)",
+    "table": "markdown results table (method x N) from run directories",
+    "throws": "write the canonical throw table (30K throws, parquet)",
+    "generate": "record episodes (frames + states) into HDF5 shards (parallel, resumable)",
+    "stats": "per-category dataset statistics (text + PNG plots)",
+    "export": "recorded episodes (vreact generate) as a robomimic HDF5 or a LeRobot dataset",
+    "train": "train a model: forecaster (or CPP), sampler, modelfree, long-head",
+    "evaluate-forecaster": "forecast errors (L2) and a forecast plot",
+    "experiment": "run one experiment of the paper (all its evaluation cells, resumable)",
+    "report": "Markdown results of every experiment under DIR, beside the paper's numbers",
+    "reproduce": "the whole pipeline: data, models, every experiment, the report (resumable)",
+}
+# commands that pick up where a killed run stopped when run again with the same arguments
+RESUMES = ("calibrate", "throw-facts", "evaluate", "generate", "train", "experiment")
+RESUMES += ("reproduce",)
 
 # name -> (config classes "module:Class", the job's main "module:function", parser options)
 Spec = tuple[tuple[str, ...], str, dict]
@@ -151,11 +188,12 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The ``vreact`` parser; with ``argv`` only the subcommand it runs is built in full
     (the others are listed), without: every subcommand."""
     wanted = None if argv is None else _wanted(argv)
-    p = _Parser(prog="vreact", description=__doc__.split("\n\n")[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="vreact", description=DESCRIPTION)
+    p.add_argument("--version", action="version", version=f"vreact {_version()}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in ORDER:
-        if wanted is not None and name != wanted:
-            sub.add_parser(name)
+        if argv is not None and name != wanted:  # listed, not built: nothing imported
+            sub.add_parser(name, help=SUMMARY[name])
         elif name == "train":
             s = sub.add_parser("train", help=TRAIN_HELP, description=TRAIN_HELP)
             tsub = s.add_subparsers(dest="what", required=True)
@@ -164,6 +202,12 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
         else:
             _add(sub, name, COMMANDS[name])
     return p
+
+
+def _version() -> str:
+    from vreact import __version__
+
+    return __version__
 
 
 def _os_error_message(e: OSError) -> str:
@@ -199,12 +243,33 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileNotFoundError) as e:
         print(f"vreact {command}: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        top = command.split()[0] if command else ""
+        again = "; rerun the same command to resume" if top in RESUMES else ""
+        print(f"\nvreact {command}: interrupted{again}".rstrip(), file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 0
     except OSError as e:
         if e.filename is None:
             raise
         print(f"vreact {command}: error: {_os_error_message(e)}", file=sys.stderr)
         return 2
+    try:
+        sys.stdout.flush()  # a pipe closed after the last write fails here, not at exit
+    except BrokenPipeError:
+        _quiet_stdout()
     return 0
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's flush at exit does not raise
+    again on the closed pipe (Python's documented way; ``vreact objects | head``)."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ import sys
 import numpy as np
 import pytest
 
+import vreact
 from vreact.agents import AgentConfig
 from vreact.config import EnvConfig
 from vreact.eval import evaluate as ev
@@ -77,7 +78,7 @@ def test_run_writes_config_records_and_summary(reference):
     assert cfg["agent"] == "random" and cfg["split"] == "val" and cfg["seed"] == 0
     assert cfg["episodes"] == EPISODES and cfg["repeats"] == REPEATS
     assert cfg["agent_config"]["n_samples"] == 4 and cfg["env_config"]["image_size"] == 16
-    assert cfg["code_version"]["vreact"] == "0.1.0"
+    assert cfg["code_version"]["vreact"] == vreact.__version__
     recs = [json.loads(line) for line in lines(out)]
     assert sorted((r["repeat"], r["episode"]) for r in recs) == [
         (r, i) for r in range(REPEATS) for i in range(EPISODES)

@@ -78,3 +78,16 @@ def test_the_cli_exits_2_with_the_problem(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(lock, "check_lock", lambda r=root: ["requirements.lock does not pin 'x'"])
     assert lock.main(["check"]) == 2
     assert "tools/lock.py: error: requirements.lock does not pin 'x'" in capsys.readouterr().err
+
+
+def test_the_version_is_one_everywhere():
+    """`vreact --version`, the package metadata and CITATION.cff name one version, which
+    CHANGELOG.md describes."""
+    import tomllib
+
+    import vreact
+
+    v = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["version"]
+    assert vreact.__version__ == v
+    assert f"\nversion: {v}\n" in (REPO / "CITATION.cff").read_text()
+    assert f"## {v}" in (REPO / "CHANGELOG.md").read_text()

@@ -198,6 +198,13 @@ class ThrowWindows(Dataset):
             self._cache.move_to_end(r)
             return hit
         states = {key: g[key][()] for key in (*STATE_KEYS, *TARGET_KEYS, TRUE_POSE_KEY)}
+        bad = [key for key, a in states.items() if not np.isfinite(a).all()]
+        if bad:  # a model would train on it to a NaN loss: stop here, naming the episode
+            raise CorruptShardError(
+                f"{self.paths[int(self._ep_shard[r])]}, episode {int(self._ep_index[r])}: "
+                f"non-finite values in {', '.join(bad)}; re-record the dataset (vreact "
+                "generate) or drop this shard"
+            )
         self._cache[r] = states
         if len(self._cache) > self.cache_episodes:
             self._cache.popitem(last=False)

@@ -47,7 +47,9 @@ def main(cfg: dict | ExportConfig) -> Path:
     (:class:`ExportConfig`, or a dict of its fields); returns what was written."""
     c = from_dict(ExportConfig, cfg, "export")
     valid = float(c.valid_fraction)
-    out = Path(c.out)
+    from vreact import checks
+
+    out = checks.not_inside(checks.not_empty(c.out, "OUT"), {"DATA": c.data}, "OUT")
     cfg = {"data": c.data}
     fmt = c.format
     if out.exists() and not c.overwrite:

@@ -35,7 +35,7 @@ from vreact.configs import arg, check_keys, field_names, settings
 from vreact.errors import UsageError
 from vreact.experiments.catalogue import EXPERIMENTS
 from vreact.experiments.records import EXPERIMENT_FILE
-from vreact.report import steps
+from vreact.report import look_log, steps
 from vreact.report.bounds import bounds_section
 from vreact.report.claims import (
     CLAIM_NAMES,
@@ -114,10 +114,11 @@ def render(
     models); ``preamble``: a Markdown file put after the title (how the models were made)."""
     from vreact import checks
 
-    roots, out = roots_of(root), Path(out)
+    roots = roots_of(root)
     for r in roots:
         if not r.is_dir():
             raise FileNotFoundError(f"{r}: no such directory (run `vreact experiment` first)")
+    out = checks.out_file(out, suffix=".md")  # the page, never on top of a record
     if preamble and not Path(preamble).is_file():
         raise FileNotFoundError(f"--preamble {preamble}: no such file")
     index = read_index(roots[0]) if len(roots) == 1 else None
@@ -130,7 +131,6 @@ def render(
             f"no experiment ({EXPERIMENT_FILE}) in {', '.join(map(str, roots))} or two levels "
             "below; run `vreact experiment NAME --out DIR` first"
         )
-    checks.out_file(out)
     figures = checks.out_dir(figures if figures else out.parent / "figures", "--figures")
     md_dir = out.parent
     parts = ["# Results: every experiment of the paper\n"]
@@ -142,6 +142,8 @@ def render(
     step_times = steps.table(packed, index) if packed is not None else None
     if step_times:
         parts.append(step_times)
+    if packed is not None:
+        parts.append(look_log.section(packed, index))
     presets = sorted({str(e.record.get("preset")) for e in results.values()})
     versions = sorted(
         {json.dumps(e.record.get("code_version"), sort_keys=True) for e in results.values()}

@@ -131,10 +131,12 @@ def _datasets(cfg: TrainConfig):
                 "training on several datasets needs --val-data (a held-out split of "
                 "several datasets is ambiguous)"
             )
-        return ConcatDataset([ThrowWindows(d) for d in dirs]), ThrowWindows(cfg.val_data)
-    train = ThrowWindows(cfg.data)
+        return ConcatDataset([ThrowWindows(d, verify=True) for d in dirs]), ThrowWindows(
+            cfg.val_data, verify=True
+        )
+    train = ThrowWindows(cfg.data, verify=True)  # every array's CRC first: refuse damage
     if cfg.val_data:
-        return train, ThrowWindows(cfg.val_data)
+        return train, ThrowWindows(cfg.val_data, verify=True)
     # hold out whole episodes (windows of one throw are strongly correlated)
     episodes = np.asarray(train._row)  # the episode (row) of every window
     ids = np.unique(episodes)
@@ -291,6 +293,15 @@ def train_step(model: Forecaster, opt, batch: dict, weights: dict) -> tuple[torc
         extra = ray_losses(model, pred, batch)
         loss = loss + sum(RAY_WEIGHTS[k] * v for k, v in extra.items())
         terms.update({k: float(v.detach()) for k, v in extra.items()})
+    if not torch.isfinite(loss):
+        from vreact.errors import UsageError
+
+        eps = sorted({int(e) for e in batch["episode"]})[:5]
+        raise UsageError(
+            f"the training loss is not finite ({float(loss)}) on a batch of episodes "
+            f"{eps}: the weights would be ruined; check the data (vreact generate --verify) "
+            "or lower the learning rate"
+        )
     opt.zero_grad(set_to_none=True)
     loss.backward()
     opt.step()
@@ -300,6 +311,9 @@ def train_step(model: Forecaster, opt, batch: dict, weights: dict) -> tuple[torc
 def train(cfg: TrainConfig, progress: bool = True) -> dict:
     from vreact import checks
 
+    dirs = [d for d in str(cfg.data).split(",") if d]
+    inputs = {("--data" if len(dirs) == 1 else f"--data ({i + 1})"): d for i, d in enumerate(dirs)}
+    checks.not_inside(checks.not_empty(cfg.out), {**inputs, "--val-data": cfg.val_data})
     out = checks.out_dir(cfg.out)
     cfg_file = out / "train_config.json"
     state_file = out / "state.pt"

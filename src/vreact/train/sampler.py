@@ -380,6 +380,7 @@ def train(
     )
 
     check_backend(backend, ray_address, connect=True)
+    checks.not_inside(checks.not_empty(cfg.out), {"--forecaster": cfg.forecaster})
     out = checks.out_dir(cfg.out)
     run = run_dir(out, cfg)
     run.check()
