@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from vreact import experiments as E
+from vreact.errors import UsageError
 from vreact.experiments import runner as ER
 
 VERSION = {"vreact": "0.1.0", "git_commit": "abc", "git_dirty": False}
@@ -497,3 +498,17 @@ def test_the_retrain_plan_orders_steps_and_asks_ray_for_cpus_and_a_gpu(tmp_path)
     assert {s.num_cpus for s in plan} == {1, E.STEP_CPUS["forecaster"]}
     cpu_plan = E.experiment_plan(out, cs, None, {}, {"backend": "ray"}, device=None)
     assert {s.num_gpus for s in cpu_plan} == {0}
+
+
+def test_models_only_trains_the_retrained_models_and_runs_no_cell(fakes, tmp_path):
+    models = fake_models(tmp_path / "m")
+    res = run(tmp_path, models, name="mobility", retrain=True, models_only=True)
+    assert sorted(s["mobility"] for s in fakes["sampler"]) == [0.2, 0.4, 0.6, 0.8, 1.0]
+    assert len(fakes["forecaster"]) == 1 and fakes["evaluate"] == []
+    assert not any(v == "done" for v in res["cells"].values())
+    n = {k: len(v) for k, v in fakes.items()}
+    run(tmp_path, models, name="mobility", retrain=True)  # later: the cells, no training
+    assert len(fakes["sampler"]) == n["sampler"] and len(fakes["forecaster"]) == 1
+    assert len(fakes["evaluate"]) == 10
+    with pytest.raises(UsageError, match="--models-only trains the retrained models"):
+        run(tmp_path / "x", models, name="mobility", models_only=True)

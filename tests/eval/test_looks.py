@@ -74,3 +74,39 @@ def test_a_damaged_log_line_is_named(tmp_path):
     with pytest.raises(UsageError, match=r"test_looks.jsonl line 2: not a look record"):
         looks.read_looks(p)
     assert looks.read_looks(tmp_path / "none.jsonl") == []
+
+
+def test_a_balanced_draw_holds_each_category_equally_and_replays(tmp_path, monkeypatch):
+    from collections import Counter
+
+    from vreact.task.splits import CATEGORY_NAMES, UNSEEN_CATEGORIES
+
+    throws = [ev.episode_throw(7, i, "test", None, "balanced") for i in range(1000)]
+    assert Counter(t["category"] for t in throws) == {c: 50 for c in CATEGORY_NAMES}
+    assert sum(t["category"] in UNSEEN_CATEGORIES for t in throws) == 250
+    seeded = [ev.episode_throw(7, i, "test") for i in range(1000)]
+    assert max(Counter(t["category"] for t in seeded).values()) > 60  # unbalanced
+    assert throws[:3] == [ev.episode_throw(7, i, "test", None, "balanced") for i in range(3)]
+    with pytest.raises(ValueError, match="--draw must be one of seeded, balanced"):
+        ev.episode_throw(7, 0, "test", None, "other")
+    # through evaluate: the draw is part of the run's config and of its look record
+    monkeypatch.setenv(looks.LOG_ENV, str(tmp_path / "log.jsonl"))
+    s = ev.evaluate(
+        "random",
+        AgentConfig(seed=1),
+        EnvConfig(split="test", image_size=16, categories=("apple", "mug")),
+        episodes=4,
+        seed=7,
+        out=tmp_path / "b",
+        progress=False,
+        draw="balanced",
+    )
+    assert s["config"]["draw"] == "balanced"
+    assert {c: v["count"] for c, v in s["per_category"].items() if v["count"]} == {
+        "apple": 2,
+        "mug": 2,
+    }
+    (rec,) = lines(tmp_path / "log.jsonl")
+    assert rec["draw"] == "balanced"
+    plain = ev.run_config("random", AgentConfig(), EnvConfig(), 4, 1, 0)
+    assert "draw" not in plain  # runs from before draws existed keep their config

@@ -62,6 +62,13 @@ class EvaluateConfig:
         choices=("forecast", "ballistic"),
     )
     seed: int = arg(0)
+    draw: str = arg(
+        "seeded",
+        "how the K throws are drawn from --seed: seeded (uniform categories, as every cell "
+        "of the page) or balanced (each category in turn: K = 1000 gives 50 of each; a "
+        "fresh seed for a new test look, docs/results.md, Test looks)",
+        choices=("seeded", "balanced"),
+    )
     repeats: int = arg(1, "R runs over the same K throws")
     workers: int = arg(1, "parallel episodes (1: in-process)")
     batch_size: int | None = arg(

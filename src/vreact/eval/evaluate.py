@@ -79,8 +79,26 @@ CONFIG_FILE, EPISODES_FILE, SUMMARY_FILE = "config.json", "episodes.jsonl", "sum
 
 
 # ---------------------------------------------------------------------------- episodes
-def episode_throw(seed: int, episode: int, split: str, categories=None) -> dict:
-    """Throw ``episode`` of a run with ``seed`` (the same in every repeat), as a dict."""
+DRAWS = ("seeded", "balanced")
+
+
+def episode_throw(
+    seed: int, episode: int, split: str, categories=None, draw: str = "seeded"
+) -> dict:
+    """Throw ``episode`` of a run with ``seed`` (the same in every repeat), as a dict.
+
+    ``draw`` "seeded": ``sample_throw(default_rng([seed, episode]), split, categories)``,
+    uniform over the categories, so a cell's categories are unbalanced (8 toasters and 37
+    glass bottles among 500). "balanced": the same recipe with the category fixed to the
+    ``episode % C``-th of the run's C categories, so K = 50 C throws hold exactly 50 of
+    each (1,000 throws over all 20)."""
+    if draw not in DRAWS:
+        raise ValueError(f"--draw must be one of {', '.join(DRAWS)}, got {draw!r}")
+    if draw == "balanced":
+        from vreact.task.splits import resolve_categories
+
+        cats = resolve_categories(categories)
+        categories = (cats[episode % len(cats)],)
     return sample_throw(np.random.default_rng([seed, episode]), split, categories).to_dict()
 
 
@@ -90,6 +108,7 @@ def make_tasks(
     repeats: int,
     env_config: EnvConfig,
     skip: Iterable[tuple[int, int]] = (),
+    draw: str = "seeded",
 ) -> list[EpisodeTask]:
     """The tasks of all (repeat, episode) pairs not in ``skip``, repeat-major."""
     skip = set(skip)
@@ -100,7 +119,7 @@ def make_tasks(
             if (r, i) in skip:
                 continue
             if i not in throws:
-                throws[i] = episode_throw(seed, i, env_config.split, env_config.categories)
+                throws[i] = episode_throw(seed, i, env_config.split, env_config.categories, draw)
             tasks.append(EpisodeTask(r, i, throws[i], *episode_seeds(seed, r, i)))
     return tasks
 
@@ -218,20 +237,23 @@ def run_config(
     episodes: int,
     repeats: int,
     seed: int,
+    draw: str = "seeded",
 ) -> dict:
-    """What defines a run's results (compared on resume), as plain JSON."""
-    return jsonable(
-        {
-            "agent": agent,
-            "agent_config": agent_config.record(),
-            "env_config": dataclasses.asdict(env_config),
-            "split": env_config.split,
-            "episodes": episodes,
-            "repeats": repeats,
-            "seed": seed,
-            "protocol": PROTOCOL,
-        }
-    )
+    """What defines a run's results (compared on resume), as plain JSON (``draw`` only when
+    not the default, so runs from before draws existed keep their config)."""
+    cfg = {
+        "agent": agent,
+        "agent_config": agent_config.record(),
+        "env_config": dataclasses.asdict(env_config),
+        "split": env_config.split,
+        "episodes": episodes,
+        "repeats": repeats,
+        "seed": seed,
+        "protocol": PROTOCOL,
+    }
+    if draw != "seeded":
+        cfg["draw"] = draw
+    return jsonable(cfg)
 
 
 MODEL_KEYS = ("forecaster", "sampler_run", "model")  # model run directories of an AgentConfig
@@ -293,6 +315,7 @@ def evaluate(
     ray_address: str | None = None,
     progress: bool = True,
     batch_size: int = DEFAULT_BATCH_SIZE,
+    draw: str = "seeded",
 ) -> dict:
     """Evaluate ``agent`` and return the summary; with ``out``, write (or resume) the run
     there. All input is checked before any episode runs or any file is written.
@@ -313,7 +336,7 @@ def evaluate(
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
     try:
         check_backend(backend, ray_address, connect=True)
-        config = run_config(agent, recorded, env_config, episodes, repeats, seed)
+        config = run_config(agent, recorded, env_config, episodes, repeats, seed, draw)
         run = run_dir(out, config) if out is not None else None
         if run is not None:
             run.check()
@@ -332,7 +355,7 @@ def evaluate(
                 stack.enter_context(run.open())  # a raised count is saved here
                 records = run.load_journal(partial(_record_key, episodes, repeats))
             done = {(r["repeat"], r["episode"]) for r in records}
-            tasks = make_tasks(seed, episodes, repeats, env_config, skip=done)
+            tasks = make_tasks(seed, episodes, repeats, env_config, skip=done, draw=draw)
             if done and progress:
                 left = f"{len(tasks)} to play" if tasks else "finished before, nothing to play"
                 print(
@@ -433,6 +456,7 @@ def main(cfg: dict | EvaluateConfig) -> dict:
         ray_address=c.ray_address,
         progress=c.progress,
         batch_size=c.batch_size if c.batch_size is not None else DEFAULT_BATCH_SIZE,
+        draw=c.draw,
     )
     print(format_summary(summary))
     print(f"wrote {Path(c.out) / SUMMARY_FILE}")

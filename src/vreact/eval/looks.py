@@ -73,6 +73,7 @@ def look_record(summary: dict, records: list[dict], out: str | Path | None) -> d
         "settings": cfg.get("agent_config"),
         "env": {k: v for k, v in env.items() if k != "split"},
         "seed": cfg.get("seed"),
+        "draw": cfg.get("draw", "seeded"),
         "throws": cfg.get("episodes"),
         "repeats": cfg.get("repeats"),
         "throws_sha": throws_digest(records),

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from vreact.configs import PRESET_NAMES, arg, backend_arg, check_keys, field_names, ray_address_arg
 from vreact.configs import settings as given_settings
+from vreact.errors import UsageError
 from vreact.experiments import runner
 from vreact.experiments.catalogue import EXPERIMENT_NAMES, EXPERIMENTS
 from vreact.experiments.cells import build_cells, select_cells
@@ -52,6 +53,11 @@ class ExperimentConfig:
     device: str | None = arg(None, "planner device of the cells (cpu, cuda)")
     retrain: bool = arg(
         False, "mobility, noise, unseen: retrain the models under each condition first"
+    )
+    models_only: bool = arg(
+        False,
+        "with --retrain: train the models of the selected cells (their data, forecasters and "
+        "samplers) and run no cell; a later run without it evaluates them",
     )
     only: list[str] | None = arg(None, "cell names/patterns", nargs="+", metavar="CELL")
     episodes: int | None = arg(None, "override the preset's episodes")
@@ -101,6 +107,8 @@ def main(cfg: dict | ExperimentConfig) -> dict:
     from vreact import checks
 
     workers = checks.workers(cfg.get("workers", 1))
+    if cfg.get("models_only") and not cfg.get("retrain"):
+        raise UsageError("--models-only trains the retrained models: add --retrain")
     if cfg.get("batch_size") is not None:
         from vreact.eval.batch import check_batch_size
 
@@ -179,7 +187,13 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         save()
         statuses: dict[str, str] = {}
         plan = runner.experiment_plan(
-            out, selected, data_step, run_opts, runtime, cfg.get("device")
+            out,
+            selected,
+            data_step,
+            run_opts,
+            runtime,
+            cfg.get("device"),
+            cells_too=not cfg.get("models_only"),
         )
         for c in selected:
             if c.skip:

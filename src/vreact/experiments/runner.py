@@ -154,11 +154,13 @@ def experiment_plan(
     run_opts: dict,
     runtime: dict,
     device: str | None,
+    cells_too: bool = True,
 ) -> list[GraphStep]:
     """The retrain steps and the cells to run, as steps of :mod:`vreact.jobs.graph`: a
     step after the steps whose outputs it reads, a cell after its models' steps (and the
     forecast-error recording). Under ``--backend ray`` each is a Ray task with the
-    resources of :data:`STEP_CPUS` (and a GPU under ``--device cuda``)."""
+    resources of :data:`STEP_CPUS` (and a GPU under ``--device cuda``). ``cells_too``
+    False: the retrain steps only (``--models-only``)."""
     cuda = bool(device) and str(device).startswith("cuda")
 
     def gpus(kind: str) -> float:
@@ -170,7 +172,7 @@ def experiment_plan(
     for s in steps:
         deps = tuple(v for v in jsonable(s.cfg).values() if v in outs and v != s.out)
         plan.append(GraphStep(s.out, run_step, (s, runtime), deps, STEP_CPUS[s.kind], gpus(s.kind)))
-    for c in cells:
+    for c in cells if cells_too else ():
         if c.skip or cell_done(out, c):
             continue
         deps = tuple(s.out for s in c.steps)

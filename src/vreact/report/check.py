@@ -163,7 +163,11 @@ def replay(cell_dir: Path, rows: list[dict]) -> tuple[list[dict] | None, str | N
         with one_torch_thread():  # as evaluate's episodes ran (threads change the sums)
             for r in rows:
                 throw = episode_throw(
-                    int(cfg["seed"]), r["episode"], env_cfg.split, env_cfg.categories
+                    int(cfg["seed"]),
+                    r["episode"],
+                    env_cfg.split,
+                    env_cfg.categories,
+                    cfg.get("draw", "seeded"),
                 )
                 if throw_id(throw) != r["throw_id"]:
                     raise StaleRecords(
