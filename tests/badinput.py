@@ -22,6 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CKPT = ROOT / "checkpoints"
 UNWRITABLE = "/sys/vreact-unwritable"  # mkdir fails there, even for root
+BIG_SEED = str(2**70)  # past every consumer's range: refused alike by every command
 
 
 def flag(name: str) -> tuple[str, str]:
@@ -209,7 +210,7 @@ CASES += _count_cases(
     CAL,
     {
         "--throws": ["0", "-1", "1000000000"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
         "--launch-tau": ["0", "-0.5", "nan", "5"],
     },
 )
@@ -237,7 +238,7 @@ CASES += _count_cases(
         "--throws": ["0", "-1", "1000000000"],
         "--n-samples": ["0", "-5", "1000000000"],
         "--image-size": ["0", "8", "10000"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
         "--agents": ["bogus", ","],
     },
 )
@@ -251,7 +252,7 @@ CASES += _count_cases(
         "--workers": ["0", "-1", "100000"],
         "--n-samples": ["0", "-1", "1000000000"],
         "--horizon": ["0", "-1", "51", "100000"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
         "--mobility": ["0", "2", "nan", "-1"],
         "--movement-noise": ["-1", "nan", "inf"],
         "--image-size": ["0", "8", "10000"],
@@ -319,7 +320,7 @@ CASES += _count_cases(
     {
         "--episodes": ["0", "-1", "1000000000", "5001"],
         "--workers": ["0", "-1", "100000"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
         "--image-size": ["0", "8", "9999"],
         "--n-samples": ["0", "1000000000"],
         "--horizon": ["0", "51", "100000"],
@@ -389,6 +390,8 @@ CASES += [
     (["throws", "--out", "{tmp}/t.csv"], ["t.csv", "must end in .parquet", "t.parquet"]),
     (["throws", "--out", "{tmp}/table"], ["{tmp}/table", "table.parquet"]),
     (["throws", "--out", "{tmp}/t.parquet", "--seed", "-1"], [flag("--seed"), "-1"]),
+    (["throws", "--out", "{tmp}/t.parquet", "--seed", BIG_SEED], [flag("--seed"), BIG_SEED]),
+    (["demo", "--throws", "1", "--out", "{tmp}/d", "--seed", BIG_SEED], [flag("--seed")]),
     (["scenes", "--render", "{file}"], ["{file}"]),
     (["scenes", "--render", "{under}"], ["{under}"]),
     (["scenes", "--render", "{ro}"], ["{ro}"]),
@@ -402,7 +405,7 @@ CASES += _count_cases(
         "--lr": ["0", "-1", "nan", "inf"],
         "--val-every": ["0", "-3"],
         "--workers": ["-1", "100000"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
         "--image-size": ["0", "8", "10000"],
         "--heads": ["bogus", ","],
     },
@@ -452,7 +455,7 @@ CASES += _count_cases(
         "--mobility": ["0", "2"],
         "--movement-noise": ["-1"],
         "--categories": ["bogus"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
     },
 )
 CASES += [
@@ -474,7 +477,7 @@ CASES += _count_cases(
         "--image-size": ["0", "8"],
         "--checkpoint-every": ["0"],
         "--device": ["bogus", "cuda:99"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
     },
 )
 CASES += _out_cases(["train", "modelfree", "--no-progress"])
@@ -501,7 +504,7 @@ CASES += _count_cases(
         "--episodes": ["0", "-1", "1000000000"],
         "--image-size": ["0", "8"],
         "--n-samples": ["0", "1000000000"],
-        "--seed": ["-1"],
+        "--seed": ["-1", BIG_SEED],
         "--batch-size": ["0", "257"],
     },
 )

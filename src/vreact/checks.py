@@ -31,8 +31,16 @@ def _flag(name: str) -> str:
     return f"--{name.replace('_', '-')} ({name})"
 
 
+# the largest seed every consumer takes (HDF5 int64 attributes, torch.manual_seed, numpy):
+# every command accepts and refuses seeds alike
+SEED_MAX = 2**63 - 1
+
+
 def count(value: Any, name: str, lo: int = 1, hi: int | None = None, why: str = "") -> int:
-    """An integer in [lo, hi]; ``name`` is the flag (``--episodes``) or config key."""
+    """An integer in [lo, hi]; ``name`` is the flag (``--episodes``) or config key; a seed
+    (a name with "seed") is at most :data:`SEED_MAX` unless ``hi`` says otherwise."""
+    if hi is None and "seed" in name:
+        hi = SEED_MAX
     ok = not isinstance(value, bool) and isinstance(value, int | np.integer)
     if not ok or value < lo or (hi is not None and value > hi):
         rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"

@@ -112,8 +112,10 @@ class ModelFreeConfig:
             if not _is_int(v) or v < 1:
                 fail(f"{name} must be an integer >= 1, got {v!r}")
             object.__setattr__(self, name, int(v))
-        if not _is_int(self.seed) or self.seed < 0:
-            fail(f"seed must be an integer >= 0, got {self.seed!r}")
+        from vreact.checks import SEED_MAX
+
+        if not _is_int(self.seed) or not 0 <= self.seed <= SEED_MAX:
+            fail(f"seed must be an integer in [0, {SEED_MAX}], got {self.seed!r}")
         if not _is_num(self.learning_rate) or self.learning_rate <= 0:
             fail(f"learning_rate (--lr) must be a finite number > 0, got {self.learning_rate!r}")
         if not _is_num(self.gamma) or not 0 < self.gamma <= 1:

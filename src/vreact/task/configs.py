@@ -14,7 +14,7 @@ from vreact.task.splits import SPLITS
 class CalibrateConfig:
     """collision shares and reachability with a still drone"""
 
-    split: str = arg("test", choices=SPLITS)
+    split: str = arg("val", choices=SPLITS)
     throws: int = arg(1000)
     seed: int = arg(0)
     launch_tau: float | None = arg(None, "launcher force duration (s; default: the env's)")
