@@ -121,6 +121,14 @@ def build_fixtures(tmp: Path) -> dict[str, str]:
         g = next(iter(f["data"].values()))
         g["obs/object_pos"][1, 0] = float("nan")
     p["ds_nan"], p["ds_nan_shard"] = str(nan), shard.name
+    # a copy whose shards hold no episode
+    zero = tmp / "ds_zero"
+    shutil.copytree(ds, zero)
+    for shard in zero.glob("shard_*.h5"):
+        with h5py.File(shard, "r+") as f:
+            for name in list(f["data"]):
+                del f["data"][name]
+    p["ds_zero"] = str(zero)
     # forecaster training runs: a truncated train_config.json, a truncated state.pt
     run = tmp / "run_cfg"
     run.mkdir()
@@ -175,6 +183,21 @@ def build_fixtures(tmp: Path) -> dict[str, str]:
     res.mkdir()
     (res / "index.json").write_text('{"format": 1, "runs": [')
     p["res_cut"] = str(res)
+    # packed results with one malformed episode row (a hand edit gone wrong)
+    import gzip
+
+    from vreact.report.pack import FORMAT, ROWS_FILE
+
+    res = tmp / "res_row"
+    cell = res / "experiments" / "oracle_N10_x3"
+    shutil.copytree(ROOT / "results" / "experiments" / "oracle_N10_x3", cell)
+    (res / "index.json").write_text(
+        json.dumps({"format": FORMAT, "runs": [{"run": "experiments"}]})
+    )
+    text = gzip.decompress((cell / ROWS_FILE).read_bytes()).decode().splitlines()
+    text[3] = "x" + text[3][1:]  # its repeat is no integer
+    (cell / ROWS_FILE).write_bytes(gzip.compress(("\n".join(text) + "\n").encode()))
+    p["res_row"], p["res_row_file"] = str(res), str(cell / ROWS_FILE)
     p["bad_table"] = str(afile)
     return p
 
@@ -492,6 +515,7 @@ CASES += [
     (EF[:3] + ["--data", "{missing}"], ["{missing}"]),
     (EF[:3] + ["--data", "{empty}", "--out", "{tmp}/fe"], ["{empty}"]),
     (EF[:3] + ["--data", "{ds_bad}", "--out", "{tmp}/fe"], ["{ds_bad_shard}"]),
+    (EF[:3] + ["--data", "{ds_zero}", "--out", "{tmp}/fe"], ["{ds_zero}", "no episode"]),
     (EF, ["is a shipped checkpoint", "pass --out DIR"]),  # never written into
     (EF + ["--out", str(CKPT / "forecaster_cpu" / "eval")], ["lies in the shipped"]),
 ]
@@ -531,6 +555,7 @@ CASES += [
     (["report", "{exp_gone}"], ["summary.json", "missing"]),
     (["report", "{res_cut}"], ["index.json"]),
     (["report", "{res_cut}", "--check"], ["index.json"]),
+    (["report", "{res_row}", "--check"], ["{res_row_file} row 4: not an episode row"]),
     (["report", "{exp_cell}", "--check"], ["not a packed results folder"]),
     (["report", "pack", "{empty}"], ["{empty}"]),
     (["report", "pack", "{exp_cut}"], ["experiment.json"]),

@@ -97,7 +97,12 @@ def test_robomimic_sequence_dataset_loads_it(exported):
 
 
 def test_bad_input_is_a_clear_error(exported, tmp_path, capsys):
-    assert main(["export", "--format", "robomimic", str(tmp_path), str(tmp_path / "x.hdf5")]) == 2
+    (tmp_path / "empty").mkdir()
+    empty = str(tmp_path / "empty")
+    assert main(["export", "--format", "robomimic", empty, str(tmp_path / "x.hdf5")]) == 2
     assert "no shards" in capsys.readouterr().err
+    # an output inside the input is refused before anything is read or written
+    assert main(["export", "--format", "robomimic", empty, f"{empty}/x.hdf5"]) == 2
+    assert "is inside the input DATA" in capsys.readouterr().err
     assert main(["export", "--format", "robomimic", str(tmp_path), str(exported)]) == 2
     assert "--overwrite" in capsys.readouterr().err

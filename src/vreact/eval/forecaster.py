@@ -33,6 +33,13 @@ def forecast_errors(
     net = load_forecaster(run)
     ds = ThrowWindows(data, verify=True)
     ds.check_image_size(net.cfg.image_size, f"the forecaster {run}")
+    if len(ds) == 0:
+        from vreact.errors import UsageError
+
+        raise UsageError(
+            f"{data} holds no episode windows to measure errors on; record some with "
+            "`vreact generate --episodes N --out DIR`"
+        )
     n = len(ds) if max_samples is None else min(len(ds), int(max_samples))
     idx = np.linspace(0, len(ds) - 1, n).astype(int).tolist()
     loader = DataLoader(torch.utils.data.Subset(ds, idx), batch_size=batch_size)

@@ -56,6 +56,10 @@ def main(cfg: dict | ExportConfig) -> Path:
         raise UsageError(f"{out} exists; remove it or pass --overwrite")
     if out.exists():
         _check_replaceable(out, fmt)
+    if fmt == "robomimic":  # the folder writable before anything is read (never a traceback)
+        checks.out_dir(out.parent, f"OUT {out}: folder", create=False)
+    else:
+        checks.out_dir(out.parent if out.exists() else out, "OUT", create=False)
     if fmt == "robomimic":
         from vreact.export.robomimic import export_robomimic
 

@@ -113,12 +113,22 @@ def read_rows(path: Path) -> list[dict]:
     except (OSError, EOFError, ValueError) as e:
         raise UsageError(f"{path} is damaged ({e}); pack the run again") from e
     rows = []
-    for r in csv.DictReader(io.StringIO(text)):
-        for k in INT_FIELDS:
-            r[k] = int(r[k]) if r[k] != "" else None
-        r["caught"] = r["caught"] == "True"
-        r["throw_reachable"] = r["throw_reachable"] == "True" if r["throw_reachable"] else None
-        r["min_distance"] = float(r["min_distance"]) if r["min_distance"] != "" else None
+    for n, r in enumerate(csv.DictReader(io.StringIO(text)), 2):  # line 1: the header
+        try:
+            for k in INT_FIELDS:
+                r[k] = int(r[k]) if r[k] != "" else None
+            if r["caught"] not in ("True", "False"):
+                raise ValueError(f"caught is {r['caught']!r}, not True or False")
+            r["caught"] = r["caught"] == "True"
+            tr = r["throw_reachable"]
+            r["throw_reachable"] = tr == "True" if tr else None
+            r["min_distance"] = float(r["min_distance"]) if r["min_distance"] != "" else None
+        except (KeyError, TypeError, ValueError) as e:
+            what = f"no column {e}" if isinstance(e, KeyError) else str(e)
+            raise UsageError(
+                f"{path} row {n}: not an episode row ({what}); pack the run again "
+                "(`vreact report pack`)"
+            ) from None
         rows.append(r)
     return rows
 
