@@ -46,6 +46,20 @@ def test_demo_writes_videos_lines_and_a_table(tmp_path, capsys):
             assert ("_catch_" in video.name) == bool(rec["caught"])
     out = capsys.readouterr().out
     assert "| oracle |" in out and "| still | 0/2 | 0% |" in out
+    # the table in DIR/table.md too, by each throw's free-flight difficulty (one per throw)
+    table = (tmp_path / "table.md").read_text()
+    assert table in out and "easy (per throw)" in table
+    by_throw = {}
+    for r in recs:
+        by_throw.setdefault(r["throw"], set()).add(r["throw_difficulty"])
+    assert all(len(v) == 1 for v in by_throw.values())
+    # real time: one frame per 50 Hz control step
+    import imageio.v3 as iio
+
+    from vreact.world.scene import CONTROL_TIMESTEP
+
+    video = tmp_path / next(r for r in recs if "video" in r)["video"].split("/")[-1]
+    assert iio.immeta(video)["fps"] == 1 / CONTROL_TIMESTEP == 50
 
 
 def test_bad_split_is_a_clear_error(capsys):

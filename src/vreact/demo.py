@@ -1,14 +1,17 @@
 """``vreact demo``: the full model, two baselines and the oracle on a few dozen test throws.
 
-Prints a success table and writes, per agent, a video of a catch and of a miss
-(third-person and ego view side by side; object path in yellow, drone path in blue, the
-agent's forecast in red).
+Prints a success table (also ``OUT/table.md``: all throws and by each throw's free-flight
+difficulty, the same for every agent) and writes, per agent, a video of a catch and of a
+miss at real time (50 fps, one frame per 50 Hz control step; third-person and ego view side
+by side; object path in yellow, drone path in blue, the agent's forecast in red). Not a
+test look (vreact.eval.looks): a fixed handful of throws for videos, never a choice.
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -19,7 +22,10 @@ from vreact.configs import arg, from_dict
 from vreact.env import DroneCatchEnv
 from vreact.errors import UsageError
 from vreact.jobs import one_torch_thread
+from vreact.jobs.rundir import LOCK_FILE
+from vreact.jobs.util import exclusive_lock
 from vreact.report.replay import run_episode
+from vreact.report.video import VIDEO_FPS
 from vreact.task.splits import run_counts
 from vreact.task.throws import sample_throw
 
@@ -60,24 +66,18 @@ class DemoConfig:
         return [a for a in str(self.agents).split(",") if a]
 
 
-def main(cfg: dict | DemoConfig) -> list[dict]:
-    """Run each agent on the same ``throws`` test throws (no video: fast), print the
-    success table, then replay one catch and one miss per agent with video (the same
-    seeds reproduce the same episode exactly). ``cfg``: :class:`DemoConfig` or a dict of
-    its fields."""
-    from vreact import checks
-    from vreact.agents.models import image_size_for, model_runs
+def _play(c, out: Path, throws: int, seed: int, agents, env_cfg, agent_cfg) -> list[dict]:
+    """Every agent on the same throws, then a catch and a miss per agent replayed with video;
+    the records (each with its throw's free-flight difficulty, the same for every agent)."""
+    from vreact.report.pack import ThrowFactsCache
 
-    c = from_dict(DemoConfig, cfg, "demo")  # validates the counts and names
-    throws, seed, agents = c.throws, c.seed, c.agent_names()
-    runs = {k: v for name in agents for k, v in model_runs(name).items()}
-    image_size = image_size_for(c.image_size, runs)
-    env_cfg = EnvConfig(split="test", **({} if image_size is None else {"image_size": image_size}))
-    agent_cfg = AgentConfig(n_samples=c.n_samples, seed=seed)
-    out = checks.out_dir(c.out, create=False)
-    out.mkdir(parents=True, exist_ok=True)
     env = DroneCatchEnv(config=env_cfg, render_mode="rgb_array", render_size=(384, 288))
     tasks = [(i, sample_throw(np.random.default_rng([seed, i]), "test")) for i in range(throws)]
+    facts = ThrowFactsCache()
+    try:
+        difficulty = {i: facts(t.to_dict(), env_cfg.launch_tau)[0] for i, t in tasks}
+    finally:
+        facts.close()
     records = []
     with one_torch_thread():  # as `vreact evaluate`'s workers: the same episodes anywhere
         for name in agents:
@@ -88,7 +88,12 @@ def main(cfg: dict | DemoConfig) -> list[dict]:
             )
             mine = []
             for i, throw in tasks:
-                rec = {"agent": name, "throw": i, **run_episode(env, agent, throw, seed + i, None)}
+                rec = {
+                    "agent": name,
+                    "throw": i,
+                    "throw_difficulty": difficulty[i],
+                    **run_episode(env, agent, throw, seed + i, None),
+                }
                 mine.append(rec)
             # videos: the first catch and the first miss, replayed
             for want in (True, False):
@@ -108,12 +113,57 @@ def main(cfg: dict | DemoConfig) -> list[dict]:
             agent.close()
     env.close()
     (out / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
-    print()
-    print(f"| agent | caught | success ({throws} test throws, N = {agent_cfg.n_samples}) |")
-    print("|---|---|---|")
+    return records
+
+
+def success_table(records: list[dict], agents, throws: int, n_samples: int) -> str:
+    """The demo's Markdown table: per agent, caught of all throws and by each throw's
+    free-flight difficulty (the same throws for every agent)."""
+    diffs = ("easy", "medium", "difficult")
+    lines = [
+        f"| agent | caught | success ({throws} test throws, N = {n_samples}) | "
+        + " | ".join(f"{d} (per throw)" for d in diffs)
+        + " |",
+        "|---|---|---|" + "---|" * len(diffs),
+    ]
     for name in agents:
         mine = [r for r in records if r["agent"] == name]
-        k = sum(r["caught"] for r in mine)
-        print(f"| {name} | {k}/{len(mine)} | {100 * k / len(mine):.0f}% |")
-    print(f"\nvideos (a catch and a miss per agent) and episodes.jsonl in {out}")
+        k = sum(bool(r["caught"]) for r in mine)
+        by = []
+        for d in diffs:
+            sub = [r for r in mine if r["throw_difficulty"] == d]
+            by.append(f"{sum(bool(r['caught']) for r in sub)}/{len(sub)}")
+        lines.append(
+            f"| {name} | {k}/{len(mine)} | {100 * k / len(mine):.0f}% | " + " | ".join(by) + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(cfg: dict | DemoConfig) -> list[dict]:
+    """Run each agent on the same ``throws`` test throws (no video: fast), print the
+    success table, then replay one catch and one miss per agent with video (the same
+    seeds reproduce the same episode exactly). ``cfg``: :class:`DemoConfig` or a dict of
+    its fields."""
+    from vreact import checks
+    from vreact.agents.models import image_size_for, model_runs
+
+    c = from_dict(DemoConfig, cfg, "demo")  # validates the counts and names
+    throws, seed, agents = c.throws, c.seed, c.agent_names()
+    runs = {k: v for name in agents for k, v in model_runs(name).items()}
+    image_size = image_size_for(c.image_size, runs)
+    env_cfg = EnvConfig(split="test", **({} if image_size is None else {"image_size": image_size}))
+    agent_cfg = AgentConfig(n_samples=c.n_samples, seed=seed)
+    out = checks.out_dir(c.out, create=False)
+    out.mkdir(parents=True, exist_ok=True)
+    busy = f"another `vreact demo` is writing to {out}; wait for it or use another --out"
+    with exclusive_lock(out / LOCK_FILE, busy, mode="a"):
+        records = _play(c, out, throws, seed, agents, env_cfg, agent_cfg)
+    table = success_table(records, agents, throws, agent_cfg.n_samples)
+    (out / "table.md").write_text(table)
+    print()
+    print(table, end="")
+    print(
+        f"\nvideos (a catch and a miss per agent, {VIDEO_FPS} fps: real time), table.md and "
+        f"episodes.jsonl in {out}"
+    )
     return records

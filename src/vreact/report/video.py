@@ -7,6 +7,9 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 
+# one frame per control step (world.scene.CONTROL_TIMESTEP, 0.02 s): real time at 50 fps
+VIDEO_FPS = 50
+
 
 def side_by_side(third: np.ndarray, ego: np.ndarray) -> np.ndarray:
     """Concatenate a third-person frame (H, W, 3) and an ego frame (h, h, 3) scaled by an
@@ -19,8 +22,9 @@ def side_by_side(third: np.ndarray, ego: np.ndarray) -> np.ndarray:
     return np.concatenate([third, pad], axis=1)
 
 
-def write_video(path: str | Path, frames: list[np.ndarray], fps: int = 25) -> Path:
-    """MP4 (H.264 via imageio-ffmpeg); dimensions are padded to even numbers."""
+def write_video(path: str | Path, frames: list[np.ndarray], fps: int = VIDEO_FPS) -> Path:
+    """MP4 (H.264 via imageio-ffmpeg) of one frame per control step, at real time by default;
+    dimensions are padded to even numbers."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     out = []
