@@ -36,6 +36,7 @@ SUMMARY = {
     "and a miss",
     "evaluate": "evaluate an agent on K throws x R repeats (resumable)",
     "table": "markdown results table (method x N) from run directories",
+    "compare": "paired comparison of two runs on the throws both ran (difference, interval, test)",
     "throws": "write the canonical throw table (30K throws, parquet)",
     "generate": "record episodes (frames + states) into HDF5 shards (parallel, resumable)",
     "stats": "per-category dataset statistics (text + PNG plots)",
@@ -68,6 +69,7 @@ COMMANDS: dict[str, Spec] = {
     "demo": (("vreact.demo:DemoConfig",), "vreact.demo:main", {}),
     "evaluate": (("vreact.eval.configs:EvaluateConfig",), "vreact.eval.evaluate:main", {}),
     "table": (("vreact.eval.configs:TableConfig",), "vreact.eval.table:main", {}),
+    "compare": (("vreact.report.compare:CompareConfig",), "vreact.report.compare:main", {}),
     "throws": (("vreact.task.configs:ThrowsConfig",), "vreact.task.table:main", {}),
     "generate": (
         ("vreact.data.configs:GenerateConfig",),
@@ -120,7 +122,8 @@ TRAIN: dict[str, Spec] = {
     ),
 }
 TRAIN_HELP = "train a model: forecaster (or CPP), sampler, modelfree, long-head"
-ORDER = ("objects", "scenes", "calibrate", "throw-facts", "demo", "evaluate", "table", "throws")
+ORDER = ("objects", "scenes", "calibrate", "throw-facts", "demo", "evaluate", "table", "compare")
+ORDER += ("throws",)
 ORDER += ("generate",)
 ORDER += ("stats", "export", "train", "evaluate-forecaster", "experiment", "report")
 ORDER += ("reproduce",)

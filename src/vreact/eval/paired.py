@@ -179,6 +179,51 @@ def paired_difference(
     )
 
 
+def clustered_difference(
+    a: Sequence[Sequence[bool]],
+    b: Sequence[Sequence[bool]],
+    *,
+    seed: int = SEED,
+    n_resamples: int = N_RESAMPLES,
+) -> PairedDifference:
+    """A's success rate minus B's over the same throws, each throw a cluster of repeats:
+    ``a[i]`` holds A's outcomes of every repeat of throw i (any count, at least one).
+
+    The interval resamples throws, all repeats of a throw together (the bootstrap of the
+    mean per-throw difference of the throws' success rates); the test is the sign test on
+    the per-throw differences (a binomial test on the throws where A's rate is above B's,
+    among those where they differ), which is McNemar's exact test when each throw has one
+    repeat. ``a_only`` / ``b_only`` count those throws; ``rate_a`` / ``rate_b`` are the
+    rates over every episode."""
+    if len(a) != len(b):
+        raise ValueError(f"paired outcomes need the same throws: {len(a)} for A, {len(b)} for B")
+    if len(a) < 2:
+        raise ValueError(f"a paired comparison needs at least 2 throws, got {len(a)}")
+    ra = [_outcomes(x, f"a[{i}]") for i, x in enumerate(a)]
+    rb = [_outcomes(x, f"b[{i}]") for i, x in enumerate(b)]
+    if any(len(x) == 0 for x in ra + rb):
+        raise ValueError("every throw needs at least one outcome on each side")
+    ma = np.array([x.mean() for x in ra])
+    mb = np.array([x.mean() for x in rb])
+    d = ma - mb
+    a_only, b_only = int(np.sum(d > 0)), int(np.sum(d < 0))
+    lo, hi = _mean_interval(d, seed, n_resamples)
+    p = float(stats.binomtest(a_only, a_only + b_only, 0.5).pvalue) if a_only + b_only else 1.0
+    rate_a = float(np.concatenate(ra).mean())
+    rate_b = float(np.concatenate(rb).mean())
+    return PairedDifference(
+        n=len(a),
+        rate_a=rate_a,
+        rate_b=rate_b,
+        difference=float(d.mean()),
+        low=lo,
+        high=hi,
+        a_only=a_only,
+        b_only=b_only,
+        p_value=p,
+    )
+
+
 def gain_difference(
     a1: Sequence[bool],
     b1: Sequence[bool],
