@@ -130,21 +130,20 @@ FILE_MARKS = {
     "test_first_hour.py": "packaging",
 }
 NAME_MARKS = {"ray": "ray", "kill": "kill"}
-# measured with `pytest --durations=0` on the 2-core machine: tests (or their module's
-# fixture) over about 10 s
+# measured with `pytest --durations=80` on the 2-core machine: the files whose tests (or
+# module fixtures) add up to more than about 10 s
 SLOW_FILES = {
-    "test_experiments.py",
-    "test_reproduce.py",
-    "test_records_travel.py",
     "test_pack.py",
     "test_report_results.py",
-    "test_report_strips.py",
-    "test_train_sampler.py",
+    "test_train_forecaster.py",
+    "test_generate.py",
     "test_train_modelfree.py",
     "test_train_long_head.py",
-    "test_generate_learner.py",
-    "test_batch_eval.py",
+    "test_paper_preset_cli.py",
+    "test_train_sampler.py",
+    "test_experiments.py",
     "test_eval_throughput_bench.py",
+    "test_train_throughput_bench.py",
 }
 
 
