@@ -142,6 +142,7 @@ SLOW_FILES = {
     "test_paper_preset_cli.py",
     "test_train_sampler.py",
     "test_experiments.py",
+    "test_integrity.py",
     "test_eval_throughput_bench.py",
     "test_train_throughput_bench.py",
 }

@@ -262,6 +262,9 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
     (into / INDEX_FILE).write_text(dump(index))
     if preamble is not None:
         shutil.copyfile(preamble, into / PREAMBLE_FILE)
+    from vreact.report.integrity import seal
+
+    index = seal(into)  # every file's sha256, checked before the page is made
     size = sum(p.stat().st_size for p in into.rglob("*") if p.is_file())
     print(f"[pack] wrote {into} ({len(entries)} run(s), {size / 1e6:.2f} MB)")
     return index

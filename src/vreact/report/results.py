@@ -123,6 +123,10 @@ def render(
         raise FileNotFoundError(f"--preamble {preamble}: no such file")
     index = read_index(roots[0]) if len(roots) == 1 else None
     packed = roots[0] if index is not None else None
+    if packed is not None:
+        from vreact.report.integrity import verify
+
+        verify(packed)  # refuse a tampered or inconsistent record before rendering it
     if packed is not None and preamble is None and (packed / PREAMBLE_FILE).is_file():
         preamble = packed / PREAMBLE_FILE
     results, notes = load_all(roots, packed)
@@ -296,9 +300,17 @@ def main(cfg: dict | ReportConfig) -> dict:
         if len(roots) < 2:
             raise UsageError("report pack needs RUN ... (experiment directories to pack)")
         return pack(roots[1:], cfg.get("into") or "results", cfg.get("preamble"))
+    if roots[0] == "seal" and not Path("seal").is_dir():
+        if len(roots) != 2:
+            raise UsageError("report seal needs one DIR (a packed results folder)")
+        from vreact.report.integrity import main_seal
+
+        return main_seal(roots[1])
     if cfg.get("check"):
         from vreact.report.check import check
+        from vreact.report.integrity import verify
 
+        verify(roots[0])  # the records are what was packed, before any replay
         return check(
             root,
             cells=cfg.get("cells"),
