@@ -63,7 +63,7 @@ def test_a_clear_paired_effect_holds_a_reversed_one_fails_a_small_one_is_inconcl
     assert "ordering" not in got  # no main experiment: left to the point estimates
 
 
-def test_bounds_give_the_ceiling_and_where_ours_beats_the_h3_oracle(tmp_path):
+def test_bounds_name_no_ceiling_and_where_ours_beats_the_h3_oracle(tmp_path):
     from vreact.report.bounds import bounds_section, difficulty_per_throw
     from vreact.report.paired_claims import Evidence
 
@@ -82,15 +82,17 @@ def test_bounds_give_the_ceiling_and_where_ours_beats_the_h3_oracle(tmp_path):
         cells.append(CellResult(d.name, d.name, axes, "done", summary={"success_rate": rate}))
     e = ExperimentResult("main", "main", False, tmp_path, {}, cells)
     text = bounds_section({"main": e})
-    assert "Physical ceiling: **80.0%** of 100 test throws" in text
-    assert "| N = 100 | 50.0 | 45.0 | 1.11 | - | 0.62 |" in text
+    # the reach check is no bound (it passes every throw of the page): no ceiling column,
+    # the share that passes named instead
+    assert "**No physical ceiling is given**: 80.0% of the 100 test throws pass" in text
+    assert "| N = 100 | 50.0 | 45.0 | 1.11 | - |" in text and "ceiling |" not in text
     assert "beats the H = 3 oracle at N = 100. Why:" in text
     assert "(`oracle-long`): not run" in text
     # with the strongest perfect-forecast planner (experiment beyond): the page's upper bound
     long = CellResult("o", "o", {"method": "oracle-long"}, "done", summary={"success_rate": 0.8})
     beyond = ExperimentResult("beyond", "beyond", False, tmp_path, {}, [long])
     text = bounds_section({"main": e, "beyond": beyond})
-    assert "| N = 100 | 50.0 | 45.0 | 1.11 | 0.62 | 0.62 |" in text
+    assert "| N = 100 | 50.0 | 45.0 | 1.11 | 0.62 |" in text
     assert "`oracle-long`, which plans to the catch: **80.0%**" in text
     per_throw = difficulty_per_throw(e, Evidence({}))
     assert "| share of throws % (per throw) | 50 | 50 | 0 |" in per_throw

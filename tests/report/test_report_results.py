@@ -195,7 +195,7 @@ def test_report_of_every_experiment(fake_runs, tmp_path):
     assert (
         "| MPC upper bound (oracle) | 3 | 1000 | 60.0 (56-64) | 0.63 | 1.00 | 3.0 (9.0) |" in beyond
     )
-    assert "the page's upper bound" in md and "**95.0%** of the test throws" in md
+    assert "the best planner found, not a bound" in md and "**95.0%** of the test throws" in md
     horizon = md[md.index("### beyond-horizon:") :]
     assert "| Ours, plans to the catch | 70.0 (66-74) | 70.0 (66-74) | 80.0" in horizon
 

@@ -224,6 +224,91 @@ def clustered_difference(
     )
 
 
+def _cluster_means(groups: Sequence[Sequence[bool]], name: str) -> np.ndarray:
+    """The success rate of each cluster (a throw's repeats)."""
+    xs = [_outcomes(x, f"{name}[{i}]") for i, x in enumerate(groups)]
+    if any(len(x) == 0 for x in xs):
+        raise ValueError(f"every throw of {name} needs at least one outcome")
+    return np.array([x.mean() for x in xs])
+
+
+def clustered_gain_difference(
+    a1: Sequence[Sequence[bool]],
+    b1: Sequence[Sequence[bool]],
+    a2: Sequence[Sequence[bool]],
+    b2: Sequence[Sequence[bool]],
+    *,
+    seed: int = SEED,
+    n_resamples: int = N_RESAMPLES,
+) -> GainDifference:
+    """(A1 - B1) - (A2 - B2), index i of each holding the outcomes of every repeat of throw
+    i, with a bootstrap interval that resamples throws (the four cells' repeats of a throw
+    together): the mean over throws of the per-throw difference of gains."""
+    ms = [_cluster_means(v, k) for v, k in ((a1, "a1"), (b1, "b1"), (a2, "a2"), (b2, "b2"))]
+    n = len(ms[0])
+    if any(len(m) != n for m in ms) or n < 2:
+        raise ValueError(
+            "a difference of gains needs the same throws (at least 2) in all four cells, got "
+            + ", ".join(str(len(m)) for m in ms)
+        )
+    g1, g2 = ms[0] - ms[1], ms[2] - ms[3]
+    lo, hi = _mean_interval(g1 - g2, seed, n_resamples)
+    return GainDifference(
+        n=n,
+        gain_1=float(g1.mean()),
+        gain_2=float(g2.mean()),
+        difference=float((g1 - g2).mean()),
+        low=lo,
+        high=hi,
+    )
+
+
+@dataclass(frozen=True)
+class TwoSampleDifference:
+    """Mean success of group A minus that of group B, on different throws (e.g. easy throws
+    against medium ones), each throw's rate one sample."""
+
+    n_a: int
+    n_b: int
+    rate_a: float
+    rate_b: float
+    difference: float
+    low: float  # 95 % two-sample bootstrap interval (throws of each group resampled)
+    high: float
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _unit_rates(values: Sequence[float], name: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float)
+    if arr.ndim != 1 or not ((arr >= 0) & (arr <= 1)).all():
+        raise ValueError(f"{name} must be 1-d success rates in [0, 1]")
+    return arr
+
+
+def two_sample_difference(
+    a: Sequence[float], b: Sequence[float], *, seed: int = SEED, n_resamples: int = N_RESAMPLES
+) -> TwoSampleDifference:
+    """mean(a) - mean(b) of per-throw success rates of two groups of different throws,
+    with a two-sample (unpaired) bootstrap interval."""
+    xa, xb = _unit_rates(a, "a"), _unit_rates(b, "b")
+    if len(xa) < 2 or len(xb) < 2:
+        raise ValueError(f"each group needs at least 2 throws, got {len(xa)} and {len(xb)}")
+    diff = float(xa.mean() - xb.mean())
+    if np.ptp(xa) == 0 and np.ptp(xb) == 0:
+        lo = hi = diff
+    else:
+        lo, hi = _bootstrap(
+            (xa, xb),
+            lambda x, y, axis=-1: np.mean(x, axis=axis) - np.mean(y, axis=axis),
+            seed,
+            n_resamples,
+            paired=False,
+        )
+    return TwoSampleDifference(len(xa), len(xb), float(xa.mean()), float(xb.mean()), diff, lo, hi)
+
+
 def gain_difference(
     a1: Sequence[bool],
     b1: Sequence[bool],
@@ -260,8 +345,9 @@ def rate_ratio(
     n_resamples: int = N_RESAMPLES,
 ) -> RateRatio:
     """A's success rate over B's, A and B on different throws, with a two-sample bootstrap
-    interval (each cell's throws resampled on their own)."""
-    xa, xb = _outcomes(a, "a").astype(float), _outcomes(b, "b").astype(float)
+    interval (each cell's throws resampled on their own). ``a``, ``b``: outcomes, or each
+    throw's success rate over its repeats (the throw a cluster: resampled whole)."""
+    xa, xb = _unit_rates(a, "a"), _unit_rates(b, "b")
     if len(xa) < 2 or len(xb) < 2:
         raise ValueError(f"a ratio of rates needs at least 2 throws each, got {len(xa)}, {len(xb)}")
     if not xb.any():

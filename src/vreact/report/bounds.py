@@ -7,9 +7,13 @@ throwfacts`): the same for every agent, so the shares of throws come from it.
 
 **Bounds.** The paper's "upper bound" is the MPC oracle with a perfect forecast, uniform
 samples and H = 3, which a learned sampler can beat (it proposes actions for the whole
-episode, the oracle looks 3 steps ahead). The *physical ceiling* is the share of test
-throws the drone's acceleration limit can reach in time with the basket's geometry
-(``throw_reachable``): no agent can exceed it. Ours is given as a ratio of each."""
+episode, the oracle looks 3 steps ahead); ``oracle-long`` is the best planner found, not a
+bound. There is no physical ceiling column: the reach check behind ``throw_reachable``
+(does the object enter a per-axis box of 0.5 x 25 m/s^2 x t^2 about the drone's start)
+ignores furniture in the drone's path, the drone's path itself, perception and catches
+between control steps, and passes every throw, so a ceiling from it would be 100 % by
+construction and "ours / ceiling" would repeat "ours". The section says so, with the count
+of reachable throws."""
 
 from __future__ import annotations
 
@@ -19,8 +23,7 @@ from vreact.report.records import DIFFICULTIES, ExperimentResult, pick
 from vreact.report.tables import _table
 
 
-def difficulty_per_throw(e: ExperimentResult, ev: Evidence) -> str:
-    """The difficulty table by the drone-free (per-throw) difficulty; '' without rows."""
+def _per_throw(e: ExperimentResult, ev: Evidence):
     throws: dict[str, str] = {}
     per_method: dict[str, dict[str, list[bool]]] = {}
     for c in e.cells:
@@ -32,6 +35,20 @@ def difficulty_per_throw(e: ExperimentResult, ev: Evidence) -> str:
             per_method.setdefault(c.axes.get("method"), {}).setdefault(
                 r["throw_difficulty"], []
             ).append(bool(r["caught"]))
+    return throws, per_method
+
+
+def per_throw_rates(e: ExperimentResult, ev: Evidence) -> dict[str, dict[str, float]]:
+    """{method: {difficulty: success %}} by the per-throw difficulty ({} without rows)."""
+    _, per_method = _per_throw(e, ev)
+    return {
+        m: {d: 100 * sum(v) / len(v) for d, v in by.items() if v} for m, by in per_method.items()
+    }
+
+
+def difficulty_per_throw(e: ExperimentResult, ev: Evidence) -> str:
+    """The difficulty table by the drone-free (per-throw) difficulty; '' without rows."""
+    throws, per_method = _per_throw(e, ev)
     if not throws:
         return ""
     n = len(throws)
@@ -49,7 +66,8 @@ def difficulty_per_throw(e: ExperimentResult, ev: Evidence) -> str:
         )
     return (
         "\nBy the per-throw difficulty (collisions in the throw's drone-free flight, the same "
-        f"for every agent; {n} throws):\n\n" + _table(["", *DIFFICULTIES], rows)
+        f"for every agent; {n} throws), this page's difficulty:\n\n"
+        + _table(["", *DIFFICULTIES], rows)
     )
 
 
@@ -97,7 +115,6 @@ def bounds_section(results: dict[str, ExperimentResult]) -> str:
                 f"{orc_rate:.1f}" if orc_rate is not None else "not run",
                 f"{ours / orc_rate:.2f}" if orc_rate else "-",
                 f"{ours / upper:.2f}" if upper else "-",
-                f"{ours / ceiling:.2f}" if ceiling else "-",
             ]
         )
     if not rows:
@@ -106,26 +123,28 @@ def bounds_section(results: dict[str, ExperimentResult]) -> str:
     text.append(
         "The paper's upper bound is the MPC oracle: a perfect forecast, uniform samples, "
         "H = 3. It is a short-sighted planner, not a bound on every agent: a learned sampler "
-        "proposes actions for the whole episode and can beat it. The physical ceiling is the "
-        "share of test throws that the drone's acceleration limit can reach in time with the "
-        "basket's geometry (`vreact.task.throwfacts`): no agent can exceed it. "
+        "proposes actions for the whole episode and can beat it. "
         + (
-            f"Physical ceiling: **{ceiling:.1f}%** of {len(reach)} test throws."
+            f"**No physical ceiling is given**: {ceiling:.1f}% of the {len(reach)} test "
+            "throws pass the kinematic reach check (`vreact.task.throwfacts`: the object "
+            "enters a per-axis box of 0.5 x 25 m/s^2 x t^2 about the drone's start in time), "
+            "which ignores furniture in the drone's path, the drone's own path, perception "
+            "and catches between control steps, so as a ceiling it tells nothing"
+            + (": every throw is kinematically reachable." if ceiling == 100 else ".")
             if ceiling is not None
-            else "Physical ceiling: not run (needs packed per-episode records)."
+            else "No physical ceiling is given (no packed per-episode records)."
         )
         + (
             f" The strongest perfect-forecast planner found on val (over N and H; "
             f"docs/models.md, Long-horizon planning) is `oracle-long`, which plans to the "
-            f"catch: **{upper:.1f}%** of the test throws (experiment beyond), the page's "
-            "upper bound.\n"
+            f"catch: **{upper:.1f}%** of the test throws (experiment beyond): the best "
+            "planner found, not a bound.\n"
             if upper is not None
             else " The strongest perfect-forecast planner found on val (`oracle-long`): not "
             "run (experiment beyond).\n"
         )
     )
     header = ["", "Ours, full %", "oracle H = 3 %", "ours / oracle", "ours / oracle-long"]
-    header.append("ours / ceiling")
     text.append(_table(header, rows))
     if beats:
         text.append(

@@ -1,8 +1,18 @@
 """The claims judged with paired statistics (:mod:`vreact.eval.paired`) on the per-episode
 records: every method of an experiment ran the same throws, so two cells are compared on
-the episodes they share (same ``throw_id`` and repeat), with McNemar's exact test and a
-95 % paired bootstrap interval of the difference; trends against a per-episode quantity
-(object mass, difficulty) get Spearman's rho with a bootstrap interval.
+the episodes they share (same ``throw_id`` and repeat). **Throws are the clusters**: the
+repeats of a throw are not independent samples, so every interval resamples throws with
+all their repeats, and the test is the sign test on the per-throw differences of success
+rates (McNemar's exact test when a throw has one repeat;
+:func:`vreact.eval.paired.clustered_difference`).
+
+**Difficulty** is the per-throw difficulty (collisions in the throw's drone-free flight,
+the same for every agent; the paper's per-episode count ends early when the agent
+catches): easy > medium > difficult is judged on the two adjacent pairs of groups of
+throws, each a two-sample difference of per-throw success rates. **Mass** varies by
+category, so "heavier is easier" is Spearman's rho over the categories (each category's
+success rate against its mass) with a bootstrap over categories, and the text names the
+light / mid / heavy bands so a relation that is not monotone shows.
 
 A comparison *holds* where its interval excludes no effect (lies wholly on the claimed
 side), *fails* where it excludes the claimed direction, and is *inconclusive* otherwise; a
@@ -19,7 +29,6 @@ errors, recorded as means) are left to the point estimates (:mod:`vreact.report.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from pathlib import Path
 
 from vreact.eval import paired
@@ -62,29 +71,33 @@ class Evidence:
         return e, ([c for c in e.cells if c.summary] if e else [])
 
 
+def clusters(*cells: Outcomes) -> list[list[list[bool]]]:
+    """Per cell, the outcomes of each throw all ``cells`` share, over the repeats they all
+    ran (throws in one order for every cell)."""
+    keys = set.intersection(*(set(c) for c in cells))
+    throws: dict[str, list[int]] = {}
+    for t, rep in sorted(keys):
+        throws.setdefault(t, []).append(rep)
+    return [
+        [[bool(c[(t, r)]["caught"]) for r in reps] for t, reps in throws.items()] for c in cells
+    ]
+
+
 def compare(a: Outcomes, b: Outcomes, la: str, lb: str) -> tuple[str, str] | None:
-    """(verdict that A beats B, the difference with its interval), on the shared throws."""
-    keys = sorted(set(a) & set(b))
-    if len(keys) < 2:
+    """(verdict that A beats B, the difference with its interval), on the shared throws,
+    each throw a cluster of its repeats."""
+    ga, gb = clusters(a, b)
+    if len(ga) < 2:
         return None
-    d = paired.paired_difference([a[k]["caught"] for k in keys], [b[k]["caught"] for k in keys])
+    d = paired.clustered_difference(ga, gb)
+    reps = sum(len(x) for x in ga)
+    n = f"n={d.n} throws" + (f" x {reps / d.n:g} repeats" if reps != d.n else "")
+    test = "sign test" if reps != d.n else "McNemar"
     text = (
         f"{la} - {lb} {100 * d.difference:+.1f} [{100 * d.low:+.1f}, {100 * d.high:+.1f}] "
-        f"(n={d.n}, McNemar p={d.p_value:.2g})"
+        f"({n}, {test} p={d.p_value:.2g})"
     )
     return paired.verdict(d.low, d.high), text
-
-
-def trend(rows: Outcomes, x: Callable[[dict], float], label: str, direction: int):
-    """Spearman's rho of caught against ``x(row)``, with its verdict for ``direction``."""
-    xs = [x(r) for r in rows.values()]
-    ys = [float(r["caught"]) for r in rows.values()]
-    try:
-        c = paired.correlation(xs, ys)
-    except ValueError as e:
-        return "inconclusive", f"{label}: {e}"
-    text = f"{label} rho {c.rho:+.2f} [{c.low:+.2f}, {c.high:+.2f}] (n={c.n})"
-    return paired.verdict(c.low, c.high, direction), text
 
 
 def _judge(parts: list[tuple[str, str]]) -> tuple[str, str] | None:
@@ -125,11 +138,10 @@ def small_n_gain(ev: Evidence, a: str = "ours-full", b: str = "ours-uniform"):
     if got:
         parts.append((got[0], f"N={lo_n}: {got[1]}"))
     for n in ns[1:]:
-        four = [rows[(a, lo_n)], rows[(b, lo_n)], rows[(a, n)], rows[(b, n)]]
-        keys = sorted(set.intersection(*(set(r) for r in four)))
-        if len(keys) < 2:
+        four = clusters(rows[(a, lo_n)], rows[(b, lo_n)], rows[(a, n)], rows[(b, n)])
+        if len(four[0]) < 2:
             continue
-        d = paired.gain_difference(*([r[k]["caught"] for k in keys] for r in four))
+        d = paired.clustered_gain_difference(*four)
         parts.append(
             (
                 paired.verdict(d.low, d.high),
@@ -157,9 +169,7 @@ def unseen(ev: Evidence):
         if not rs or not ru:
             continue
         try:
-            r = paired.rate_ratio(
-                [x["caught"] for x in ru.values()], [x["caught"] for x in rs.values()]
-            )
+            r = paired.rate_ratio(throw_rates(ru), throw_rates(rs))  # throws: the clusters
         except ValueError as err:
             parts.append(("inconclusive", f"{method}: {err}"))
             continue
@@ -168,7 +178,7 @@ def unseen(ev: Evidence):
             (
                 v,
                 f"{method} unseen / seen {r.ratio:.2f} [{r.low:.2f}, {r.high:.2f}] "
-                f"(n={r.n_a} / {r.n_b}, two-sample bootstrap)",
+                f"(n={r.n_a} / {r.n_b} throws, two-sample bootstrap over throws)",
             )
         )
     return _judge(parts)
@@ -223,17 +233,103 @@ def horizon(ev: Evidence):
     return _judge(parts)
 
 
-def per_episode_trend(ev: Evidence, name: str, x, label: str, direction: int):
+def throw_rates(rows: Outcomes, keep=None) -> list[float]:
+    """Each throw's success rate over its repeats (of the rows ``keep`` passes)."""
+    by: dict[str, list[bool]] = {}
+    for (t, _), r in sorted(rows.items()):
+        if keep is None or keep(r):
+            by.setdefault(t, []).append(bool(r["caught"]))
+    return [sum(v) / len(v) for v in by.values()]
+
+
+def difficulty(ev: Evidence, name: str = "difficulty") -> tuple[str, str] | None:
+    """Easy > medium > difficult by the per-throw difficulty: per method, each adjacent pair
+    of difficulty groups (different throws) compared by a two-sample difference of per-throw
+    success rates; holds where both pairs hold, fails where either fails."""
     e, cells = ev.cells(name)
     parts = []
     for c in cells:
         rows = ev.rows(e, c)
-        if rows and len(rows) >= 3:
-            parts.append(trend(rows, x, f"{c.axes.get('method')} {label}", direction))
+        if not rows or not all(r.get("throw_difficulty") for r in rows.values()):
+            continue
+        groups = {
+            d: throw_rates(rows, lambda r, d=d: r["throw_difficulty"] == d) for d in DIFFICULTIES
+        }
+        verdicts, texts = [], []
+        for hi, lo in zip(DIFFICULTIES, DIFFICULTIES[1:], strict=False):
+            try:
+                d = paired.two_sample_difference(groups[hi], groups[lo])
+            except ValueError as err:
+                verdicts.append("inconclusive")
+                texts.append(f"{hi} - {lo}: {err}")
+                continue
+            verdicts.append(paired.verdict(d.low, d.high))
+            texts.append(
+                f"{hi} - {lo} {100 * d.difference:+.1f} [{100 * d.low:+.1f}, {100 * d.high:+.1f}]"
+            )
+        rates = " / ".join(f"{100 * sum(g) / len(g):.1f}" if g else "-" for g in groups.values())
+        sizes = " / ".join(str(len(g)) for g in groups.values())
+        parts.append(
+            (
+                paired.combine(verdicts),
+                f"{c.axes.get('method')} per throw {rates} % (n={sizes} throws): "
+                + ", ".join(texts),
+            )
+        )
     return _judge(parts)
 
 
-UNPAIRED = ("unseen",)  # claims judged on different throws: two-sample, not paired, intervals
+MASS_BANDS = ((0.0, 0.4, "light < 0.4 kg"), (0.4, 0.8, "mid"), (0.8, 99.0, "heavy >= 0.8 kg"))
+
+
+def heavier(ev: Evidence, masses: dict[str, float], name: str = "category"):
+    """Success rises with mass, where mass varies: Spearman's rho of the categories' success
+    rates against their masses, with a bootstrap over categories; the mass bands' rates
+    beside it (a relation that is not monotone shows there)."""
+    e, cells = ev.cells(name)
+    parts = []
+    for c in cells:
+        rows = ev.rows(e, c)
+        if not rows:
+            continue
+        by: dict[str, list[bool]] = {}
+        for r in rows.values():
+            by.setdefault(r["category"], []).append(bool(r["caught"]))
+        cats = sorted(k for k in by if k in masses)
+        if len(cats) < 3:
+            continue
+        xs = [masses[k] for k in cats]
+        ys = [sum(by[k]) / len(by[k]) for k in cats]
+        label = f"{c.axes.get('method')} over {len(cats)} categories"
+        try:
+            cor = paired.correlation(xs, ys)
+        except ValueError as err:
+            parts.append(("inconclusive", f"{label}: {err}"))
+            continue
+        bands, band_rates = [], []
+        for lo, hi, what in MASS_BANDS:
+            got = [b for k in cats if lo <= masses[k] < hi for b in by[k]]
+            if got:
+                band_rates.append(sum(got) / len(got))
+                bands.append(f"{what} {100 * band_rates[-1]:.0f} %")
+        if band_rates != sorted(band_rates):
+            bands.append("not monotone in mass")
+        parts.append(
+            (
+                paired.verdict(cor.low, cor.high, 1),
+                f"{label} rho {cor.rho:+.2f} [{cor.low:+.2f}, {cor.high:+.2f}] "
+                f"({', '.join(bands)})",
+            )
+        )
+    return _judge(parts)
+
+
+# how a claim's intervals are made where it is not a paired comparison of the same throws
+KINDS = {
+    "unseen": "two-sample",
+    "difficulty": "two-sample, per throw",
+    "heavier": "over categories",
+}
 
 
 def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str, str]]:
@@ -241,7 +337,6 @@ def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str
     the claims that per-episode records can judge."""
     ev = Evidence(results)
     masses = object_masses()
-    rank = {d: i for i, d in enumerate(DIFFICULTIES)}
     judges = {
         "ordering": lambda: ordering(ev),
         "sampler": lambda: small_n_gain(ev),
@@ -256,12 +351,8 @@ def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str
         "camera": lambda: chain(
             ev, "camera", "camera", ("oracle", "agent", "fixed"), ("GT", "estimated", "fixed")
         ),
-        "heavier": lambda: per_episode_trend(
-            ev, "category", lambda r: masses.get(r["category"], 0.0), "mass", 1
-        ),
-        "difficulty": lambda: per_episode_trend(
-            ev, "difficulty", lambda r: rank[r["difficulty"]], "difficulty rank", -1
-        ),
+        "heavier": lambda: heavier(ev, masses),
+        "difficulty": lambda: difficulty(ev),
     }
     out = {}
     for name, judge in judges.items():

@@ -56,7 +56,7 @@ from vreact.report.claims import (
     spearman,
 )
 from vreact.report.pack import PREAMBLE_FILE, pack, read_index
-from vreact.report.paired_claims import UNPAIRED, paired_verdicts
+from vreact.report.paired_claims import KINDS, paired_verdicts
 from vreact.report.paper import PAPER
 from vreact.report.records import (
     CellResult,
@@ -167,27 +167,39 @@ def render(
         "Cells say `not run` where no result exists yet.\n"
     )
     num = numbers_from(results)
+    if (de := pick(results, "difficulty")) is not None:
+        from vreact.report.bounds import per_throw_rates
+        from vreact.report.paired_claims import Evidence
+
+        if per_throw := per_throw_rates(de, Evidence(results)):  # the page's difficulty
+            num["difficulty"] = per_throw
     cl = judged(results, num)
     parts.append("## Claims\n")
     pv = paired_verdicts(results)
     parts.append(
         "Where per-episode records exist, a claim is judged with paired statistics on the "
-        "throws both cells ran (McNemar's exact test and a 95% paired bootstrap interval of "
-        "the difference, in percentage points; Spearman's rho with a bootstrap interval for "
-        "trends): it holds where every interval lies on the claimed side of no effect, "
-        "fails where one lies wholly on the other side, and is inconclusive "
+        "throws both cells ran, **each throw a cluster of its repeats** (a cell of 500 "
+        "throws x 3 repeats is 500 samples, not 1,500): a 95% bootstrap interval of the "
+        "difference (in percentage points) that resamples throws with all their repeats, "
+        "and the sign test on the per-throw differences (McNemar's exact test where a throw "
+        "has one repeat). A claim holds where every interval lies on the claimed side of no "
+        "effect, fails where one lies wholly on the other side, and is inconclusive "
         "otherwise; a trend over levels is judged on its ends, the small-N gain on the "
         "difference of gains (the gain at the smallest N minus that at each other N, the "
         "four cells on the same throws), unseen categories (other throws than the seen "
-        "ones) on the ratio of the two rates with a two-sample bootstrap interval against "
-        "its threshold. The other claims are judged "
+        "ones) on the ratio of the two rates with a two-sample bootstrap over throws against "
+        "its threshold, difficulty by the **per-throw** difficulty (the throw's drone-free "
+        "flight, the same for every agent) on the two adjacent pairs of groups of throws, "
+        "and mass where it varies, over the categories (Spearman's rho of the categories' "
+        "success against their mass, bootstrapped over categories). The rules are fixed in "
+        "`vreact.report.paired_claims`. The other claims are judged "
         "on the point estimates (success %). Where an experiment ran with both shipped and "
         "retrained models, the retrained run is used once all its cells are done.\n"
     )
     for spec, c in zip(CLAIMS, cl, strict=True):
         if spec.name in pv:
             verdict, text = pv[spec.name]
-            kind = "two-sample" if spec.name in UNPAIRED else "paired"
+            kind = KINDS.get(spec.name, "paired")
             parts.append(
                 f"- **{c.title}**: **{verdict}** ({kind}: {text}). Point estimates: "
                 f"{c.verdict}; {c.detail}. Paper: {c.paper}."

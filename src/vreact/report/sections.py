@@ -86,10 +86,15 @@ def per_difficulty_section(e: ExperimentResult, exp: Experiment, page: Page) -> 
     from vreact.report.bounds import difficulty_per_throw
     from vreact.report.paired_claims import Evidence
 
-    page.lines.append(table_difficulty(e))
     per_throw = difficulty_per_throw(e, Evidence({}))
-    if per_throw:
+    if per_throw:  # the page's difficulty first; the paper's per-episode count beside it
         page.lines.append(per_throw)
+        page.lines.append(
+            "\nBy the paper's per-episode difficulty (collisions in each agent's own episode, "
+            "which a catch ends early, so the same throw is easier for an agent that catches "
+            "it):\n"
+        )
+    page.lines.append(table_difficulty(e))
 
 
 def forecast_section(e: ExperimentResult, exp: Experiment, page: Page) -> None:
