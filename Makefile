@@ -28,12 +28,16 @@ check-system:
 # check that the lock satisfies pyproject.toml and is what the venv holds.
 LOCKS := requirements.lock requirements-nodeps.lock
 
-$(STAMP): pyproject.toml Makefile $(LOCKS)
+EXAMPLE := examples/vreact_servo
+
+$(STAMP): pyproject.toml Makefile $(LOCKS) $(EXAMPLE)/pyproject.toml
 	@$(MAKE) --no-print-directory check-system
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --require-hashes --no-deps -r requirements.lock
 	$(PY) -m pip install -q --require-hashes --no-deps -r requirements-nodeps.lock
 	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
+	# the agent from outside the project (docs/benchmark.md), through its entry point
+	$(PY) -m pip install -q --no-deps --no-build-isolation -e $(EXAMPLE)
 	$(PY) tools/lock.py check --installed
 	touch $(STAMP)
 
@@ -65,12 +69,12 @@ test-fast: install
 	$(PY) -m pytest $(XDIST) -m "not slow and not ray and not packaging and not kill"
 
 lint: install
-	$(VENV)/bin/ruff check src tests benchmarks tools
-	$(VENV)/bin/ruff format --check src tests benchmarks tools
+	$(VENV)/bin/ruff check src tests benchmarks tools examples
+	$(VENV)/bin/ruff format --check src tests benchmarks tools examples
 
 format: install
-	$(VENV)/bin/ruff format src tests benchmarks tools
-	$(VENV)/bin/ruff check --fix src tests benchmarks tools
+	$(VENV)/bin/ruff format src tests benchmarks tools examples
+	$(VENV)/bin/ruff check --fix src tests benchmarks tools examples
 
 bench: install
 	$(PY) benchmarks/env_throughput.py

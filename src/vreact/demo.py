@@ -51,13 +51,16 @@ class DemoConfig:
 
     def __post_init__(self) -> None:
         from vreact.agents import AGENT_NAMES
+        from vreact.agents.interface import is_external
 
         run_counts("test", self.throws, 1, 1, self.seed, "--throws")
-        unknown = [a for a in self.agent_names() if a not in AGENT_NAMES]
+        unknown = [
+            a for a in self.agent_names() if a not in AGENT_NAMES and not is_external(a)
+        ]
         if unknown or not self.agent_names():
             raise UsageError(
                 f"--agents {self.agents!r}: unknown agent(s) {unknown}; "
-                f"use a comma list of {', '.join(AGENT_NAMES)}"
+                f"use a comma list of {', '.join(AGENT_NAMES)} or package.module:factory"
             )
         if self.image_size is not None:
             check_image_size(self.image_size)

@@ -78,7 +78,8 @@ OPTION_OWNERS = {
 
 def check_options(name: str, agent_cfg: AgentConfig) -> None:
     """Refuse an option that agent ``name`` would ignore (e.g. a sampler run for the
-    oracle): it would sit in the records as if it had mattered."""
+    oracle, or any shipped agent's model for an agent from outside): it would sit in the
+    records as if it had mattered."""
     for key, owners in OPTION_OWNERS.items():
         if getattr(agent_cfg, key) is not None and name not in owners:
             raise ValueError(
@@ -106,6 +107,10 @@ def make_agent(
     agent_cfg = agent_cfg or default_config(name)
     env_cfg = env_cfg or EnvConfig()
     check_options(name, agent_cfg)
+    from vreact.agents.interface import is_external, make_external
+
+    if name not in AGENT_NAMES and is_external(name):  # pkg.module:factory, an entry point
+        return make_external(name, agent_cfg, env_cfg)
     if name == "oracle-long":
         from vreact.agents.long import OracleLongAgent
 
@@ -180,7 +185,10 @@ def make_agent(
                 measurement_var=float(stats.get("measurement_var", learned.KF_MEASUREMENT_VAR)),
             )
         return cls(agent_cfg, env_cfg, net)
-    raise ValueError(f"unknown agent {name!r}; allowed: {', '.join(AGENT_NAMES)}")
+    raise ValueError(
+        f"unknown agent {name!r}; allowed: {', '.join(AGENT_NAMES)}, or an agent of your own "
+        "as package.module:factory (vreact.agents.interface)"
+    )
 
 
 __all__ = ["AGENT_NAMES", "Agent", "AgentConfig", "default_config", "make_agent"]

@@ -1,0 +1,1 @@
+"""A visual-servoing agent for vreact, from outside the project (docs/benchmark.md)."""
