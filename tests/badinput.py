@@ -559,6 +559,13 @@ CASES += [
     (["compare", "{missing}", "{empty}"], ["{missing}", "not a run"]),
     (["compare", "{res_row}/experiments/oracle_N10_x3", "{empty}"], ["{res_row_file} row 4"]),
     (["compare", "{ds}"], ["RUN_B", "required"]),
+    (["benchmark"], ["needs --agent"]),
+    (
+        ["benchmark", "--agent", "nope_mod:make", "--out", "{tmp}/b"],
+        ["nope_mod", "does not import"],
+    ),
+    (["benchmark", "--leaderboard", "{missing}", "--out", "{tmp}/l.md"], ["{missing}"]),
+    (["benchmark", "--leaderboard", "{empty}", "--out", "{tmp}/l.txt"], ["must end in .md"]),
     (["report", "{exp_cell}", "--check"], ["not a packed results folder"]),
     (["report", "pack", "{empty}"], ["{empty}"]),
     (["report", "pack", "{exp_cut}"], ["experiment.json"]),

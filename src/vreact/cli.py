@@ -37,6 +37,7 @@ SUMMARY = {
     "evaluate": "evaluate an agent on K throws x R repeats (resumable)",
     "table": "markdown results table (method x N) from run directories",
     "compare": "paired comparison of two runs on the throws both ran (difference, interval, test)",
+    "benchmark": "an agent on the standard suite (the page's test throws), or the leaderboard",
     "throws": "write the canonical throw table (30K throws, parquet)",
     "generate": "record episodes (frames + states) into HDF5 shards (parallel, resumable)",
     "stats": "per-category dataset statistics (text + PNG plots)",
@@ -70,6 +71,11 @@ COMMANDS: dict[str, Spec] = {
     "evaluate": (("vreact.eval.configs:EvaluateConfig",), "vreact.eval.evaluate:main", {}),
     "table": (("vreact.eval.configs:TableConfig",), "vreact.eval.table:main", {}),
     "compare": (("vreact.report.compare:CompareConfig",), "vreact.report.compare:main", {}),
+    "benchmark": (
+        ("vreact.report.leaderboard:BenchmarkConfig",),
+        "vreact.report.leaderboard:main",
+        {},
+    ),
     "throws": (("vreact.task.configs:ThrowsConfig",), "vreact.task.table:main", {}),
     "generate": (
         ("vreact.data.configs:GenerateConfig",),
@@ -123,7 +129,7 @@ TRAIN: dict[str, Spec] = {
 }
 TRAIN_HELP = "train a model: forecaster (or CPP), sampler, modelfree, long-head"
 ORDER = ("objects", "scenes", "calibrate", "throw-facts", "demo", "evaluate", "table", "compare")
-ORDER += ("throws",)
+ORDER += ("benchmark", "throws")
 ORDER += ("generate",)
 ORDER += ("stats", "export", "train", "evaluate-forecaster", "experiment", "report")
 ORDER += ("reproduce",)

@@ -54,9 +54,7 @@ class DemoConfig:
         from vreact.agents.interface import is_external
 
         run_counts("test", self.throws, 1, 1, self.seed, "--throws")
-        unknown = [
-            a for a in self.agent_names() if a not in AGENT_NAMES and not is_external(a)
-        ]
+        unknown = [a for a in self.agent_names() if a not in AGENT_NAMES and not is_external(a)]
         if unknown or not self.agent_names():
             raise UsageError(
                 f"--agents {self.agents!r}: unknown agent(s) {unknown}; "

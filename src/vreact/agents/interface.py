@@ -149,9 +149,7 @@ def make_external(name: str, agent_cfg, env_cfg) -> ExternalAgent:
     except UsageError:
         raise
     except Exception as e:  # noqa: BLE001
-        raise UsageError(
-            f"agent {name!r}: its factory failed ({type(e).__name__}: {e})"
-        ) from None
+        raise UsageError(f"agent {name!r}: its factory failed ({type(e).__name__}: {e})") from None
     if inner is None:
         raise UsageError(f"agent {name!r}: its factory returned None, not an agent")
     return ExternalAgent(name, inner, env_cfg)

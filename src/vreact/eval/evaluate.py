@@ -316,11 +316,14 @@ def evaluate(
     progress: bool = True,
     batch_size: int = DEFAULT_BATCH_SIZE,
     draw: str = "seeded",
+    look: str | None = None,
 ) -> dict:
     """Evaluate ``agent`` and return the summary; with ``out``, write (or resume) the run
     there. All input is checked before any episode runs or any file is written.
     ``batch_size``: episodes each worker steps in lockstep (:mod:`vreact.eval.batch`); the
-    records do not depend on it (nor on ``workers``), so it is not part of the config."""
+    records do not depend on it (nor on ``workers``), so it is not part of the config.
+    ``look``: the kind of the look record a finished run on test writes
+    (:func:`vreact.eval.looks.log_look`; "benchmark": the run's folder only)."""
     split = env_config.split if isinstance(env_config, EnvConfig) else "test"
     episodes, repeats, workers, seed = run_counts(split, episodes, repeats, workers, seed)
     batch_size = check_batch_size(batch_size)
@@ -399,7 +402,7 @@ def evaluate(
         write_json(Path(out) / SUMMARY_FILE, summary)
     from vreact.eval.looks import log_look
 
-    log_look(summary, records, out)  # a finished run on test is a look (eval/looks.py)
+    log_look(summary, records, out, look)  # a finished run on test is a look (eval/looks.py)
     return summary
 
 

@@ -126,17 +126,23 @@ def append_look(path: Path, rec: dict) -> bool:
     return True
 
 
-def log_look(summary: dict, records: list[dict], out: str | Path | None) -> dict | None:
+def log_look(
+    summary: dict, records: list[dict], out: str | Path | None, kind: str | None = None
+) -> dict | None:
     """Log a finished evaluation on the test split (see the module docstring); the record,
-    or None for another split or an unfinished run."""
+    or None for another split or an unfinished run. ``kind`` "benchmark" (``vreact
+    benchmark``: a user's agent on the standard suite, not a look of this project's agents)
+    is written to the run only, never to the look log."""
     cfg = summary.get("config") or {}
     if (cfg.get("env_config") or {}).get("split") != SPLIT or not summary.get("complete"):
         return None
     rec = look_record(summary, records, out)
+    if kind is not None:
+        rec["kind"] = kind
     if out is not None:
         append_look(Path(out) / LOOK_FILE, rec)
     log = log_path()
-    if log is not None:
+    if log is not None and kind != "benchmark":
         append_look(log, rec)
     return rec
 
