@@ -197,6 +197,10 @@ def build_fixtures(tmp: Path) -> dict[str, str]:
     text = gzip.decompress((cell / ROWS_FILE).read_bytes()).decode().splitlines()
     text[3] = "x" + text[3][1:]  # its repeat is no integer
     (cell / ROWS_FILE).write_bytes(gzip.compress(("\n".join(text) + "\n").encode()))
+    from vreact.report.integrity import file_hashes
+
+    index = {"format": FORMAT, "runs": [{"run": "experiments"}], "sha256": file_hashes(res)}
+    (res / "index.json").write_text(json.dumps(index))  # sealed: the row is what fails
     p["res_row"], p["res_row_file"] = str(res), str(cell / ROWS_FILE)
     p["bad_table"] = str(afile)
     return p

@@ -148,3 +148,20 @@ def test_ctrl_c_exits_130_with_one_line_and_how_to_resume(monkeypatch, capsys):
     )
     assert cli.main(["objects"]) == 130
     assert capsys.readouterr().err.strip() == "vreact objects: interrupted"
+
+
+def test_q_keeps_the_results_and_drops_the_messages_anywhere_on_the_line(tmp_path, capsys):
+    from vreact.log import set_verbosity
+
+    args = ["calibrate", "--split", "val", "--throws", "2", "--out", str(tmp_path / "c")]
+    try:
+        assert main(args) == 0
+        out = capsys.readouterr().out
+        assert "collisions" in out and "wrote " in out
+        for argv in (["-q", *args], [*args, "-q"], [*args, "--quiet"]):
+            assert main(argv) == 0
+            out = capsys.readouterr().out
+            assert "collisions" in out and "wrote " not in out  # the result, no chatter
+        assert main([*args, "-v"]) == 0 and "wrote " in capsys.readouterr().out
+    finally:
+        set_verbosity(0)

@@ -37,7 +37,7 @@ SRC = Path(__file__).resolve().parent.parent / "src"
 PKG = SRC / "vreact"
 
 LAYERS: list[tuple[str, ...]] = [
-    ("vreact", "errors", "checks", "extras", "jobs", "configs"),
+    ("vreact", "errors", "checks", "extras", "jobs", "configs", "log"),
     ("world",),
     ("task", "config"),
     ("env",),

@@ -199,6 +199,10 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     wanted = None if argv is None else _wanted(argv)
     p = _Parser(prog="vreact", description=DESCRIPTION)
     p.add_argument("--version", action="version", version=f"vreact {_version()}")
+    quiet = "warnings only (any command; also after it)"
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS, help=quiet)
+    loud = "details too (any command; also after it)"
+    p.add_argument("-v", action="store_true", default=argparse.SUPPRESS, help=loud)
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in ORDER:
         if argv is not None and name != wanted:  # listed, not built: nothing imported
@@ -211,6 +215,27 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
         else:
             _add(sub, name, COMMANDS[name])
     return p
+
+
+def _verbosity(argv: list[str]) -> list[str]:
+    """Take ``-q`` / ``--quiet`` / ``-v`` (and ``--verbose``, except reproduce's own) out of
+    ``argv``, wherever they stand, and set the messages' level (:mod:`vreact.log`)."""
+    from vreact.log import set_verbosity
+
+    own_verbose = _wanted(argv) == "reproduce"
+    quiet = {"-q", "--quiet"}
+    loud = {"-v"} | (set() if own_verbose else {"--verbose"})
+    v = 0
+    rest = []
+    for a in argv:
+        if a in quiet:
+            v = -1
+        elif a in loud:
+            v = 1
+        else:
+            rest.append(a)
+    set_verbosity(v)
+    return rest
 
 
 def _version() -> str:
@@ -235,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     from vreact.extras import extras_required
 
     argv = sys.argv[1:] if argv is None else list(argv)
+    argv = _verbosity(argv)
     command = _wanted(argv) or ""
     try:
         with extras_required(f"vreact {command}".strip()):  # building its parser imports it

@@ -44,6 +44,7 @@ from pathlib import Path
 from vreact.configs import PRESET_NAMES, arg, backend_arg, ray_address_arg
 from vreact.errors import UsageError
 from vreact.jobs import ForeignRecordError, RunDir, write_json
+from vreact.log import note
 
 
 @dataclass(frozen=True)
@@ -383,7 +384,7 @@ def reproduce(
         done = {r["step"]: r for r in run.load_journal(key)}
         for s in chosen:
             if s.name in done:
-                print(f"[reproduce] {s.name}: done ({done[s.name]['seconds'] / 60:.1f} min)")
+                note(f"[reproduce] {s.name}: done ({done[s.name]['seconds'] / 60:.1f} min)")
                 continue
             missing = [n for n in s.needs if n not in done and n not in {c.name for c in chosen}]
             if missing:
@@ -391,7 +392,7 @@ def reproduce(
                     f"step {s.name} needs {', '.join(missing)} first: run `vreact reproduce "
                     f"--out {out} --only {' '.join(missing)}` (or without --only)"
                 )
-            print(f"[reproduce] {s.name}: {s.command()}", flush=True)
+            note(f"[reproduce] {s.name}: {s.command()}")
             with StepClock(out, s.name) as clock:
                 if s.argv:
                     _run_argv(s.argv)

@@ -21,8 +21,8 @@ from vreact.errors import UsageError
 from vreact.jobs.engine import BACKENDS
 
 T = TypeVar("T")
-# keys the generated command line adds to its namespace (not settings)
-CLI_KEYS = ("command", "fn", "what", "train_fn", "cls")
+# the command line's own keys (and the top level's -q / -v, vreact.log), never a job's settings
+CLI_KEYS = ("command", "fn", "what", "train_fn", "cls", "quiet", "v")
 
 
 def arg(

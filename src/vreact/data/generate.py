@@ -82,6 +82,7 @@ from vreact.data.store import (  # noqa: F401  (re-exported)
 from vreact.data.writer import ShardWriter, check_free, free_bytes, record_of, writer  # noqa: F401
 from vreact.jobs import Job, check_backend, run_tasks
 from vreact.jobs import progress as progress_bar
+from vreact.log import note
 from vreact.task.splits import SPLITS
 from vreact.task.table import load_throw_table
 
@@ -184,8 +185,8 @@ def generate(
         records, problems, notes = scan_dataset(
             out, config, writable=True, deep=verify, repair=repair, expected_throws=expected
         )
-        for note in notes:
-            warnings.warn(f"{out}: {note}", stacklevel=2)
+        for msg in notes:
+            warnings.warn(f"{out}: {msg}", stacklevel=2)
         if problems:
             raise _problem_error(out, problems)
         run.rewrite_journal(sorted(records, key=lambda r: r["episode"]))
@@ -282,5 +283,5 @@ def main(cfg: dict | GenerateConfig) -> dict:
     cfg = {k: v for k, v in cfg.items() if v is not None}
     summary = generate(**cfg)
     print(format_summary(summary))
-    print(f"wrote {Path(c.out) / INDEX_FILE}")
+    note(f"wrote {Path(c.out) / INDEX_FILE}")
     return summary

@@ -24,6 +24,7 @@ import numpy as np
 from vreact.data import shards
 from vreact.data.configs import StatsConfig
 from vreact.data.shards import CorruptShardError
+from vreact.log import note
 from vreact.task.rules import DIFFICULTIES
 from vreact.world.objects import CATEGORIES, CATEGORY_NAMES
 
@@ -215,5 +216,5 @@ def main(cfg: dict | StatsConfig) -> dict:
     s = dataset_stats(cfg["dir"], cfg.get("out"))
     print(format_stats(s))
     for p in s["files"]:
-        print(f"wrote {p}")
+        note(f"wrote {p}")
     return s

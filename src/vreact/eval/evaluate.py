@@ -68,6 +68,7 @@ from vreact.jobs import (
     write_json,
 )
 from vreact.jobs import progress as progress_bar
+from vreact.log import note
 from vreact.task.rules import MAX_STEPS
 from vreact.task.splits import run_counts
 from vreact.task.throws import sample_throw
@@ -462,5 +463,5 @@ def main(cfg: dict | EvaluateConfig) -> dict:
         draw=c.draw,
     )
     print(format_summary(summary))
-    print(f"wrote {Path(c.out) / SUMMARY_FILE}")
+    note(f"wrote {Path(c.out) / SUMMARY_FILE}")
     return summary

@@ -30,6 +30,7 @@ from vreact.jobs import check_backend, jsonable, write_json
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.graph import run_steps
 from vreact.jobs.paths import portable, record_path
+from vreact.log import note
 
 DESCRIPTION = "``vreact experiment NAME``: every experiment of the paper, one command each."
 
@@ -198,10 +199,10 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         for c in selected:
             if c.skip:
                 statuses[c.name] = f"skipped: {c.skip}"
-                print(f"[experiment] {c.name}: skipped ({c.skip})", flush=True)
+                note(f"[experiment] {c.name}: skipped ({c.skip})")
             elif cell_done(out, c):
                 statuses[c.name] = "done (skipped: finished before)"
-                print(f"[experiment] {c.name}: finished before, skipped", flush=True)
+                note(f"[experiment] {c.name}: finished before, skipped")
                 entry["status"][c.name] = "done"
         kinds = {s.out: s for s in ([data_step] if data_step else []) + steps_of(selected)}
 
@@ -212,7 +213,7 @@ def main(cfg: dict | ExperimentConfig) -> dict:
                 if s is not data_step:
                     record["retrain_steps"][s.out]["cfg"] = jsonable(s.cfg)
             else:
-                print(f"[experiment] {step.key}: {step.args[1].label}", flush=True)
+                note(f"[experiment] {step.key}: {step.args[1].label}")
                 entry["status"][step.key] = "running"
             save()
 
@@ -226,7 +227,7 @@ def main(cfg: dict | ExperimentConfig) -> dict:
             save()
 
         run_steps(plan, backend, cfg.get("ray_address"), started, finished)
-    print(f"[experiment] {key}: wrote {out / EXPERIMENT_FILE}; `vreact report {out}` tabulates")
+    note(f"[experiment] {key}: wrote {out / EXPERIMENT_FILE}; `vreact report {out}` tabulates")
     return {"experiment": name, "retrain": retrain, "out": str(out), "cells": statuses}
 
 

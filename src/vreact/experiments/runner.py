@@ -25,6 +25,7 @@ from vreact.experiments.retrain import Step, steps_of
 from vreact.jobs import jsonable, read_json_dict, write_json
 from vreact.jobs.graph import Step as GraphStep
 from vreact.jobs.paths import portable
+from vreact.log import note
 
 
 # ---------------------------------------------------------------------------- the jobs
@@ -99,7 +100,7 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
                 f"{out} was trained with another recipe ({marker.get('cfg')}); delete it to retrain"
             )
         return "done"
-    print(f"[experiment] retrain step {step.kind}: {out}", flush=True)
+    note(f"[experiment] retrain step {step.kind}: {out}")
     # run in the experiment directory with paths relative to it, so that what the trainer
     # and recorder write (train_config.json, sampler.json) holds no absolute path either
     call = portable(dict(step.cfg), root)

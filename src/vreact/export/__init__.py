@@ -10,6 +10,7 @@ from pathlib import Path
 
 from vreact.configs import arg, from_dict
 from vreact.errors import UsageError
+from vreact.log import note
 
 FORMATS = ("robomimic", "lerobot")
 
@@ -68,7 +69,7 @@ def main(cfg: dict | ExportConfig) -> Path:
         from vreact.export.lerobot import export_lerobot
 
         path = export_lerobot(cfg["data"], out, valid_fraction=valid)
-    print(f"wrote {path}")
+    note(f"wrote {path}")
     return path
 
 

@@ -35,6 +35,7 @@ import sys
 from pathlib import Path
 
 from vreact.errors import UsageError
+from vreact.log import note
 from vreact.report.pack import ROWS_FILE, read_index, read_json, read_rows
 
 MAX_FLIP_SHARE = 2 / 40  # measured: ours-uniform's outcome flips, AVX2 vs AVX-512 kernels
@@ -341,15 +342,15 @@ def check(
         "kernels": here,
     }
     for line in notes + skipped:
-        print(f"[check] {line}")
+        note(f"[check] {line}")
     if emulated:
-        print(
+        note(
             f"[check] {emulated} episode(s) were recorded on another kernel set that this CPU "
             "emulates (torch capability, numpy SIMD, OpenBLAS core type set back): compared "
             "exactly"
         )
     if across:
-        print(
+        note(
             f"[check] {across} episode(s) were recorded on a kernel set this CPU cannot "
             f"emulate ({here['torch_cpu_capability']}, {here['numpy_blas']} here): "
             f"min_distance/steps drift tolerated ({len(drift)}), outcome flips "
@@ -361,5 +362,5 @@ def check(
             + "\n  ".join(failures)
         )
     what = "every episode" if (every or cells) else f"a sample of {SAMPLE_PER_CELL} per cell"
-    print(f"[check] {checked} episode(s) of {len(chosen)} cell(s) replayed as recorded ({what})")
+    note(f"[check] {checked} episode(s) of {len(chosen)} cell(s) replayed as recorded ({what})")
     return res

@@ -15,40 +15,24 @@
 
 from __future__ import annotations
 
-import hashlib
 from collections import defaultdict
 from pathlib import Path
 
 from vreact.errors import UsageError
-from vreact.report.pack import INDEX_FILE, ROWS_FILE, dump, read_index, read_json, read_rows
-
-UNSEALED = (INDEX_FILE, "test_looks.jsonl")  # not hashed: the index itself, the growing log
+from vreact.log import note
+from vreact.report.pack import (
+    INDEX_FILE,
+    ROWS_FILE,
+    file_hashes,
+    read_index,
+    read_json,
+    read_rows,
+    seal,
+)
 
 
 class TamperedRecords(UsageError):
     """A packed record is not what was packed, or disagrees with another."""
-
-
-def file_hashes(root: Path) -> dict[str, str]:
-    """{path relative to ``root``: sha256} of every file of the pack but :data:`UNSEALED`."""
-    root = Path(root)
-    return {
-        p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-        for p in sorted(root.rglob("*"))
-        if p.is_file() and p.relative_to(root).as_posix() not in UNSEALED
-    }
-
-
-def seal(root: str | Path) -> dict:
-    """Record every file's sha256 in ``root``'s index; the index."""
-    root = Path(root)
-    index = read_index(root)
-    if index is None:
-        raise UsageError(f"{root} is not a packed results folder (no {INDEX_FILE})")
-    index["sha256"] = file_hashes(root)
-    (root / INDEX_FILE).write_text(dump(index))
-    print(f"[seal] {root / INDEX_FILE}: {len(index['sha256'])} file(s) hashed")
-    return index
 
 
 def check_hashes(root: Path, index: dict) -> None:
@@ -178,7 +162,7 @@ def main_seal(root: str | Path) -> dict:
     """``vreact report seal DIR``: seal, then verify what was sealed."""
     index = seal(root)
     got = verify(root)
-    print(f"[seal] {got['cells']} cell(s), {got['rows']} rows agree with their summaries")
+    note(f"[seal] {got['cells']} cell(s), {got['rows']} rows agree with their summaries")
     return index
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from vreact.configs import arg, from_dict
 from vreact.errors import UsageError
+from vreact.log import note
 from vreact.report.pack import ROWS_FILE, read_rows
 
 SUITE = {"split": "test", "seed": 0, "episodes": 500, "repeats": 3}
@@ -132,7 +133,7 @@ def run_benchmark(c: BenchmarkConfig) -> dict:
             f"[{100 * vs['low']:+.1f}, {100 * vs['high']:+.1f}] on {vs['throws']} throws"
         )
     print(line)
-    print(f"wrote {out / ENTRY_FILE}")
+    note(f"wrote {out / ENTRY_FILE}")
     return e
 
 
@@ -212,7 +213,7 @@ def render(entries_dir: str | Path, out: str | Path, results: str | Path) -> Pat
         _table(header, rows),
     ]
     out.write_text("\n".join(text))
-    print(f"wrote {out} ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'})")
+    note(f"wrote {out} ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'})")
     return out
 
 

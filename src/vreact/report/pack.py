@@ -29,6 +29,7 @@ from typing import Any
 from vreact.errors import UsageError
 from vreact.experiments.records import CELL_FILE, EXPERIMENT_FILE
 from vreact.jobs.paths import SHIPPED, absolute_paths, portable, record_path
+from vreact.log import note
 from vreact.report.steps import pack_steps
 
 INDEX_FILE, ROWS_FILE, PREAMBLE_FILE = "index.json", "episodes.csv.gz", "preamble.md"
@@ -255,18 +256,16 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
                 shutil.rmtree(into / d.name)
             entries.append(pack_run(d, into / d.name, facts))
             collect_looks(d, into)
-            print(f"[pack] {d} -> {into / d.name}", flush=True)
+            note(f"[pack] {d} -> {into / d.name}")
     finally:
         facts.close()
     index = {"format": FORMAT, "runs": entries}
     (into / INDEX_FILE).write_text(dump(index))
     if preamble is not None:
         shutil.copyfile(preamble, into / PREAMBLE_FILE)
-    from vreact.report.integrity import seal
-
-    index = seal(into)  # every file's sha256, checked before the page is made
+    index = seal(into)  # every file's sha256 (vreact.report.integrity checks them)
     size = sum(p.stat().st_size for p in into.rglob("*") if p.is_file())
-    print(f"[pack] wrote {into} ({len(entries)} run(s), {size / 1e6:.2f} MB)")
+    note(f"[pack] wrote {into} ({len(entries)} run(s), {size / 1e6:.2f} MB)")
     return index
 
 
@@ -281,6 +280,31 @@ def collect_looks(run: Path, into: Path) -> int:
         for rec in read_looks(f):
             added += append_look(into / LOOK_FILE, rec)
     return added
+
+
+UNSEALED = (INDEX_FILE, "test_looks.jsonl")  # not hashed: the index itself, the growing log
+
+
+def file_hashes(root: Path) -> dict[str, str]:
+    """{path relative to ``root``: sha256} of every file of the pack but :data:`UNSEALED`."""
+    root = Path(root)
+    return {
+        p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.relative_to(root).as_posix() not in UNSEALED
+    }
+
+
+def seal(root: str | Path) -> dict:
+    """Record every file's sha256 in ``root``'s index; the index."""
+    root = Path(root)
+    index = read_index(root)
+    if index is None:
+        raise UsageError(f"{root} is not a packed results folder (no {INDEX_FILE})")
+    index["sha256"] = file_hashes(root)
+    (root / INDEX_FILE).write_text(dump(index))
+    note(f"[seal] {root / INDEX_FILE}: {len(index['sha256'])} file(s) hashed")
+    return index
 
 
 def read_index(root: Path) -> dict | None:

@@ -35,6 +35,7 @@ from vreact.configs import arg, check_keys, field_names, settings
 from vreact.errors import UsageError
 from vreact.experiments.catalogue import EXPERIMENTS
 from vreact.experiments.records import EXPERIMENT_FILE
+from vreact.log import note
 from vreact.report import look_log, steps
 from vreact.report.bounds import bounds_section
 from vreact.report.claims import (
@@ -239,9 +240,9 @@ def render(
         parts.append("## Notes\n\n" + "\n".join(f"- {n}" for n in notes) + "\n")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text("\n".join(parts).rstrip() + "\n")
-    print(f"wrote {out} ({len(results)} experiment run(s), {len(figs)} figure(s) in {figures})")
+    note(f"wrote {out} ({len(results)} experiment run(s), {len(figs)} figure(s) in {figures})")
     if packed is None:
-        print("to commit these records as the page's only source: `vreact report pack DIR ...`")
+        note("to commit these records as the page's only source: `vreact report pack DIR ...`")
     return {
         "out": str(out),
         "figures": [str(p) for p in figs],

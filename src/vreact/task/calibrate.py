@@ -29,6 +29,7 @@ from vreact.jobs import (
     run_journaled,
     write_json,
 )
+from vreact.log import note
 from vreact.task import rules
 from vreact.task.configs import CalibrateConfig
 from vreact.task.throws import sample_throw
@@ -239,5 +240,5 @@ def main(cfg: dict | CalibrateConfig) -> dict:
     )
     print(format_report(s))
     if out is not None:
-        print(f"wrote {out / 'calibration.json'}")
+        note(f"wrote {out / 'calibration.json'}")
     return s

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vreact.log import note
 from vreact.task.configs import ScenesConfig
 from vreact.task.splits import split_of_scene
 from vreact.task.throws import sample_throw
@@ -42,4 +43,4 @@ def main(cfg: dict | ScenesConfig) -> None:
             world.reset(sample_throw(rng, split_of_scene(i), scene=i))
             imageio.imwrite(out / f"scene_{i:02d}.png", world.render_third_person(480, 360))
         world.close()
-        print(f"wrote {N_SCENES} previews to {out}")
+        note(f"wrote {N_SCENES} previews to {out}")

@@ -48,6 +48,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import vreact
+from vreact.log import note
 from vreact.task import throws as throw_sampler
 from vreact.task.configs import ThrowsConfig
 from vreact.task.splits import (
@@ -391,5 +392,5 @@ def main(cfg: dict | ThrowsConfig) -> Path:
     path = t.write(out)
     for line in summary_lines(t):
         print(line)
-    print(f"wrote {path} (digest {t.digest()})")
+    note(f"wrote {path} (digest {t.digest()})")
     return path
