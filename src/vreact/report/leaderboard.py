@@ -172,7 +172,7 @@ def render(entries_dir: str | Path, out: str | Path, results: str | Path) -> Pat
     if not entries_dir.is_dir():
         raise UsageError(f"--leaderboard {entries_dir}: no such folder of entries")
     entries = []
-    for f in sorted(entries_dir.glob("*.json")):
+    for f in sorted(entries_dir.glob("*.json")):  # (README.md and other files: not entries)
         try:
             entries.append(json.loads(f.read_text()))
         except ValueError as err:
