@@ -46,3 +46,12 @@ def test_the_example_agent_is_benchmarked_and_its_entry_renders(tmp_path, capsys
     (board / "bad.json").write_text("{oops")
     assert cli([*argv, "--results", str(REPO / "results")]) == 2
     assert "bad.json: not a leaderboard entry" in capsys.readouterr().err
+
+
+def test_the_committed_leaderboard_is_rendered_from_the_committed_entries(tmp_path):
+    if not (REPO / "leaderboard").is_dir() or not (REPO / "results" / "index.json").is_file():
+        pytest.skip("no committed leaderboard entries or results")
+    out = tmp_path / "leaderboard.md"
+    argv = ["benchmark", "--leaderboard", str(REPO / "leaderboard"), "--out", str(out)]
+    assert cli([*argv, "--results", str(REPO / "results")]) == 0
+    assert out.read_text() == (REPO / "docs" / "leaderboard.md").read_text()
