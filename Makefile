@@ -48,7 +48,11 @@ install: $(STAMP)
 # is committed together with the records that `vreact report results --check` then calls
 # stale, re-recorded.
 UPGRADE ?=
-lock: install
+# (not after `install`: its check refuses a lock that no longer matches pyproject.toml,
+# which is what `make lock` mends; a changed lock then reinstalls at the next target)
+lock:
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q pip-tools
 	CUSTOM_COMPILE_COMMAND="make lock" $(VENV)/bin/pip-compile --quiet --extra train \
 	  --extra ray --extra dev --generate-hashes --allow-unsafe --strip-extras \
 	  --no-emit-index-url --no-emit-find-links --no-emit-trusted-host \

@@ -199,7 +199,8 @@ def build_fixtures(tmp: Path) -> dict[str, str]:
     (cell / ROWS_FILE).write_bytes(gzip.compress(("\n".join(text) + "\n").encode()))
     from vreact.report.integrity import file_hashes
 
-    index = {"format": FORMAT, "runs": [{"run": "experiments"}], "sha256": file_hashes(res)}
+    index = {"format": FORMAT, "runs": [{"run": "experiments"}]}
+    index["sha256"] = file_hashes(res, index)
     (res / "index.json").write_text(json.dumps(index))  # sealed: the row is what fails
     p["res_row"], p["res_row_file"] = str(res), str(cell / ROWS_FILE)
     p["bad_table"] = str(afile)

@@ -129,7 +129,9 @@ FILE_MARKS = {
     "test_wheel.py": "packaging",
     "test_first_hour.py": "packaging",
 }
-NAME_MARKS = {"ray": "ray", "kill": "kill"}
+# by name: kill tests only ("ray" in a name is as often the ray heads or the error without
+# Ray; the tests that start a Ray cluster are the files above)
+NAME_MARKS = {"kill": "kill"}
 # measured with `pytest --durations=80` on the 2-core machine: the files whose tests (or
 # module fixtures) add up to more than about 10 s
 SLOW_FILES = {

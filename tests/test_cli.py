@@ -165,3 +165,24 @@ def test_q_keeps_the_results_and_drops_the_messages_anywhere_on_the_line(tmp_pat
         assert main([*args, "-v"]) == 0 and "wrote " in capsys.readouterr().out
     finally:
         set_verbosity(0)
+
+
+def test_a_closed_pipe_under_the_messages_is_not_swallowed_by_logging(monkeypatch):
+    import sys
+
+    from vreact.log import note
+
+    class Closed:
+        def write(self, s):
+            raise BrokenPipeError
+
+        def flush(self):
+            pass
+
+    monkeypatch.setattr(sys, "stdout", Closed())
+    try:
+        note("x")
+    except BrokenPipeError:
+        pass  # reaches vreact.cli.main, which ends quietly
+    else:
+        raise AssertionError("the handler swallowed the closed pipe")

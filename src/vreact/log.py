@@ -23,6 +23,8 @@ class _Stdout(logging.Handler):
         try:
             sys.stdout.write(self.format(record) + "\n")
             sys.stdout.flush()
+        except BrokenPipeError:
+            raise  # the reader went away (`| head`): vreact.cli ends quietly
         except Exception:  # noqa: BLE001 - logging must not raise
             self.handleError(record)
 

@@ -74,3 +74,13 @@ def test_rows_that_are_not_the_cells_throws_are_refused(results, tmp_path):
         shutil.copyfile(results / other / f, results / CELL / f)
     seal(results)
     refused(results, tmp_path, f"{CELL}/{ROWS_FILE} episode 0 .*is not the one its config draws")
+
+
+def test_a_page_rendered_into_the_pack_or_a_nested_pack_is_not_part_of_it(results, tmp_path):
+    (results / "results.md").write_text("a page rendered into the folder by default\n")
+    (results / "figures").mkdir()
+    (results / "figures" / "x.png").write_bytes(b"png")
+    (results / "partial" / "experiments").mkdir(parents=True)
+    (results / "partial" / "index.json").write_text("{}")
+    (results / "val_redo" / "new.json").write_text("{}")
+    assert verify(results)["cells"] >= 80

@@ -193,8 +193,9 @@ def clustered_difference(
     mean per-throw difference of the throws' success rates); the test is the sign test on
     the per-throw differences (a binomial test on the throws where A's rate is above B's,
     among those where they differ), which is McNemar's exact test when each throw has one
-    repeat. ``a_only`` / ``b_only`` count those throws; ``rate_a`` / ``rate_b`` are the
-    rates over every episode."""
+    repeat. ``a_only`` / ``b_only`` count those throws; ``rate_a`` / ``rate_b`` are the means
+    of the throws' success rates (each throw weighs the same, as in the difference, which is
+    ``rate_a - rate_b``; with the same repeats everywhere they are the rates over episodes)."""
     if len(a) != len(b):
         raise ValueError(f"paired outcomes need the same throws: {len(a)} for A, {len(b)} for B")
     if len(a) < 2:
@@ -209,8 +210,7 @@ def clustered_difference(
     a_only, b_only = int(np.sum(d > 0)), int(np.sum(d < 0))
     lo, hi = _mean_interval(d, seed, n_resamples)
     p = float(stats.binomtest(a_only, a_only + b_only, 0.5).pvalue) if a_only + b_only else 1.0
-    rate_a = float(np.concatenate(ra).mean())
-    rate_b = float(np.concatenate(rb).mean())
+    rate_a, rate_b = float(ma.mean()), float(mb.mean())
     return PairedDifference(
         n=len(a),
         rate_a=rate_a,

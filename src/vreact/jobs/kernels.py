@@ -77,6 +77,8 @@ def numpy_blas() -> str | None:
     np.dot(np.ones((2, 2)), np.ones((2, 2)))  # the BLAS is loaded with numpy; use it once
     for lib in threadpool_info():
         if lib.get("user_api") == "blas" and "numpy" in str(lib.get("filepath", "")):
+            if not lib.get("architecture"):
+                return None  # a BLAS that does not say its kernels: unknown
             return f"{lib.get('internal_api')}:{lib.get('architecture')}"
     return None
 
@@ -176,8 +178,8 @@ def emulation_env(recorded: dict | None, here: dict) -> dict | None:
     if recorded.get("torch_cpu_capability"):
         env["ATEN_CPU_CAPABILITY"] = str(recorded["torch_cpu_capability"]).lower()
     blas = recorded.get("numpy_blas")
-    if blas:
-        env["OPENBLAS_CORETYPE"] = blas.split(":", 1)[-1]
+    if blas and blas.startswith("openblas:") and blas.split(":", 1)[1] not in ("", "None"):
+        env["OPENBLAS_CORETYPE"] = blas.split(":", 1)[1]
     extra = numpy_targets(sorted(set(our_simd) - set(rec_simd)))
     if extra:
         env["NPY_DISABLE_CPU_FEATURES"] = " ".join(extra)

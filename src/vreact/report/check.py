@@ -233,11 +233,17 @@ def run_children(root: Path, jobs: list[tuple[dict | None, dict]], workers: int)
             running.append((i, p))
         i, p = running.pop(0)
         text = p.stdout.read()
-        if p.wait() != 0:
+        lines = text.strip().splitlines()
+        if p.wait() != 0 or not lines:
             for _, q in running:
                 q.kill()
-            raise RuntimeError(f"a replay worker failed (exit {p.returncode}); see above")
-        results[i] = json.loads(text.strip().splitlines()[-1])
+                q.wait()
+            cells = ", ".join(sorted(jobs[i][1]))
+            raise UsageError(
+                f"the replay of {cells} failed (exit {p.returncode}; its error is above); "
+                "rerun with --workers 1 to see it alone"
+            )
+        results[i] = json.loads(lines[-1])
     return results
 
 
@@ -281,7 +287,7 @@ def check(
             how = "emulated"
         else:
             extra, how = None, "across"
-        key = json.dumps([how, extra], sort_keys=True)
+        key = json.dumps([how, extra, kernels], sort_keys=True)  # one recorded set a job
         groups.setdefault(key, (extra, how, {}))[2][name] = [
             [r["repeat"], r["episode"]] for r in rows_of[name]
         ]

@@ -88,7 +88,12 @@ def compare(run_a: str | Path, run_b: str | Path) -> dict:
     cfg_a, a = read_run(run_a)
     cfg_b, b = read_run(run_b)
     both = sorted(set(a) & set(b))
-    if len(both) < 2:
+    if len(both) == 1:
+        raise UsageError(
+            f"{run_a} and {run_b} share one throw: a paired comparison needs at least 2; "
+            "run more episodes"
+        )
+    if not both:
         differ = [
             f"{k} {_get(cfg_a, k)!r} vs {_get(cfg_b, k)!r}"
             for k in DRAW_KEYS
@@ -96,7 +101,7 @@ def compare(run_a: str | Path, run_b: str | Path) -> dict:
         ]
         why = "; ".join(differ) or "the same draw settings, but other throws (other code?)"
         raise UsageError(
-            f"{run_a} and {run_b} share {len(both)} throw(s): they ran different throws "
+            f"{run_a} and {run_b} share no throw: they ran different throws "
             f"({why}); compare runs made with the same --split, --seed, --draw and "
             "--categories"
         )

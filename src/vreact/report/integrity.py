@@ -2,10 +2,11 @@
 
 ``vreact report results`` (and ``--check``) refuse, naming the file or cell:
 
-- **a file that is not the one packed**: ``index.json`` records the sha256 of every file of
-  the pack (``sha256``; written by ``vreact report pack``, or by ``vreact report seal DIR``
-  after a deliberate edit, which then shows in the index's diff) but itself and the look
-  log (``test_looks.jsonl``, which every test evaluation appends to);
+- **a file that is not the one packed**: ``index.json`` records the sha256 of every file
+  the page is made from (``sha256``: the runs' files and the preamble, not the look logs;
+  :func:`vreact.report.pack.file_hashes`; written by ``vreact report pack``, or by
+  ``vreact report seal DIR`` after a deliberate edit, which then shows in the index's
+  diff);
 - **a summary that disagrees with its episode rows**: the episodes, successes, success rate,
   and the per-repeat, per-category and per-difficulty counts and rates recomputed from
   ``episodes.csv.gz`` must equal ``summary.json``'s (a hand-edited rate, or flipped rows);
@@ -42,7 +43,7 @@ def check_hashes(root: Path, index: dict) -> None:
             f"{root / INDEX_FILE} records no file hashes; pack the runs again (`vreact report "
             "pack`) or seal a deliberate edit (`vreact report seal DIR`)"
         )
-    now = file_hashes(root)
+    now = file_hashes(root, index)
     changed = sorted(p for p in recorded if p in now and now[p] != recorded[p])
     gone = sorted(set(recorded) - set(now))
     added = sorted(set(now) - set(recorded))

@@ -126,6 +126,8 @@ def run_benchmark(c: BenchmarkConfig) -> dict:
     e = entry(c.agent, run, summary, Path(c.results))
     (out / ENTRY_FILE).write_text(json.dumps(e, indent=1, sort_keys=True) + "\n")
     vs = e.get("vs_reference")
+    if vs is None:
+        note(f"no reference cell {REFERENCE} in {c.results}: the entry has no paired difference")
     line = f"{c.agent}: {100 * e['success_rate']:.1f} % of {e['suite']['episodes']} test throws"
     if vs:
         line += (
@@ -226,4 +228,6 @@ def main(cfg: dict | BenchmarkConfig) -> dict | Path:
         return render(c.leaderboard, c.out, c.results)
     if not c.agent or not c.out:
         raise UsageError("benchmark needs --agent NAME_OR_FACTORY and --out DIR")
+    if c.episodes < 2:
+        raise UsageError(f"--episodes {c.episodes}: the suite needs at least 2 throws")
     return run_benchmark(c)

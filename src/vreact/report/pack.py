@@ -282,16 +282,22 @@ def collect_looks(run: Path, into: Path) -> int:
     return added
 
 
-UNSEALED = (INDEX_FILE, "test_looks.jsonl")  # not hashed: the index itself, the growing log
+UNSEALED = ("test_looks.jsonl",)  # not hashed anywhere: the look log grows by itself
 
 
-def file_hashes(root: Path) -> dict[str, str]:
-    """{path relative to ``root``: sha256} of every file of the pack but :data:`UNSEALED`."""
+def file_hashes(root: Path, index: dict | None = None) -> dict[str, str]:
+    """{path relative to ``root``: sha256} of the files the page is made from: every file of
+    the index's runs (but look logs) and the preamble. Other files beside them (a page
+    rendered into the folder, a nested pack, results/val_redo) are not part of the pack."""
     root = Path(root)
+    index = read_index(root) if index is None else index
+    files = [root / PREAMBLE_FILE] if (root / PREAMBLE_FILE).is_file() else []
+    for entry in (index or {}).get("runs", []):
+        files += [p for p in sorted((root / entry["run"]).rglob("*")) if p.is_file()]
     return {
         p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-        for p in sorted(root.rglob("*"))
-        if p.is_file() and p.relative_to(root).as_posix() not in UNSEALED
+        for p in sorted(files)
+        if p.name not in UNSEALED
     }
 
 
@@ -301,7 +307,7 @@ def seal(root: str | Path) -> dict:
     index = read_index(root)
     if index is None:
         raise UsageError(f"{root} is not a packed results folder (no {INDEX_FILE})")
-    index["sha256"] = file_hashes(root)
+    index["sha256"] = file_hashes(root, index)
     (root / INDEX_FILE).write_text(dump(index))
     note(f"[seal] {root / INDEX_FILE}: {len(index['sha256'])} file(s) hashed")
     return index
