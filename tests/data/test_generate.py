@@ -425,3 +425,22 @@ def test_shards_written_with_the_old_attribute_name_still_read(copy_of, referenc
     assert [e.attrs["termination_reason"] for e in eps] == [new[e.index] for e in eps]
     s = run_gen(out)  # resume: nothing to redo, the old shards accepted
     assert s["episodes_new"] == 0 and s["complete"]
+
+
+def test_a_damaged_journal_is_rebuilt_from_the_shards_with_a_warning(tmp_path):
+    import warnings as _w
+
+    from vreact.data import generate as gen
+
+    out = tmp_path / "ds"
+    gen.generate("val", 2, "still", out=out, image_size=16, n_samples=8, progress=False)
+    journal = out / gen.JOURNAL_FILE
+    with journal.open("ab") as f:
+        f.write(b'{"episode": 1, "cut sh\n')
+    with _w.catch_warnings(record=True) as caught:
+        _w.simplefilter("always")
+        gen.generate("val", 2, "still", out=out, image_size=16, n_samples=8, progress=False)
+    msgs = [str(w.message) for w in caught if "rebuilt from the shards" in str(w.message)]
+    assert len(msgs) == 1 and "1 damaged line(s)" in msgs[0]
+    assert b"cut sh" not in journal.read_bytes()  # rebuilt: two whole lines
+    assert len(journal.read_text().splitlines()) == 2

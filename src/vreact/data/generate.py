@@ -105,6 +105,31 @@ def recording_job(spec: tuple) -> Job:
 
 
 # ---------------------------------------------------------------------------- entry points
+def journal_warning(out: Path, records: list[dict]) -> str | None:
+    """Warn (and return the warning) when the journal is not what the shards hold, before
+    it is rebuilt from them: lines that do not parse, or other episodes than the shards'."""
+    path = out / JOURNAL_FILE
+    if not path.is_file():
+        return None
+    lines = [x for x in path.read_bytes().split(b"\n") if x.strip()]
+    kept = read_journal(out)
+    bad = len(lines) - len(kept)
+    listed, held = {r["episode"] for r in kept}, {r["episode"] for r in records}
+    if not bad and listed == held:
+        return None
+    parts = [f"{bad} damaged line(s)"] if bad else []
+    if listed - held:
+        parts.append(f"{len(listed - held)} episode(s) the shards do not hold")
+    if held - listed:
+        parts.append(f"{len(held - listed)} episode(s) of the shards it did not list")
+    msg = (
+        f"{path}: {', '.join(parts)}; rebuilt from the shards ({len(held)} episode(s)), "
+        "which are the record (nothing in them is lost)"
+    )
+    warnings.warn(msg, stacklevel=3)
+    return msg
+
+
 def generate(
     split: str = "train",
     episodes: int = 100,
@@ -189,6 +214,7 @@ def generate(
             warnings.warn(f"{out}: {msg}", stacklevel=2)
         if problems:
             raise _problem_error(out, problems)
+        journal_warning(out, records)
         run.rewrite_journal(sorted(records, key=lambda r: r["episode"]))
         done = {r["episode"] for r in records}
         todo = [k for k in range(episodes) if k not in done]
