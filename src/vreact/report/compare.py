@@ -22,7 +22,7 @@ from pathlib import Path
 
 from vreact.configs import arg, from_dict
 from vreact.errors import UsageError
-from vreact.report.pack import ROWS_FILE, read_rows, throw_id
+from vreact.report.pack import ROWS_FILE
 
 # what decides which throws a run plays (named when two runs share none)
 DRAW_KEYS = ("split", "seed", "draw", "episodes", "env_config.categories")
@@ -49,21 +49,9 @@ def read_run(path: str | Path) -> tuple[dict, dict[str, list[bool]]]:
         cfg = json.loads((p / "config.json").read_text())
     except ValueError as e:
         raise UsageError(f"{p / 'config.json'} is damaged ({e})") from None
-    rows: list[dict] = []
-    if (p / ROWS_FILE).is_file():
-        rows = read_rows(p / ROWS_FILE)
-    elif (p / "episodes.jsonl").is_file():
-        for n, line in enumerate((p / "episodes.jsonl").read_text().splitlines(), 1):
-            if not line.strip():
-                continue
-            try:
-                r = json.loads(line)
-                rows.append({**r, "throw_id": throw_id(r["throw"])})
-            except (ValueError, KeyError, TypeError) as e:
-                raise UsageError(
-                    f"{p / 'episodes.jsonl'} line {n}: not an episode record ({e}); resume the "
-                    "run to repair it"
-                ) from None
+    from vreact.report.paired_claims import episode_rows
+
+    rows = list((episode_rows(p) or {}).values())  # a pack's rows or a run's journal
     if not rows:
         raise UsageError(
             f"{p}: no episode records (episodes.jsonl or {ROWS_FILE}) to compare; run it (or "

@@ -31,6 +31,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from vreact.errors import UsageError
 from vreact.eval import paired
 from vreact.report.claims import ORDER, UNSEEN_MIN_RATIO
 from vreact.report.pack import ROWS_FILE, read_rows, throw_id
@@ -44,10 +45,18 @@ def episode_rows(cell_dir: Path) -> Outcomes | None:
     if (cell_dir / ROWS_FILE).is_file():
         rows = read_rows(cell_dir / ROWS_FILE)
     elif (cell_dir / "episodes.jsonl").is_file():
-        rows = [
-            {**r, "throw_id": throw_id(r["throw"])}
-            for r in map(json.loads, (cell_dir / "episodes.jsonl").read_text().splitlines())
-        ]
+        rows = []
+        journal = cell_dir / "episodes.jsonl"
+        for n, line in enumerate(journal.read_text().splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                r = json.loads(line)
+                rows.append({**r, "throw_id": throw_id(r["throw"])})
+            except (ValueError, KeyError, TypeError) as e:
+                raise UsageError(
+                    f"{journal} line {n}: not an episode record ({e}); resume the run to repair it"
+                ) from None
     else:
         return None
     return {(r["throw_id"], int(r["repeat"])): r for r in rows}
