@@ -20,8 +20,8 @@ import time
 import numpy as np
 import torch
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.learned import OursUniformAgent
+from vreact.agents.options import ForecasterOptions
 from vreact.config import EnvConfig
 from vreact.forecast.inference import inference_form
 from vreact.forecast.model import Forecaster, ForecasterConfig
@@ -31,7 +31,7 @@ def bench(backbone: str, frame: str, size: int, n: int, repeats: int) -> float:
     env_cfg = EnvConfig(image_size=size)
     net = Forecaster(ForecasterConfig(backbone=backbone, image_size=size, frame=frame)).eval()
     net = inference_form(net)  # what make_agent gives every agent
-    agent = OursUniformAgent(AgentConfig(n_samples=n), env_cfg, net)
+    agent = OursUniformAgent(ForecasterOptions(n_samples=n), env_cfg, net)
     rng = np.random.default_rng(0)
     obs = {"frames": rng.integers(0, 255, (9, size, size), dtype=np.uint8)}
     agent.reset(obs, {"step": 2, "object_position": np.zeros(3)})

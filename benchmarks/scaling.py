@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from vreact.agents import AgentConfig
+from vreact.agents.registry import shared_config
 from vreact.config import EnvConfig
 from vreact.eval import evaluate as ev
 from vreact.jobs import ray_backend
@@ -34,7 +34,7 @@ def run(agent: str, n: int, episodes: int, size: int, backend: str, workers: int
     t0 = time.perf_counter()
     ev.evaluate(
         agent,
-        AgentConfig(n_samples=n),
+        shared_config(agent, n_samples=n),
         EnvConfig(split="test", image_size=size),
         episodes=episodes,
         workers=workers,

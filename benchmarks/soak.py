@@ -73,12 +73,12 @@ def soak_env(steps: int, every: int, image_size: int, seed: int) -> tuple[dict, 
 
 
 def soak_eval(episodes: int, every: int, agent: str, image_size: int, seed: int):
-    from vreact.agents import AgentConfig
+    from vreact.agents.registry import shared_config
     from vreact.config import EnvConfig
     from vreact.eval.evaluate import EpisodeRunner, make_tasks
 
     env_cfg = EnvConfig(split="test", image_size=image_size)
-    runner = EpisodeRunner(agent, AgentConfig(n_samples=100, seed=seed), env_cfg)
+    runner = EpisodeRunner(agent, shared_config(agent, n_samples=100, seed=seed), env_cfg)
     tasks = make_tasks(seed, episodes, 1, env_cfg)
     samples, steps, t0 = [(0, rss_mb())], 0, time.time()
     chunk = max(1, every // 50)

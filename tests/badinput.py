@@ -278,18 +278,22 @@ CASES += _count_cases(
         "--episodes": ["0", "-1", "1000000000", "5001"],
         "--repeats": ["0", "-2", "1000000000"],
         "--workers": ["0", "-1", "100000"],
-        "--n-samples": ["0", "-1", "1000000000"],
-        "--horizon": ["0", "-1", "51", "100000"],
         "--seed": ["-1", BIG_SEED],
         "--mobility": ["0", "2", "nan", "-1"],
         "--movement-noise": ["-1", "nan", "inf"],
         "--image-size": ["0", "8", "10000"],
         "--categories": ["bogus", ","],
         "--device": ["bogus", "cuda:99", "cpu:x"],
-        "--policy-samples": ["-1"],
         "--batch-size": ["0", "-1", "257", "100000"],
     },
 )
+# the planner's options, for agents that have them (still has none: it refuses them)
+CASES += _count_cases(
+    EV[:2] + ["oracle"] + EV[3:],
+    {"--n-samples": ["0", "-1", "1000000000"], "--horizon": ["0", "-1", "51", "100000"]},
+)
+CASES += _count_cases(EV[:2] + ["ours-full"] + EV[3:], {"--policy-samples": ["-1"]})
+CASES += [(EV + ["--n-samples", "5"], ["n_samples applies to", "not still", "drop --n-samples"])]
 CASES += [
     (EV[:2] + ["bogus"] + EV[3:], ["bogus"]),
     # an option the agent would ignore is refused, not recorded as if it had mattered

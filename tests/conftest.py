@@ -145,6 +145,7 @@ SLOW_FILES = {
     "test_train_sampler.py",
     "test_experiments.py",
     "test_integrity.py",
+    "test_agent_episodes_unchanged.py",
     "test_eval_throughput_bench.py",
     "test_train_throughput_bench.py",
 }

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from vreact.agents import AgentConfig, default_config, make_agent
-from vreact.agents.long import LONG_AGENTS
+from vreact.agents import default_config, make_agent
+from vreact.agents.options import LongPlannerOptions, PlannerOptions
 from vreact.config import EnvConfig, check_image_size
 from vreact.configs import arg, from_dict
 from vreact.env import DroneCatchEnv
@@ -43,22 +43,25 @@ class DemoConfig:
         DEFAULT_AGENTS,
         "comma-separated agent names (the long-horizon agents use their own N and H)",
     )
-    n_samples: int = arg(AgentConfig.n_samples)
+    n_samples: int = arg(
+        PlannerOptions.n_samples, "N of the agents with the paper's planner (the others: their own)"
+    )
     seed: int = arg(0)
     image_size: int | None = arg(
         None, "ego frame size (px; default: the learned agents' checkpoints', else 64)"
     )
 
     def __post_init__(self) -> None:
-        from vreact.agents import AGENT_NAMES
+        from vreact.agents import registry
         from vreact.agents.interface import is_external
 
         run_counts("test", self.throws, 1, 1, self.seed, "--throws")
-        unknown = [a for a in self.agent_names() if a not in AGENT_NAMES and not is_external(a)]
+        known = registry.names()
+        unknown = [a for a in self.agent_names() if a not in known and not is_external(a)]
         if unknown or not self.agent_names():
             raise UsageError(
                 f"--agents {self.agents!r}: unknown agent(s) {unknown}; "
-                f"use a comma list of {', '.join(AGENT_NAMES)} or package.module:factory"
+                f"use a comma list of {', '.join(known)} or package.module:factory"
             )
         if self.image_size is not None:
             check_image_size(self.image_size)
@@ -67,7 +70,16 @@ class DemoConfig:
         return [a for a in str(self.agents).split(",") if a]
 
 
-def _play(c, out: Path, throws: int, seed: int, agents, env_cfg, agent_cfg) -> list[dict]:
+def agent_config(name: str, n_samples: int, seed: int):
+    """The demo's config of agent ``name``: its own, with ``n_samples`` where it plans with
+    the paper's planner (the long-horizon agents keep their own N and H)."""
+    cfg = default_config(name, seed=seed)
+    if isinstance(cfg, PlannerOptions) and not isinstance(cfg, LongPlannerOptions):
+        cfg = cfg.replace(n_samples=n_samples)
+    return cfg
+
+
+def _play(c, out: Path, throws: int, seed: int, agents, env_cfg, n_samples: int) -> list[dict]:
     """Every agent on the same throws, then a catch and a miss per agent replayed with video;
     the records (each with its throw's free-flight difficulty, the same for every agent)."""
     from vreact.report.pack import ThrowFactsCache
@@ -82,11 +94,7 @@ def _play(c, out: Path, throws: int, seed: int, agents, env_cfg, agent_cfg) -> l
     records = []
     with one_torch_thread():  # as `vreact evaluate`'s workers: the same episodes anywhere
         for name in agents:
-            # the long-horizon agents plan with their own defaults (not the paper's N, H)
-            long = name in LONG_AGENTS
-            agent = make_agent(
-                name, default_config(name, seed=seed) if long else agent_cfg, env_cfg
-            )
+            agent = make_agent(name, agent_config(name, n_samples, seed), env_cfg)
             mine = []
             for i, throw in tasks:
                 rec = {
@@ -153,13 +161,12 @@ def main(cfg: dict | DemoConfig) -> list[dict]:
     runs = {k: v for name in agents for k, v in model_runs(name).items()}
     image_size = image_size_for(c.image_size, runs)
     env_cfg = EnvConfig(split="test", **({} if image_size is None else {"image_size": image_size}))
-    agent_cfg = AgentConfig(n_samples=c.n_samples, seed=seed)
     out = checks.out_dir(c.out, create=False)
     out.mkdir(parents=True, exist_ok=True)
     busy = f"another `vreact demo` is writing to {out}; wait for it or use another --out"
     with exclusive_lock(out / LOCK_FILE, busy, mode="a"):
-        records = _play(c, out, throws, seed, agents, env_cfg, agent_cfg)
-    table = success_table(records, agents, throws, agent_cfg.n_samples)
+        records = _play(c, out, throws, seed, agents, env_cfg, c.n_samples)
+    table = success_table(records, agents, throws, c.n_samples)
     (out / "table.md").write_text(table)
     print()
     print(table, end="")

@@ -1,15 +1,17 @@
-"""AgentConfig validation and the make_agent factory."""
+"""Agent configs (validation, each agent only its own options) and the make_agent factory."""
 
 from __future__ import annotations
 
 import pytest
 
-from vreact.agents import AGENT_NAMES, Agent, AgentConfig, make_agent
+from vreact.agents import AGENT_NAMES, Agent, default_config, make_agent, registry
+from vreact.agents.options import ForecasterOptions, PlannerOptions
+from vreact.agents.zoo.learned import OursFullConfig
 from vreact.config import EnvConfig
 
 
 def test_defaults_are_the_papers():
-    cfg = AgentConfig()
+    cfg = default_config("ours-uniform")
     assert (cfg.n_samples, cfg.horizon, cfg.cost) == (1000, 3, "l1")
     assert (cfg.sampler, cfg.position_model) == ("uniform", "exact")
 
@@ -33,16 +35,18 @@ def test_defaults_are_the_papers():
 )
 def test_invalid_values_raise_naming_the_value(kw, needles):
     with pytest.raises(ValueError) as e:
-        AgentConfig(**kw)
+        PlannerOptions(**kw)
     for needle in needles:
         assert needle in str(e.value)
 
 
 def test_replace_validates():
-    cfg = AgentConfig().replace(n_samples=10, horizon=5)
+    cfg = PlannerOptions().replace(n_samples=10, horizon=5)
     assert (cfg.n_samples, cfg.horizon) == (10, 5)
     with pytest.raises(ValueError, match="horizon"):
         cfg.replace(horizon=0)
+    with pytest.raises(ValueError, match="no option forecaster"):
+        cfg.replace(forecaster="runs/f")  # the oracle's planner has no forecaster
 
 
 def test_make_agent_unknown_name_lists_the_allowed():
@@ -56,15 +60,13 @@ def test_make_agent_unknown_name_lists_the_allowed():
 
 @pytest.mark.parametrize("name", AGENT_NAMES)
 def test_make_agent_builds_each_named_agent(name, tmp_path):
-    from vreact.agents import LEARNED, default_config
     from vreact.forecast.checkpoint import save_forecaster
     from vreact.forecast.model import Forecaster, ForecasterConfig
 
-    cfg = default_config(name)  # AgentConfig() but for the long agents' own defaults
-    if name in LEARNED:  # a freshly initialised forecaster of the right kind
-        heads = (
-            ("position",) if LEARNED[name] == "cpp" else ("position", "velocity", "acceleration")
-        )
+    cfg = default_config(name)  # its registered config's defaults
+    role = registry.get(name).role_of("forecaster")
+    if role is not None:  # a freshly initialised forecaster of the right kind
+        heads = ("position",) if role == "cpp" else ("position", "velocity", "acceleration")
         net = Forecaster(ForecasterConfig(image_size=64, heads=heads))
         save_forecaster(net, tmp_path)
         cfg = cfg.replace(forecaster=str(tmp_path))
@@ -90,7 +92,7 @@ def test_make_agent_builds_each_named_agent(name, tmp_path):
         from vreact.train.modelfree import ModelFreeConfig, init_run
 
         init_run(ModelFreeConfig(out=str(tmp_path / "modelfree"), image_size=64))
-        cfg = AgentConfig(model=str(tmp_path / "modelfree"))
+        cfg = default_config("modelfree", model=str(tmp_path / "modelfree"))
     agent = make_agent(name, cfg)
     try:
         assert isinstance(agent, Agent)
@@ -101,7 +103,7 @@ def test_make_agent_builds_each_named_agent(name, tmp_path):
 
 
 def test_make_agent_passes_the_configs_to_the_oracle():
-    cfg = AgentConfig(n_samples=77, horizon=5, cost="l2", height_offset=0.1, seed=4)
+    cfg = PlannerOptions(n_samples=77, horizon=5, cost="l2", height_offset=0.1, seed=4)
     agent = make_agent("oracle", cfg, EnvConfig(mobility=0.5, image_size=16))
     try:
         assert agent.cfg is cfg
@@ -119,14 +121,14 @@ def test_learned_agents_refuse_missing_or_mismatched_forecasters(name, tmp_path)
     from vreact.forecast.model import Forecaster, ForecasterConfig
 
     with pytest.raises(FileNotFoundError, match="vreact train forecaster"):
-        make_agent(name, AgentConfig(forecaster=str(tmp_path / "nothing")))
+        make_agent(name, ForecasterOptions(forecaster=str(tmp_path / "nothing")))
     wrong = ("position", "velocity", "acceleration") if name == "cpp" else ("position",)
     save_forecaster(Forecaster(ForecasterConfig(image_size=64, heads=wrong)), tmp_path)
     with pytest.raises(ValueError, match="heads"):
-        make_agent(name, AgentConfig(forecaster=str(tmp_path)))
+        make_agent(name, ForecasterOptions(forecaster=str(tmp_path)))
     (tmp_path / "forecaster.safetensors").write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="corrupt"):
-        make_agent(name, AgentConfig(forecaster=str(tmp_path)))
+        make_agent(name, ForecasterOptions(forecaster=str(tmp_path)))
 
 
 def test_ours_full_caps_the_policy_at_its_training_n_unless_told(tmp_path):
@@ -143,7 +145,7 @@ def test_ours_full_caps_the_policy_at_its_training_n_unless_told(tmp_path):
     save_forecaster(net, tmp_path)
     scfg = SamplerConfig(forecaster_id=forecaster_fingerprint(net))
     save_sampler(SamplerPolicy(scfg), tmp_path / "s", extra={"train_config": {"n_samples": 12}})
-    base = AgentConfig(forecaster=str(tmp_path), sampler_run=str(tmp_path / "s"))
+    base = OursFullConfig(forecaster=str(tmp_path), sampler_run=str(tmp_path / "s"))
     caps = {}
     for cap in (None, 0, 50):
         agent = make_agent("ours-full", base.replace(policy_samples=cap))
@@ -151,4 +153,34 @@ def test_ours_full_caps_the_policy_at_its_training_n_unless_told(tmp_path):
         agent.close()
     assert caps == {None: 12, 0: None, 50: 50}
     with pytest.raises(ValueError, match="policy_samples"):
-        AgentConfig(policy_samples=-1)
+        OursFullConfig(policy_samples=-1)
+
+
+def test_each_agent_has_only_its_own_options():
+    """An option an agent would ignore is refused by name, with the agents that have it."""
+    with pytest.raises(ValueError, match="sampler_run applies to ours-full only, not oracle"):
+        default_config("oracle", sampler_run="runs/s")
+    with pytest.raises(ValueError, match="n_samples applies to .*not modelfree"):
+        default_config("modelfree", n_samples=10)
+    with pytest.raises(ValueError, match="takes a PlannerOptions, not a ForecasterOptions"):
+        make_agent("oracle", ForecasterOptions())  # another agent's config
+    assert "n_samples" not in registry.get("still").options
+    assert registry.get("ours-full").options[-2:] == ("sampler_run", "policy_samples")
+
+
+def test_records_from_before_the_registry_read_as_the_agents_own_config():
+    """A config.json written with the one shared AgentConfig (every field for every agent)
+    reads as the agent's own config; a set option it could not have read is refused."""
+    legacy = {
+        "n_samples": 1000, "horizon": 3, "cost": "l1", "height_offset": 0.25,
+        "sampler": "uniform", "position_model": "exact", "seed": 0, "device": "cpu",
+        "forecaster": None, "sampler_run": None, "model": None, "policy_samples": None,
+    }  # fmt: skip
+    assert registry.from_record("still", legacy) == default_config("still")
+    assert registry.from_record("oracle", legacy) == default_config("oracle")
+    assert (
+        registry.normalized_record("ours-uniform", legacy)
+        == default_config("ours-uniform").record()
+    )
+    with pytest.raises(ValueError, match="sampler_run applies to ours-full only"):
+        registry.from_record("oracle", {**legacy, "sampler_run": "runs/s"})

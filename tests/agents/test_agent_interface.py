@@ -2,12 +2,13 @@
 works with evaluate and demo, sees only the public facts, and a bad factory or a bad action
 is a clear error naming the agent, with nothing recorded."""
 
+import json
 import textwrap
 
 import pytest
 
-from vreact.agents import AgentConfig
 from vreact.agents.interface import PUBLIC_INFO, entry_points
+from vreact.agents.options import AgentOptions
 from vreact.cli import main as cli
 from vreact.config import EnvConfig
 from vreact.errors import UsageError
@@ -42,7 +43,7 @@ def module(tmp_path, monkeypatch, name, action="np.zeros(5)"):
 def run(agent, out, episodes=2):
     return ev.evaluate(
         agent,
-        AgentConfig(seed=0),
+        AgentOptions(seed=0),
         EnvConfig(split="val", image_size=16),
         episodes=episodes,
         out=out,
@@ -72,6 +73,17 @@ def test_the_example_package_runs_by_its_entry_point_and_its_factory_path(tmp_pa
     args = ["demo", "--out", str(tmp_path / "d"), "--throws", "2", "--image-size", "16"]
     assert cli([*args, "--agents", "servo,still"]) == 0
     assert "| servo |" in (tmp_path / "d" / "table.md").read_text()
+    # an experiment's cells: the outside agent beside the experiment's methods
+    exp = ["experiment", "main", "--out", str(tmp_path / "e"), "--episodes", "2"]
+    exp += ["--image-size", "16", "--no-progress", "--agents", "vreact_servo.agent:make_agent"]
+    assert cli([*exp, "--only", "vreact_servo*"]) == 0
+    (cell,) = [d for d in (tmp_path / "e").iterdir() if d.name.startswith("vreact_servo")]
+    assert cell.name.startswith("vreact_servo-agent-make_agent")  # no N: it has no planner
+    summary = json.loads((cell / "summary.json").read_text())
+    assert summary["config"]["agent"] == "vreact_servo.agent:make_agent"
+    assert summary["config"]["agent_config"] == {"seed": summary["config"]["seed"], "device": "cpu"}
+    assert cli([*exp, "--agents", "nope"]) == 2
+    assert "--agents: unknown agent 'nope'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.learned import CPPAgent, CPPKalmanAgent, MEUniformAgent, OursUniformAgent
+from vreact.agents.options import ForecasterOptions
 from vreact.config import EnvConfig
 from vreact.forecast.model import Forecaster, ForecasterConfig
 from vreact.forecast.nme import nme_rollout
@@ -35,7 +35,7 @@ INFO = {"step": 2, "object_position": np.array([2.0, 0.1, 0.5])}
 
 
 def _agent(cls, heads=("position", "velocity", "acceleration"), **kw):
-    agent = cls(AgentConfig(n_samples=50, horizon=3), ENV, Scripted(heads), **kw)
+    agent = cls(ForecasterOptions(n_samples=50, horizon=3), ENV, Scripted(heads), **kw)
     agent.reset(OBS, INFO, seed=0)
     return agent
 
@@ -89,4 +89,4 @@ def test_forecast_errors_are_logged_against_the_truth():
 
 def test_image_size_mismatch_is_refused():
     with pytest.raises(ValueError, match="px"):
-        OursUniformAgent(AgentConfig(), EnvConfig(image_size=32), Scripted())
+        OursUniformAgent(ForecasterOptions(), EnvConfig(image_size=32), Scripted())

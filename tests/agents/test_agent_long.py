@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from vreact.agents import AGENT_NAMES, AgentConfig, default_config, make_agent
+from vreact.agents import AGENT_NAMES, default_config, make_agent
 from vreact.agents.long import LONG_AGENTS, LONG_DEFAULTS, OracleLongAgent
+from vreact.agents.options import PlannerOptions
 from vreact.agents.oracle import free_flight, free_trajectory
 from vreact.cli import main as cli_main
 from vreact.config import EnvConfig
@@ -22,10 +23,10 @@ SIZE = 16
 
 def test_long_agents_are_registered_and_defaults_come_from_one_place():
     assert set(LONG_AGENTS) <= set(AGENT_NAMES) and set(LONG_DEFAULTS) == set(LONG_AGENTS)
-    for name in AGENT_NAMES:
-        expected = AgentConfig(**LONG_DEFAULTS.get(name, {}))
-        assert default_config(name) == expected
-    assert default_config("oracle") == AgentConfig()  # the paper's agents are unchanged
+    for name in LONG_AGENTS:
+        d = default_config(name).record()
+        assert {k: d[k] for k in LONG_DEFAULTS[name]} == LONG_DEFAULTS[name]
+    assert default_config("oracle") == PlannerOptions()  # the paper's agents are unchanged
     cfg = default_config("oracle-long", iterations=1, seed=5)  # overrides win
     assert cfg.iterations == 1 and cfg.seed == 5
     assert cfg.horizon == LONG_DEFAULTS["oracle-long"]["horizon"]
@@ -51,9 +52,11 @@ def test_the_agent_plans_with_its_defaults(name):
 
 def test_paper_costs_and_long_only_flags_are_refused_with_the_fix():
     with pytest.raises(ValueError, match="default_config"):
-        make_agent("oracle-long", AgentConfig(), EnvConfig(image_size=SIZE))
+        make_agent("oracle-long", PlannerOptions(), EnvConfig(image_size=SIZE))
+    with pytest.raises(ValueError, match="default_config"):  # a paper cost for a long agent
+        make_agent("oracle-long", default_config("oracle-long", cost="l1"))
     with pytest.raises(ValueError, match="drop --iterations"):
-        make_agent("oracle", AgentConfig(iterations=2), EnvConfig(image_size=SIZE))
+        make_agent("oracle", default_config("oracle", iterations=2), EnvConfig(image_size=SIZE))
 
 
 def test_evaluate_cli_needs_no_planner_flags(tmp_path, capsys):
@@ -146,7 +149,7 @@ def test_ballistic_fit_recovers_a_throw_from_noisy_estimates():
 
 
 def test_the_cost_names_agree_across_layers():
-    from vreact.agents import base
+    from vreact.agents import options as base
     from vreact.cli import build_parser
     from vreact.plan import long_horizon
 

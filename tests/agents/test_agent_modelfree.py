@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.modelfree import ModelFreeAgent
+from vreact.agents.zoo.modelfree import ModelFreeAgentConfig
 from vreact.config import EnvConfig
 from vreact.modelfree.policy import load_policy
 from vreact.train.modelfree import main as train
@@ -30,7 +30,7 @@ def run(tmp_path_factory):
 
 
 def test_agent_acts_like_the_saved_policy_through_an_episode(run, make_env):
-    agent = ModelFreeAgent(AgentConfig(), EnvConfig(image_size=S), run)
+    agent = ModelFreeAgent(ModelFreeAgentConfig(), EnvConfig(image_size=S), run)
     assert agent.name == "modelfree"
     policy, _ = load_policy(run)
     env = make_env(image_size=S, split="test")
@@ -51,7 +51,7 @@ def test_agent_acts_like_the_saved_policy_through_an_episode(run, make_env):
 
 
 def test_agent_ignores_extra_observation_keys(run):
-    agent = ModelFreeAgent(AgentConfig(), EnvConfig(image_size=S), run)
+    agent = ModelFreeAgent(ModelFreeAgentConfig(), EnvConfig(image_size=S), run)
     frames = np.random.default_rng(0).integers(0, 256, (9, S, S), dtype=np.uint8)
     a = agent.act({"frames": frames})
     b = agent.act({"frames": frames, "proprio": np.ones(11, np.float32)})
@@ -60,12 +60,12 @@ def test_agent_ignores_extra_observation_keys(run):
 
 def test_agent_refuses_mismatched_frames(run, tmp_path):
     with pytest.raises(ValueError, match=f"trained on {S} px .* env renders 64 px"):
-        ModelFreeAgent(AgentConfig(), EnvConfig(image_size=64), run)
-    agent = ModelFreeAgent(AgentConfig(), EnvConfig(image_size=S), run)
+        ModelFreeAgent(ModelFreeAgentConfig(), EnvConfig(image_size=64), run)
+    agent = ModelFreeAgent(ModelFreeAgentConfig(), EnvConfig(image_size=S), run)
     with pytest.raises(ValueError, match=r"shape \(9, 32, 32\)"):
         agent.act({"frames": np.zeros((9, 16, 16), dtype=np.uint8)})
     with pytest.raises(FileNotFoundError, match="vreact train modelfree"):
-        ModelFreeAgent(AgentConfig(), EnvConfig(image_size=S), tmp_path / "missing")
+        ModelFreeAgent(ModelFreeAgentConfig(), EnvConfig(image_size=S), tmp_path / "missing")
 
 
 def test_an_untrained_run_is_a_loadable_placeholder(tmp_path):
@@ -73,7 +73,7 @@ def test_an_untrained_run_is_a_loadable_placeholder(tmp_path):
 
     run = init_run(ModelFreeConfig(out=str(tmp_path / "init"), image_size=16))
     assert not (run / "progress.json").exists()
-    agent = ModelFreeAgent(AgentConfig(), EnvConfig(image_size=16), run)
+    agent = ModelFreeAgent(ModelFreeAgentConfig(), EnvConfig(image_size=16), run)
     a = agent.act({"frames": np.full((9, 16, 16), 128, dtype=np.uint8)})
     assert a.shape == (5,) and np.all(np.abs(a) <= 1.0)
     with pytest.raises(ValueError, match="different config, differing in image_size"):

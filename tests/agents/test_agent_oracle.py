@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vreact.agents import AgentConfig
+from vreact.agents.options import PlannerOptions
 from vreact.agents.oracle import OracleAgent, free_trajectory
 from vreact.agents.simple import StillAgent
 from vreact.config import EnvConfig
@@ -119,7 +119,7 @@ def free_world():
 
 @pytest.fixture(scope="module")
 def oracle_cfgs():
-    return AgentConfig(n_samples=1000, horizon=3), EnvConfig(split="test", image_size=SIZE)
+    return PlannerOptions(n_samples=1000, horizon=3), EnvConfig(split="test", image_size=SIZE)
 
 
 @pytest.fixture(scope="module")
@@ -199,7 +199,7 @@ def test_oracle_world_is_private(test_env, oracle_cfgs):
 @pytest.mark.parametrize("horizon", [3, 5])
 def test_forecast_is_the_next_h_points_of_the_trajectory(test_env, free_world, horizon):
     obs, info = test_env.reset(seed=1)
-    agent = OracleAgent(AgentConfig(n_samples=50, horizon=horizon), EnvConfig(image_size=SIZE))
+    agent = OracleAgent(PlannerOptions(n_samples=50, horizon=horizon), EnvConfig(image_size=SIZE))
     try:
         agent.reset(obs, info)
         traj = agent.trajectory
@@ -331,7 +331,7 @@ def test_proprioception_is_used_for_the_drone_state(make_env, oracle_cfgs):
 
 def test_reduced_mobility_scales_actions_consistently(make_env):
     env = make_env(split="test", image_size=SIZE, mobility=0.5)
-    agent = OracleAgent(AgentConfig(n_samples=300), EnvConfig(split="test", mobility=0.5))
+    agent = OracleAgent(PlannerOptions(n_samples=300), EnvConfig(split="test", mobility=0.5))
     try:
         obs, info = env.reset(seed=0)
         agent.reset(obs, info)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from vreact.agents import AgentConfig, make_agent
+from vreact.agents import default_config, make_agent
 from vreact.agents.simple import RandomAgent, StillAgent
 
 ACTION_SPACE = spaces.Box(-1.0, 1.0, (5,), dtype=np.float32)
@@ -60,7 +60,7 @@ def test_random_agent_reproducible_with_a_seed():
 
 @pytest.mark.parametrize("seed", [0, 3])
 def test_make_agent_random_uses_the_config_seed(seed):
-    agent = make_agent("random", AgentConfig(seed=seed))
+    agent = make_agent("random", default_config("random", seed=seed))
     np.testing.assert_array_equal(_acts(agent), _acts(RandomAgent(seed=seed)))
 
 

@@ -7,7 +7,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from vreact.agents import AgentConfig
+from vreact.agents.options import ForecasterOptions
 from vreact.config import EnvConfig
 from vreact.data.mix import MixConfig
 from vreact.data.policy import BehaviorPolicy
@@ -18,7 +18,7 @@ ENV = EnvConfig(split="val", image_size=16)
 
 @pytest.fixture(scope="module")
 def mixed():
-    p = BehaviorPolicy("mixed", AgentConfig(n_samples=32), ENV)
+    p = BehaviorPolicy("mixed", ForecasterOptions(n_samples=32), ENV)
     yield p
     p.close()
 
@@ -79,9 +79,9 @@ def test_camera_offset_turns_the_camera_away_from_the_object(make_env):
 
     env = make_env(split="val")
     obs, info = env.reset(seed=0)
-    plain = BehaviorPolicy("mixed", AgentConfig(n_samples=32), ENV)
+    plain = BehaviorPolicy("mixed", ForecasterOptions(n_samples=32), ENV)
     turned = BehaviorPolicy(
-        "mixed", AgentConfig(n_samples=32), ENV, MixConfig(camera_offset_deg=12.0)
+        "mixed", ForecasterOptions(n_samples=32), ENV, MixConfig(camera_offset_deg=12.0)
     )
     d_pitch, d_angle = [], []
     try:

@@ -99,3 +99,38 @@ def test_evaluate_writes_the_same_episodes_for_batch_size_1_and_the_default(tmp_
     assert json.loads((tmp_path / "b1" / "config.json").read_text()) == json.loads(
         (tmp_path / "dflt" / "config.json").read_text()
     )
+
+
+def test_an_agent_with_its_own_act_acts_alone_in_a_batch_with_the_same_episodes():
+    """The lockstep halves are an optional part of the interface: a subclass that writes
+    its own act() (here: the oracle's act, then a nudge to the camera) is no longer run in
+    halves, and a batch of it plays what it plays alone."""
+    import numpy as np
+
+    from vreact.agents.batch import BatchedAgent
+    from vreact.agents.oracle import OracleAgent
+
+    class Nudged(OracleAgent):
+        def act(self, obs):
+            return np.clip(super().act(obs) + np.float32([0, 0, 0, 0.05, 0]), -1, 1)
+
+    assert OracleAgent.lockstep_halves and not Nudged.lockstep_halves
+    cfg = default_config("oracle", n_samples=50, seed=0)
+    from vreact.env import DroneCatchEnv
+
+    envs = [DroneCatchEnv(config=ENV) for _ in range(2)]
+    alone, together = Nudged(cfg, ENV), BatchedAgent([Nudged(cfg, ENV), Nudged(cfg, ENV)])
+    try:
+        for i, env in enumerate(envs):
+            obs, info = env.reset(seed=i)
+            together.reset(i, obs, info, seed=i)
+        obs0, info0 = envs[0].reset(seed=0)
+        alone.reset(obs0, info0, seed=0)
+        obs1, _ = envs[1].reset(seed=1)
+        a0, _ = together.act_batch([0, 1], [obs0, obs1])
+        assert np.array_equal(a0, alone.act(obs0))
+    finally:
+        alone.close()
+        together.close()
+        for env in envs:
+            env.close()

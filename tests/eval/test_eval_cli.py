@@ -6,14 +6,14 @@ from vreact.cli import main
 
 
 def test_evaluate_then_table(tmp_path, capsys):
-    out = tmp_path / "still"
-    argv = ["evaluate", "--agent", "still", "--split", "val", "--episodes", "2"]
+    out = tmp_path / "oracle"
+    argv = ["evaluate", "--agent", "oracle", "--split", "val", "--episodes", "2"]
     argv += ["--image-size", "16", "--n-samples", "5", "--out", str(out), "--no-progress"]
     assert main(argv) == 0
     printed = capsys.readouterr().out
-    assert "still on val" in printed and "summary.json" in printed
+    assert "oracle on val" in printed and "summary.json" in printed
     cfg = json.loads((out / "config.json").read_text())
-    assert cfg["agent"] == "still" and cfg["agent_config"]["n_samples"] == 5
+    assert cfg["agent"] == "oracle" and cfg["agent_config"]["n_samples"] == 5
     assert cfg["env_config"]["image_size"] == 16 and cfg["episodes"] == 2
     assert len((out / "episodes.jsonl").read_text().splitlines()) == 2
     s = json.loads((out / "summary.json").read_text())
@@ -22,16 +22,38 @@ def test_evaluate_then_table(tmp_path, capsys):
     md = capsys.readouterr().out
     assert md.splitlines()[0] == "| method | N=5 |"
     rate = f"{100 * s['success_rate']:.1f} ± 0.0"
-    assert md.splitlines()[2] == f"| still | {rate} |"
+    assert md.splitlines()[2] == f"| oracle | {rate} |"
     # the same command again resumes: nothing to run, the same summary
     assert main(argv) == 0
     assert json.loads((out / "summary.json").read_text()) == s
 
 
+def test_an_option_the_agent_does_not_have_is_refused_and_a_table_takes_it(tmp_path, capsys):
+    still = tmp_path / "still"
+    argv = ["evaluate", "--agent", "still", "--split", "val", "--episodes", "2"]
+    argv += ["--image-size", "16", "--out", str(still), "--no-progress"]
+    assert main([*argv, "--n-samples", "5"]) == 2  # still has no planner: N would be a lie
+    assert "n_samples applies to" in capsys.readouterr().err and not still.exists()
+    assert main(argv) == 0
+    assert "n_samples" not in json.loads((still / "config.json").read_text())["agent_config"]
+    capsys.readouterr()
+    assert main(["table", str(still)]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == "| method | no N |"
+
+
 def test_env_knobs_reach_the_config(tmp_path, capsys):
     out = tmp_path / "knobs"
-    argv = ["evaluate", "--agent", "random", "--episodes", "1", "--image-size", "16"]
-    argv += ["--camera-mode", "fixed", "--mobility", "0.5", "--movement-noise", "0.01"]
+    argv = ["evaluate", "--agent", "oracle", "--episodes", "1", "--image-size", "16"]
+    argv += [
+        "--n-samples",
+        "10",
+        "--camera-mode",
+        "fixed",
+        "--mobility",
+        "0.5",
+        "--movement-noise",
+        "0.01",
+    ]
     argv += ["--categories", "unseen", "--cost", "l2", "--sampler", "discrete"]
     argv += ["--out", str(out), "--no-progress"]
     assert main(argv) == 0
@@ -48,7 +70,7 @@ def test_cli_errors_exit_2(tmp_path, capsys):
     out = tmp_path / "never"
     assert main(["evaluate", "--agent", "nope", "--out", str(out)]) == 2
     assert "vreact evaluate: error: unknown agent 'nope'" in capsys.readouterr().err
-    assert main(["evaluate", "--agent", "still", "--n-samples", "0", "--out", str(out)]) == 2
+    assert main(["evaluate", "--agent", "oracle", "--n-samples", "0", "--out", str(out)]) == 2
     assert "vreact evaluate: error: --n-samples" in capsys.readouterr().err
     assert main(["evaluate", "--agent", "still", "--workers", "0", "--out", str(out)]) == 2
     assert "vreact evaluate: error: --workers" in capsys.readouterr().err

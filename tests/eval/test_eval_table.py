@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from vreact.agents import AgentConfig
+from vreact.agents.registry import shared_config
 from vreact.config import EnvConfig
 from vreact.eval import table
 from vreact.eval.evaluate import run_config
@@ -13,7 +13,7 @@ from vreact.eval.evaluate import run_config
 
 def fake_run(root, name, agent, n, rate, std, complete=True, **env):
     config = run_config(
-        agent, AgentConfig(n_samples=n), EnvConfig(split="test", **env), 10, 3, seed=0
+        agent, shared_config(agent, n_samples=n), EnvConfig(split="test", **env), 10, 3, seed=0
     )
     d = root / name
     d.mkdir()
@@ -37,12 +37,13 @@ def test_table_rows_methods_columns_n(tmp_path):
     ]
     md = table.main({"dirs": dirs})
     rows = md.splitlines()
-    assert rows[0] == "| method | N=10 | N=100 | N=1000 |"
-    assert rows[1] == "|---|---:|---:|---:|"
-    assert rows[2] == "| oracle | 25.0 ± 1.2 |  | 50.0 ± 2.0 |"
-    assert rows[3] == "| still | 0.0 ± 0.0 |  |  |"
-    assert rows[4] == "| oracle (camera=fixed, mobility=0.5) |  |  | 40.0 ± 1.0 |"
-    assert rows[5] == "| oracle (noise=0.01) |  | 33.3 ± 0.0* |  |"
+    # still has no planner: its run has no N and sits in the column of its own
+    assert rows[0] == "| method | no N | N=10 | N=100 | N=1000 |"
+    assert rows[1] == "|---|---:|---:|---:|---:|"
+    assert rows[2] == "| oracle |  | 25.0 ± 1.2 |  | 50.0 ± 2.0 |"
+    assert rows[3] == "| still | 0.0 ± 0.0 |  |  |  |"
+    assert rows[4] == "| oracle (camera=fixed, mobility=0.5) |  |  |  | 40.0 ± 1.0 |"
+    assert rows[5] == "| oracle (noise=0.01) |  |  | 33.3 ± 0.0* |  |"
     assert "split test" in md and "10 x 3" in md and "unfinished" in md
 
 

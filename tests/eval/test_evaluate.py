@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import vreact
-from vreact.agents import AgentConfig
+from vreact.agents import default_config
+from vreact.agents.registry import shared_config
 from vreact.config import EnvConfig
 from vreact.eval import evaluate as ev
 from vreact.jobs.rundir import LOCK_FILE
@@ -21,7 +22,7 @@ EPISODES, REPEATS = 3, 2
 def run(out, agent="random", seed=0, workers=1, n_samples=4, image_size=16, **kw):
     return ev.evaluate(
         agent,
-        AgentConfig(n_samples=n_samples, horizon=2, seed=seed),
+        shared_config(agent, n_samples=n_samples, horizon=2, seed=seed),
         EnvConfig(split="val", image_size=image_size),
         episodes=kw.pop("episodes", EPISODES),
         repeats=kw.pop("repeats", REPEATS),
@@ -77,7 +78,9 @@ def test_run_writes_config_records_and_summary(reference):
     cfg = json.loads((out / ev.CONFIG_FILE).read_text())
     assert cfg["agent"] == "random" and cfg["split"] == "val" and cfg["seed"] == 0
     assert cfg["episodes"] == EPISODES and cfg["repeats"] == REPEATS
-    assert cfg["agent_config"]["n_samples"] == 4 and cfg["env_config"]["image_size"] == 16
+    # the random agent's own options only (it has no planner: no N, no H)
+    assert cfg["agent_config"] == {"seed": 0, "device": "cpu"}
+    assert cfg["env_config"]["image_size"] == 16
     assert cfg["code_version"]["vreact"] == vreact.__version__
     recs = [json.loads(line) for line in lines(out)]
     assert sorted((r["repeat"], r["episode"]) for r in recs) == [
@@ -214,17 +217,17 @@ def test_an_interrupted_run_keeps_its_finished_episodes(
 def test_a_different_config_is_refused_and_nothing_written(copy_of):
     before = {p.name: p.read_bytes() for p in copy_of.iterdir()}
     with pytest.raises(ValueError) as e:
-        run(copy_of, n_samples=8, image_size=32)
+        run(copy_of, seed=3, image_size=32)
     msg = str(e.value)
-    assert "agent_config.n_samples" in msg and "env_config.image_size" in msg
+    assert "agent_config.seed" in msg and "env_config.image_size" in msg
     assert "--out" in msg and "delete" in msg
     assert "agent_config.horizon" not in msg
     with pytest.raises(
         ValueError, match=f"holds a run of {EPISODES} episodes.*--episodes {EPISODES}"
     ):
         run(copy_of, episodes=EPISODES - 1)  # fewer: the records beyond would stay
-    with pytest.raises(ValueError, match="agent_config.n_samples"):
-        run(copy_of, episodes=EPISODES + 1, n_samples=8)  # more, but not only more
+    with pytest.raises(ValueError, match="env_config.image_size"):
+        run(copy_of, episodes=EPISODES + 1, image_size=32)  # more, but not only more
     assert {p.name: p.read_bytes() for p in copy_of.iterdir()} == before
 
 
@@ -309,7 +312,7 @@ def test_agent_episode_stats_are_merged_into_the_record():
             return {"forecast_error": np.float32(0.5), "caught": 3, "undefined": float("nan")}
 
     env_config = EnvConfig(split="val", image_size=16)
-    runner = ev.EpisodeRunner("still", AgentConfig(), env_config, agent=StatsAgent())
+    runner = ev.EpisodeRunner("still", default_config("still"), env_config, agent=StatsAgent())
     try:
         (task,) = ev.make_tasks(0, 1, 1, env_config)
         rec = runner.run(task)

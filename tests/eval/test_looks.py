@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from vreact.agents import AgentConfig
+from vreact.agents import default_config
 from vreact.config import EnvConfig
 from vreact.errors import UsageError
 from vreact.eval import evaluate as ev
@@ -18,7 +18,7 @@ REPO = Path(__file__).resolve().parents[2]
 def run(out, split="test", episodes=2, seed=3):
     return ev.evaluate(
         "random",
-        AgentConfig(seed=seed),
+        default_config("random", seed=seed),
         EnvConfig(split=split, image_size=16),
         episodes=episodes,
         seed=seed,
@@ -93,7 +93,7 @@ def test_a_balanced_draw_holds_each_category_equally_and_replays(tmp_path, monke
     monkeypatch.setenv(looks.LOG_ENV, str(tmp_path / "log.jsonl"))
     s = ev.evaluate(
         "random",
-        AgentConfig(seed=1),
+        default_config("random", seed=1),
         EnvConfig(split="test", image_size=16, categories=("apple", "mug")),
         episodes=4,
         seed=7,
@@ -108,5 +108,5 @@ def test_a_balanced_draw_holds_each_category_equally_and_replays(tmp_path, monke
     }
     (rec,) = lines(tmp_path / "log.jsonl")
     assert rec["draw"] == "balanced"
-    plain = ev.run_config("random", AgentConfig(), EnvConfig(), 4, 1, 0)
+    plain = ev.run_config("random", default_config("random"), EnvConfig(), 4, 1, 0)
     assert "draw" not in plain  # runs from before draws existed keep their config

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from vreact.agents import AgentConfig
+from vreact.agents.registry import shared_config
 from vreact.cli import main as cli
 from vreact.config import EnvConfig
 from vreact.errors import UsageError
@@ -18,7 +18,7 @@ from vreact.report.compare import compare
 def run(out, agent, episodes=4, seed=0, repeats=2):
     return ev.evaluate(
         agent,
-        AgentConfig(n_samples=50, seed=seed),
+        shared_config(agent, n_samples=50, seed=seed),
         EnvConfig(split="val", image_size=16),
         episodes=episodes,
         repeats=repeats,

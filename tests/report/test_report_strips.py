@@ -79,13 +79,14 @@ def test_recorded_model_paths_are_found_again_after_the_tree_moved(tmp_path):
     assert relocate("/nowhere/else/run") == "/nowhere/else/run"  # nothing to anchor on
     here = str(tmp_path)
     assert relocate(here) == here  # an existing path stays
-    cfg = {"agent_config": {"forecaster": gone, "sampler_run": moved, "model": None}}
+    cfg = {"agent": "ours-full", "agent_config": {"forecaster": gone, "sampler_run": moved}}
     ac = recorded_agent_config(cfg, cell)
     assert ac.forecaster == str(CHECKPOINTS / "forecaster_cpu")
     assert ac.sampler_run == str(exp / "models" / "default" / "forecaster")
     # records that travel: checkpoints/NAME and paths relative to the cell's directory
-    cfg = {"agent_config": {"forecaster": "checkpoints/forecaster_cpu", "sampler_run": None}}
-    cfg["agent_config"]["model"] = "../models/default/forecaster"
+    cfg = {"agent": "ours-uniform", "agent_config": {"forecaster": "checkpoints/forecaster_cpu"}}
     ac = recorded_agent_config(cfg, cell)
     assert ac.forecaster == str(CHECKPOINTS / "forecaster_cpu")
+    cfg = {"agent": "modelfree", "agent_config": {"model": "../models/default/forecaster"}}
+    ac = recorded_agent_config(cfg, cell)
     assert ac.model == str(cell / "../models/default/forecaster")

@@ -176,7 +176,7 @@ def test_rollouts_run_under_the_training_condition():
 
 def test_ours_full_refuses_a_sampler_of_another_forecaster_or_limits(forecaster_run, tmp_path):
     from vreact.agents import make_agent
-    from vreact.agents.base import AgentConfig
+    from vreact.agents.zoo.learned import OursFullConfig
     from vreact.config import EnvConfig
     from vreact.forecast.checkpoint import load_forecaster
     from vreact.plan.learned_sampler import forecaster_fingerprint
@@ -190,11 +190,11 @@ def test_ours_full_refuses_a_sampler_of_another_forecaster_or_limits(forecaster_
     ]
     for i, (scfg, msg) in enumerate(cases):
         save_sampler(SamplerPolicy(scfg), tmp_path / str(i))
-        acfg = AgentConfig(forecaster=str(forecaster_run), sampler_run=str(tmp_path / str(i)))
+        acfg = OursFullConfig(forecaster=str(forecaster_run), sampler_run=str(tmp_path / str(i)))
         with pytest.raises(ValueError, match=msg):
             make_agent("ours-full", acfg, env_cfg)
     save_sampler(SamplerPolicy(SamplerConfig(forecaster_id=fid)), tmp_path / "ok")
-    acfg = AgentConfig(
+    acfg = OursFullConfig(
         forecaster=str(forecaster_run), sampler_run=str(tmp_path / "ok"), n_samples=10
     )
     agent = make_agent("ours-full", acfg, env_cfg)
@@ -203,14 +203,14 @@ def test_ours_full_refuses_a_sampler_of_another_forecaster_or_limits(forecaster_
 
 def test_ours_full_plays_an_episode(forecaster_run, tmp_path, make_env):
     from vreact.agents import make_agent
-    from vreact.agents.base import AgentConfig
+    from vreact.agents.zoo.learned import OursFullConfig
     from vreact.config import EnvConfig
     from vreact.forecast.checkpoint import load_forecaster
     from vreact.plan.learned_sampler import forecaster_fingerprint
 
     fid = forecaster_fingerprint(load_forecaster(forecaster_run))
     save_sampler(SamplerPolicy(SamplerConfig(forecaster_id=fid)), tmp_path)
-    acfg = AgentConfig(forecaster=str(forecaster_run), sampler_run=str(tmp_path), n_samples=10)
+    acfg = OursFullConfig(forecaster=str(forecaster_run), sampler_run=str(tmp_path), n_samples=10)
     agent = make_agent("ours-full", acfg, EnvConfig(image_size=SIZE))
     env = make_env(image_size=SIZE, split="test")
     obs, info = env.reset(seed=0)

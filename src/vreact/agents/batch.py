@@ -7,10 +7,13 @@ networks shared by all) and acts for any subset of them in one call::
     batch.reset(i, obs, info, seed)                  # episode start in slot i
     actions = batch.act_batch([0, 3, 5], [obs0, obs3, obs5])   # slots still running
 
-For the forecasting agents one step is: one forecaster forward over the slots that
-estimate this step, each agent's own forecast, one learned-sampler forward over the slots
-(ours-full), then each agent's own draws and MPC. Other agents (oracle, cpp-kf's filter,
-the model-free policy, still, random) simply act one by one inside the call.
+One step is: one forward per shared network over the agents that request one
+(``forward_request``: the forecaster of the learned agents), each agent's first half
+(``prepare``: its forecast), one forward per shared sampler policy (the planner's
+``forward_request``: ours-full's learned sampler), then each agent's own draws, plan and
+second half (``finish``). An agent without these optional methods of the interface
+(:mod:`vreact.agents.interface`, Lockstep: the model-free policy, still, random, an agent
+from outside, a subclass with its own ``act``) simply acts inside the call.
 
 **Results do not depend on B.** Each slot's agent keeps its own state and its own sampler
 generator (re-seeded per episode), and the batched forwards run on :func:`batch_exact`
@@ -30,7 +33,8 @@ import math
 import numpy as np
 import torch
 
-from vreact.agents.base import Agent, AgentConfig
+from vreact.agents.base import Agent
+from vreact.agents.options import AgentOptions
 from vreact.config import EnvConfig
 from vreact.errors import UsageError
 from vreact.forecast.batch_exact import batch_exact
@@ -63,7 +67,7 @@ def chunk_tasks(tasks: list, batch_size: int, workers: int) -> list[list]:
 
 
 def make_agents(
-    name: str, agent_cfg: AgentConfig | None, env_cfg: EnvConfig | None, count: int
+    name: str, agent_cfg: AgentOptions | None, env_cfg: EnvConfig | None, count: int
 ) -> list[Agent]:
     """``count`` agents ``name``, each as ``make_agent`` builds it, sharing one set of
     networks (loaded once: eval-mode networks hold no per-episode state)."""
@@ -94,64 +98,69 @@ class BatchedAgent:
         self.agents[i].reset(obs, info, seed=seed)
 
     def act_batch(self, slots: list[int], obs_list: list[dict]) -> list[np.ndarray]:
-        """The actions of the agents in ``slots`` for their observations, in that order."""
-        from vreact.agents.learned import LearnedForecastAgent
-        from vreact.agents.mpc_agent import ForecastingAgent
-        from vreact.plan.learned_sampler import LearnedSampler, prefetch_distributions
-        from vreact.plan.mpc import MPC
+        """The actions of the agents in ``slots`` for their observations, in that order,
+        through the optional lockstep methods of the interface (:mod:`vreact.agents.interface`,
+        Lockstep) where an agent has them, its own ``act`` where it has not."""
+        from vreact.plan.learned_sampler import prefetch_distributions
 
         agents = [self.agents[i] for i in slots]
-        for a in agents:  # act() in halves: an agent that adds to act() itself acts alone
-            if isinstance(a, ForecastingAgent) and type(a).act is not ForecastingAgent.act:
-                raise TypeError(f"{type(a).__name__} overrides act(); extend finish() instead")
         if len(agents) == 1:
             return [agents[0].act(obs_list[0])]
-        # 1. one forecaster forward per shared network, over the slots that estimate now
-        groups: dict[int, list[int]] = {}
-        for k, a in enumerate(agents):
-            if isinstance(a, LearnedForecastAgent) and a.wants_estimate():
-                groups.setdefault(id(a.net), []).append(k)
-        for ks in groups.values():
-            if len(ks) < 2:
-                continue
-            rows = [agents[k].forecaster_inputs(obs_list[k]) for k in ks]
+        # 1. one forward per shared network, over the agents that request one this step
+        groups = _requests(agents, obs_list)
+        for items in groups.values():
+            if len(items) < 2:
+                continue  # alone: the agent runs its own forward
+            net, rows = items[0][1][0], [req[1] for _, req in items]
             with torch.inference_mode():
-                out = self._view(agents[ks[0]].net)(
-                    torch.cat([r[0] for r in rows]), torch.cat([r[1] for r in rows])
-                )
-            for j, k in enumerate(ks):
+                out = self._view(net)(*(torch.cat(parts) for parts in zip(*rows, strict=True)))
+            for j, (k, _) in enumerate(items):
                 agents[k].prefetch({key: v[j : j + 1] for key, v in out.items()})
-        # 2. each agent's forecast; the others act here, one by one
+        # 2. each agent's first half (its forecast); the others act here, one by one
         actions: list[np.ndarray | None] = [None] * len(agents)
         prepared: dict[int, tuple] = {}
         for k, a in enumerate(agents):
-            if isinstance(a, ForecastingAgent):
+            if getattr(a, "lockstep_halves", False):
                 prepared[k] = a.prepare(obs_list[k])
             else:
                 actions[k] = a.act(obs_list[k])
-        # 3. one learned-sampler forward per shared policy, then each agent's own plan
+        # 3. one sampler-network forward per shared policy, then each agent's own plan
         contexts = {
-            k: agents[k].mpc.context(*prepared[k])
-            for k in prepared
-            if isinstance(agents[k].mpc, MPC)
+            k: agents[k].planner.context(*p)
+            for k, p in prepared.items()
+            if callable(getattr(agents[k].planner, "context", None))
         }
-        policies: dict[int, list[int]] = {}
-        for k in contexts:
-            s = agents[k].mpc.sampler
-            if isinstance(s, LearnedSampler):
-                policies.setdefault(id(s.policy), []).append(k)
-        for ks in policies.values():
-            if len(ks) > 1:
-                samplers = [agents[k].mpc.sampler for k in ks]
+        policies: dict[int, list[tuple[int, object]]] = {}
+        for k, ctx in contexts.items():
+            req = getattr(agents[k].planner, "forward_request", None)
+            got = req(ctx) if callable(req) else None
+            if got is not None:
+                policies.setdefault(id(got[0]), []).append((k, got))
+        for items in policies.values():
+            if len(items) > 1:
                 prefetch_distributions(
-                    self._view(samplers[0].policy), samplers, [contexts[k] for k in ks]
+                    self._view(items[0][1][0]),
+                    [got[1] for _, got in items],
+                    [contexts[k] for k, _ in items],
                 )
         for k, p in prepared.items():
-            a = agents[k]
-            plan = a.mpc.plan_context(contexts[k]) if k in contexts else a.mpc.plan(*p)
-            actions[k] = a.finish(p[0], p[1], p[2], plan)
+            planner = agents[k].planner
+            plan = planner.plan_context(contexts[k]) if k in contexts else planner.plan(*p)
+            actions[k] = agents[k].finish(p[0], p[1], p[2], plan)
         return actions  # type: ignore[return-value]
 
     def close(self) -> None:
         for a in self.agents:
             a.close()
+
+
+def _requests(agents: list, obs_list: list[dict]) -> dict[int, list[tuple[int, tuple]]]:
+    """{id(network): [(slot, (network, input rows))]} of the agents whose
+    ``forward_request`` asks for a forward this step."""
+    groups: dict[int, list[tuple[int, tuple]]] = {}
+    for k, a in enumerate(agents):
+        req = getattr(a, "forward_request", None)
+        got = req(obs_list[k]) if callable(req) else None
+        if got is not None:
+            groups.setdefault(id(got[0]), []).append((k, got))
+    return groups

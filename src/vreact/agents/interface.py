@@ -10,9 +10,24 @@
     observe(info) -> None                 # optional: the facts of the step just taken
 
 ``obs`` is the env's observation (``frames``: the last 3 ego RGB frames, channels first,
-uint8; ``proprio`` where the env has proprioception on). Lockstep evaluation (``--batch-size
-B``) steps B episodes together and calls each agent's ``act`` in turn where it has no
-batched path of its own; the records do not depend on B.
+uint8; ``proprio`` where the env has proprioception on).
+
+**Lockstep (optional).** Lockstep evaluation (``--batch-size B``,
+:class:`vreact.agents.batch.BatchedAgent`) steps B episodes together. It calls each
+agent's ``act`` in turn, except where an agent offers these optional methods, which let one
+network forward serve the whole batch::
+
+    forward_request(obs) -> (network, input rows) | None  # a forward this step needs
+    prefetch(output row) -> None          # that forward's row, computed in the batch
+    lockstep_halves = True                # act(obs) is finish(*prepare(obs)[:3], plan):
+    prepare(obs) -> (position, velocity, forecast, extras)
+    planner                               # .context(*prepared), .plan_context(context),
+                                          #   optional .forward_request(context)
+    finish(position, velocity, forecast, plan) -> action
+
+Rows are computed by an exact batched forward (:func:`vreact.forecast.batch_exact`), so
+the records do not depend on B. The shipped forecasting agents implement them; a subclass
+that writes its own ``act`` acts alone (``lockstep_halves`` turns False by itself).
 
 **An agent from outside** is named by a factory path, ``package.module:factory``, or by the
 name of an entry point of the group :data:`ENTRY_POINT_GROUP` (``vreact.agents``) of an

@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.mpc_agent import ForecastingAgent
+from vreact.agents.options import PlannerOptions
 from vreact.config import EnvConfig
 from vreact.env import initial_camera_angles
 from vreact.forecast.model import Forecaster
@@ -39,7 +39,7 @@ class LearnedForecastAgent(ForecastingAgent):
     """A ForecastingAgent whose forecast comes from a trained forecaster."""
 
     def __init__(
-        self, agent_cfg: AgentConfig, env_cfg: EnvConfig, forecaster: Forecaster, sampler=None
+        self, agent_cfg: PlannerOptions, env_cfg: EnvConfig, forecaster: Forecaster, sampler=None
     ):
         super().__init__(agent_cfg, env_cfg, sampler)
         self.net = forecaster
@@ -70,6 +70,12 @@ class LearnedForecastAgent(ForecastingAgent):
         """The forecaster's input rows of this step: frames (1, 9, S, S), state (1, 11)."""
         frames = torch.as_tensor(obs["frames"])[None]
         return frames, torch.as_tensor(self.state_vector(obs))[None]
+
+    def forward_request(self, obs: dict):
+        """This step's forecaster forward as ``(network, input rows)``, or None when this
+        step estimates nothing (a lockstep batch runs one forward for the agents sharing
+        the network and hands each its row through :meth:`prefetch`)."""
+        return (self.net, self.forecaster_inputs(obs)) if self.wants_estimate() else None
 
     def wants_estimate(self) -> bool:
         """Whether this step's :meth:`act` calls :meth:`estimate` (a lockstep batch runs the
@@ -130,7 +136,7 @@ class OursFullAgent(OursUniformAgent):
 
     def __init__(
         self,
-        agent_cfg: AgentConfig,
+        agent_cfg: PlannerOptions,
         env_cfg: EnvConfig,
         forecaster: Forecaster,
         policy,
@@ -150,7 +156,7 @@ class OursFullAgent(OursUniformAgent):
         return {"features": self.features, "drone_acceleration": self.dr.acc}
 
 
-def check_sampler(scfg, forecaster_id: str, agent_cfg: AgentConfig, env_cfg: EnvConfig) -> None:
+def check_sampler(scfg, forecaster_id: str, agent_cfg: PlannerOptions, env_cfg: EnvConfig) -> None:
     """Refuse a sampler trained against another forecaster, horizon or action limits."""
     from vreact.plan.dynamics import DroneModel
 
@@ -242,6 +248,12 @@ class MEUniformAgent(LearnedForecastAgent):
         super().reset(obs, info, seed)
         self._initial: dict | None = None
         self._t0 = 0
+
+    def forward_request(self, obs: dict):
+        """This step's forecaster forward as ``(network, input rows)``, or None when this
+        step estimates nothing (a lockstep batch runs one forward for the agents sharing
+        the network and hands each its row through :meth:`prefetch`)."""
+        return (self.net, self.forecaster_inputs(obs)) if self.wants_estimate() else None
 
     def wants_estimate(self) -> bool:
         return self._initial is None

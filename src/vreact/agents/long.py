@@ -12,7 +12,7 @@
 
 Their defaults (:data:`LONG_DEFAULTS`, chosen on the val split: docs/models.md, "Long-horizon
 planning") are the one place the long agents' settings come from:
-:func:`vreact.agents.default_config` applies them, and every other AgentConfig field keeps
+:func:`vreact.agents.default_config` applies them, and every other PlannerOptions field keeps
 its meaning (seed, device, position_model, forecaster, ...).
 """
 
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.learned import OursUniformAgent, _rollout
+from vreact.agents.options import PlannerOptions
 from vreact.agents.oracle import OracleAgent, free_flight
 from vreact.errors import UsageError
 from vreact.plan.camera import active_camera_action
@@ -36,33 +36,11 @@ from vreact.world.scene import CONTROL_TIMESTEP
 
 LONG_AGENTS = ("oracle-long", "ours-long")
 VELOCITY_PRIOR = 0.01  # s^2: weight of the forecaster's velocity in the ballistic fit
-# AgentConfig fields: horizon H (steps), n_samples per CEM iteration, CEM iterations, cost,
-# time_weight (cost per s until the catch); ours-long: fit_window (estimates in the fit)
-LONG_DEFAULTS: dict[str, dict] = {
-    "oracle-long": {
-        "horizon": 48,
-        "n_samples": 256,
-        "iterations": 3,
-        "cost": "catch",
-        "time_weight": 1.0,
-    },
-    "ours-long": {
-        "horizon": 48,
-        # val (200 throws, the defaults otherwise): N 16 -> 87.5 %, 64 -> 87.5 %, 256 ->
-        # 86.5 %; one decision 8.9 / 9.5 / 11.6 ms here: the cheapest of the val-best
-        "n_samples": 16,
-        "iterations": 3,
-        "cost": "catch",
-        "time_weight": 30.0,  # val: 1 -> 74 %, 10 -> 77 %, 30 -> 79 %, 100 -> 39.5 %
-        "fit_window": 0,
-        "long_head": "shipped",  # val (time weight 30): none 79.0 %, see docs/models.md
-        "uncertainty_weight": 0.0,
-        "camera_aim": "ballistic",
-    },
-}
+# the val-chosen settings, the defaults of the agents' configs (registered there)
+from vreact.agents.long_defaults import LONG_DEFAULTS  # noqa: E402
 
 
-def plan_config(name: str, agent_cfg: AgentConfig) -> LongPlanConfig:
+def plan_config(name: str, agent_cfg: PlannerOptions) -> LongPlanConfig:
     """The planner settings of long agent ``name`` from ``agent_cfg`` (``iterations`` None:
     the agent's default)."""
     if agent_cfg.cost not in LONG_COSTS:
@@ -112,7 +90,7 @@ class _LongMixin:
 class OracleLongAgent(_LongMixin, OracleAgent):
     name = "oracle-long"
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg):
+    def __init__(self, agent_cfg: PlannerOptions, env_cfg):
         super().__init__(agent_cfg, env_cfg)
         self._landing: dict[Throw, int] = {}
         self.landing = MAX_STEPS + 1
@@ -168,7 +146,9 @@ class OursLongAgent(_LongMixin, OursUniformAgent):
 
     name = "ours-long"
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg, forecaster, head_run: Path | None = None):
+    def __init__(
+        self, agent_cfg: PlannerOptions, env_cfg, forecaster, head_run: Path | None = None
+    ):
         """``head_run``: the long head's run directory (None: no head, the ballistic
         rollout); :func:`vreact.agents.make_agent` resolves ``agent_cfg.long_head`` to it."""
         super().__init__(agent_cfg, env_cfg, forecaster)

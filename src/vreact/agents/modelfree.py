@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vreact.agents.base import Agent, AgentConfig
+from vreact.agents.base import Agent
+from vreact.agents.options import AgentOptions
 from vreact.config import EnvConfig
 
 
@@ -18,7 +19,7 @@ class ModelFreeAgent(Agent):
 
     name = "modelfree"
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig, run_dir: str | Path):
+    def __init__(self, agent_cfg: AgentOptions, env_cfg: EnvConfig, run_dir: str | Path):
         from vreact.modelfree.policy import load_policy
 
         self.agent_cfg, self.env_cfg, self.run_dir = agent_cfg, env_cfg, Path(run_dir)

@@ -13,17 +13,24 @@ from vreact.errors import UsageError
 _SHAPE_FILES = {"forecaster": "forecaster.json", "cpp": "forecaster.json"}
 
 
-def model_runs(name: str, forecaster=None, model=None) -> dict[str, Path]:
-    """The runs agent ``name`` loads (role -> run directory): its forecaster (or CPP), or the
-    model-free policy; ``forecaster`` / ``model``: the ones given (default: shipped)."""
-    from vreact.agents import DEFAULT_RUNS, LEARNED
+def model_runs(name: str, agent_cfg=None, *, forecaster=None, model=None) -> dict[str, Path]:
+    """The runs agent ``name`` loads whose frame size matters (role -> run directory): its
+    forecaster (or CPP), or the model-free policy: the ones ``forecaster`` / ``model`` or
+    ``agent_cfg`` name (default: the shipped ones). {} for an agent without models (or
+    from outside)."""
+    given_runs = {"forecaster": forecaster, "model": model}
+    from vreact.agents import DEFAULT_RUNS, registry
 
-    if name == "modelfree":
-        return {"modelfree": Path(model) if model else DEFAULT_RUNS["modelfree"]}
-    if name in LEARNED:
-        role = LEARNED[name]
-        return {role: Path(forecaster) if forecaster else DEFAULT_RUNS[role]}
-    return {}
+    if name not in registry.names():
+        return {}
+    spec = registry.get(name)
+    out = {}
+    for option in ("forecaster", "model"):
+        role = spec.role_of(option)
+        if role is not None:
+            given = given_runs[option] or getattr(agent_cfg, option, None)
+            out[role] = Path(given) if given else DEFAULT_RUNS[role]
+    return out
 
 
 def recorded_shape(run: str | Path, role: str) -> dict:

@@ -11,7 +11,8 @@ from abc import abstractmethod
 
 import numpy as np
 
-from vreact.agents.base import Agent, AgentConfig
+from vreact.agents.base import Agent
+from vreact.agents.options import PlannerOptions
 from vreact.config import EnvConfig
 from vreact.plan.camera import active_camera_action
 from vreact.plan.dynamics import DeadReckoning, DroneModel
@@ -20,8 +21,17 @@ from vreact.plan.samplers import ActionSampler, make_sampler
 
 
 class ForecastingAgent(Agent):
+    # act() is prepare() -> the planner -> finish(), which a lockstep batch runs in halves
+    # (vreact.agents.interface, Lockstep); a subclass that writes its own act() acts alone
+    lockstep_halves = True
+
+    def __init_subclass__(cls, **kw) -> None:
+        super().__init_subclass__(**kw)
+        if "act" in cls.__dict__:
+            cls.lockstep_halves = False
+
     def __init__(
-        self, agent_cfg: AgentConfig, env_cfg: EnvConfig, sampler: ActionSampler | None = None
+        self, agent_cfg: PlannerOptions, env_cfg: EnvConfig, sampler: ActionSampler | None = None
     ):
         self.cfg, self.env_cfg = agent_cfg, env_cfg
         self.model = DroneModel.for_mobility(env_cfg.mobility, agent_cfg.position_model)
@@ -33,6 +43,11 @@ class ForecastingAgent(Agent):
         self.step_index = 0
         self.last_plan: Plan | None = None
         self.last_forecast: np.ndarray | None = None
+
+    @property
+    def planner(self):
+        """The planner :meth:`act` plans with (the lockstep batch plans between the halves)."""
+        return self.mpc
 
     def make_planner(self):
         """The planner :meth:`act` calls (``plan(pos, vel, forecast, extras) -> Plan``):

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.mpc_agent import ForecastingAgent
+from vreact.agents.options import PlannerOptions
 from vreact.config import EnvConfig
 from vreact.task.freeflight import free_flight as task_free_flight
 from vreact.task.rules import MAX_STEPS
@@ -35,7 +35,7 @@ def free_flight(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> tup
 class OracleAgent(ForecastingAgent):
     name = "oracle"
 
-    def __init__(self, agent_cfg: AgentConfig, env_cfg: EnvConfig):
+    def __init__(self, agent_cfg: PlannerOptions, env_cfg: EnvConfig):
         super().__init__(agent_cfg, env_cfg)
         self._world = MujocoWorld(launch_tau=env_cfg.launch_tau)
         self._cache: dict[Throw, np.ndarray] = {}

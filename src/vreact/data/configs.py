@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from vreact.agents.base import AgentConfig
+from vreact.agents.options import PlannerOptions
 from vreact.configs import arg, backend_arg, ray_address_arg
 from vreact.data.mix import POLICIES
 
@@ -34,8 +34,8 @@ class GenerateConfig:
     image_size: int | None = arg(
         None, "ego frame size (px; default 64; the learner policy: its forecaster's)"
     )
-    n_samples: int = arg(AgentConfig.n_samples, "oracle MPC N")
-    horizon: int = arg(AgentConfig.horizon, "oracle MPC H")
+    n_samples: int = arg(PlannerOptions.n_samples, "oracle MPC N")
+    horizon: int = arg(PlannerOptions.horizon, "oracle MPC H")
     forecaster: str | None = arg(None, "forecaster run the learner policy flies")
     camera_offset_deg: float | None = arg(
         None, "mixed policy: std (deg) of the camera's angular offset from the object"

@@ -52,8 +52,8 @@ import warnings
 from pathlib import Path
 
 from vreact import checks
-from vreact.agents import AgentConfig
 from vreact.agents.batch import DEFAULT_BATCH_SIZE, check_batch_size, chunk_tasks
+from vreact.agents.options import ForecasterOptions
 from vreact.config import EnvConfig
 from vreact.data import shards
 from vreact.data.configs import DEFAULT_MIN_FREE_MB, GenerateConfig
@@ -88,7 +88,7 @@ from vreact.task.table import load_throw_table
 
 
 def recording_job(spec: tuple) -> Job:
-    """The recording as a job of the engine: ``spec`` is (policy, AgentConfig, EnvConfig,
+    """The recording as a job of the engine: ``spec`` is (policy, ForecasterOptions, EnvConfig,
     MixConfig, out, dataset config, min free bytes[, batch size]). Workers ignore Ctrl-C
     (the caller stops the pool: the episodes in flight are finished and written), render
     on one llvmpipe thread, and outlive a killed parent only to finish the write they are
@@ -178,7 +178,7 @@ def generate(
     env_config = EnvConfig(split=split, image_size=image_size, movement_noise=movement_noise)
     if forecaster is not None and policy != "learner":
         raise ValueError("--forecaster is only used by the learner policy (--policy learner)")
-    agent_config = AgentConfig(
+    agent_config = ForecasterOptions(
         n_samples=n_samples, horizon=horizon, seed=seed, forecaster=forecaster
     )
     t = load_throw_table(table)
@@ -305,7 +305,9 @@ def main(cfg: dict | GenerateConfig) -> dict:
     checks.out_dir(c.out, create=False)
     cfg = as_dict(c)
     if c.policy == "learner":
-        cfg["image_size"] = image_size_for(c.image_size, model_runs("ours-uniform", c.forecaster))
+        cfg["image_size"] = image_size_for(
+            c.image_size, model_runs("ours-uniform", forecaster=c.forecaster)
+        )
     cfg = {k: v for k, v in cfg.items() if v is not None}
     summary = generate(**cfg)
     print(format_summary(summary))

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vreact.agents import AgentConfig, make_agent
+from vreact.agents import default_config, make_agent
+from vreact.agents.options import ForecasterOptions
 from vreact.config import EnvConfig
 from vreact.data.mix import MODES, POLICIES, MixConfig, check_policy
 from vreact.plan.camera import active_camera_action
@@ -22,7 +23,7 @@ class BehaviorPolicy:
     def __init__(
         self,
         policy: str,
-        agent_config: AgentConfig | None = None,
+        agent_config: ForecasterOptions | None = None,
         env_config: EnvConfig | None = None,
         mix: MixConfig | None = None,
         loaded: dict | None = None,
@@ -31,18 +32,24 @@ class BehaviorPolicy:
         share one set of networks (``vreact.agents.make_agent``)."""
         self.policy = check_policy(policy)
         self.mix = mix or MixConfig()
-        agent_config = agent_config or AgentConfig()
+        agent_config = agent_config or ForecasterOptions()
         env_config = env_config or EnvConfig()
         self.oracle = (
-            make_agent("oracle", agent_config, env_config)
+            make_agent("oracle", own_config("oracle", agent_config), env_config)
             if policy in ("oracle", "mixed")
             else None
         )
-        self.random = make_agent("random", agent_config, env_config) if policy == "random" else None
+        self.random = (
+            make_agent("random", own_config("random", agent_config), env_config)
+            if policy == "random"
+            else None
+        )
         # "learner" (DAgger-style data): fly the learned ours-uniform agent (the shipped or
         # the given forecaster) so the recordings cover the views it produces itself
         self.learner = (
-            make_agent("ours-uniform", agent_config, env_config, loaded=loaded)
+            make_agent(
+                "ours-uniform", own_config("ours-uniform", agent_config), env_config, loaded=loaded
+            )
             if policy == "learner"
             else None
         )
@@ -142,3 +149,16 @@ class BehaviorPolicy:
         for agent in (self.oracle, self.random, self.learner):
             if agent is not None:
                 agent.close()
+
+
+def own_config(name: str, recording: ForecasterOptions):
+    """Agent ``name``'s config with the recording's settings of the options it has (one
+    recording config drives the oracle, the random and the learner policies)."""
+    import dataclasses
+
+    from vreact.agents import registry
+
+    have = registry.get(name).options
+    return default_config(
+        name, **{k: v for k, v in dataclasses.asdict(recording).items() if k in have}
+    )

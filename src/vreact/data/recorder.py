@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vreact.agents import AgentConfig
+from vreact.agents.options import AgentOptions
 from vreact.config import EnvConfig
 from vreact.data import shards
 from vreact.data.mix import MixConfig
@@ -118,7 +118,7 @@ class EpisodeRecorder:
     arrays and attributes (``{"attrs": ..., "arrays": ...}``, as ``shards.write_episode``)."""
 
     def __init__(
-        self, policy: str, agent_config: AgentConfig, env_config: EnvConfig, mix: MixConfig
+        self, policy: str, agent_config: AgentOptions, env_config: EnvConfig, mix: MixConfig
     ):
         from vreact.env import DroneCatchEnv
 
@@ -148,7 +148,7 @@ class BatchRecorder:
     def __init__(
         self,
         policy: str,
-        agent_config: AgentConfig,
+        agent_config: AgentOptions,
         env_config: EnvConfig,
         mix: MixConfig,
         batch_size: int,
@@ -195,7 +195,7 @@ class BatchRecorder:
 
 
 def recorder(spec: tuple):
-    """The recording job's worker factory: ``spec`` starts with (policy, AgentConfig,
+    """The recording job's worker factory: ``spec`` starts with (policy, AgentOptions,
     EnvConfig, MixConfig) and ends with the batch size (see ``generate.recording_job``)."""
     policy, agent_config, env_config, mix = spec[:4]
     batch = spec[-1] if len(spec) > 7 else 1

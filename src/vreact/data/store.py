@@ -13,7 +13,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from vreact.agents import AgentConfig
+from vreact.agents.options import AgentOptions
 from vreact.config import EnvConfig
 from vreact.data import shards
 from vreact.data.mix import MixConfig
@@ -54,14 +54,14 @@ def dataset_config(
     policy: str,
     seed: int,
     env_config: EnvConfig,
-    agent_config: AgentConfig,
+    agent_config: AgentOptions,
     mix: MixConfig,
     table_info: dict,
     categories,
 ) -> dict:
     """What defines the dataset's content (compared on resume), as plain JSON."""
     uses_agent = policy in ("oracle", "mixed", "learner")
-    agent = dataclasses.asdict(agent_config) if uses_agent else None
+    agent = agent_config.record() if uses_agent else None
     return jsonable(
         {
             "format": shards.FORMAT,
@@ -114,7 +114,25 @@ def run_dir(out: str | Path, config: dict) -> RunDir:
         journal=JOURNAL_FILE,
         validate=validate,
         owned=lambda d: bool(shards.shard_paths(d)),
+        normalize=_normalized,
     )
+
+
+def _normalized(saved: dict) -> dict:
+    """A dataset config as this code writes it: an ``agent_config`` written before the
+    agent registry held every agent's options; the recording policy's config
+    (:class:`vreact.agents.options.ForecasterOptions`) keeps its own, the others were
+    unset (None) and are dropped."""
+    from vreact.agents.options import ForecasterOptions
+
+    ac = saved.get("agent_config")
+    if not isinstance(ac, dict):
+        return saved
+    have = {f.name for f in dataclasses.fields(ForecasterOptions)}
+    if any(k not in have and v is not None for k, v in ac.items()):
+        return saved  # a foreign option that was set: the config diff names it
+    kept = {k: v for k, v in ac.items() if k in have}
+    return {**saved, "agent_config": kept}
 
 
 def read_journal(out: Path) -> list[dict]:

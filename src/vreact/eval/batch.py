@@ -15,7 +15,6 @@ other episodes (tests/eval/test_batch_eval.py).
 
 from __future__ import annotations
 
-from vreact.agents.base import AgentConfig
 from vreact.agents.batch import (  # noqa: F401  (re-exported: the batch-size settings)
     CHUNK_BATCHES,
     CHUNKS_PER_WORKER,
@@ -24,6 +23,7 @@ from vreact.agents.batch import (  # noqa: F401  (re-exported: the batch-size se
     check_batch_size,
     chunk_tasks,
 )
+from vreact.agents.options import AgentOptions
 from vreact.config import EnvConfig
 from vreact.task.rules import MAX_STEPS
 
@@ -32,7 +32,7 @@ class BatchRunner:
     """B envs and B agents stepping in lockstep; :meth:`run` plays a chunk of episodes."""
 
     def __init__(
-        self, agent_name: str, agent_config: AgentConfig, env_config: EnvConfig, batch_size: int
+        self, agent_name: str, agent_config: AgentOptions, env_config: EnvConfig, batch_size: int
     ):
         from vreact.agents.batch import BatchedAgent, make_agents
         from vreact.env import DroneCatchEnv

@@ -2,65 +2,34 @@
 evaluate-forecaster`` (fields, help and defaults: the command line is generated from them,
 see :mod:`vreact.configs`).
 
-``evaluate``'s planner settings (n_samples, horizon, ...) left None take the agent's
-(:func:`vreact.agents.default_config`), its env settings left None the env's
-(:class:`vreact.config.EnvConfig`), and its frame size is the one its model's checkpoint
-records (:mod:`vreact.agents.models`).
+``evaluate``'s agent options are those of the registered agents' configs
+(:mod:`vreact.agents.registry`): left None they take the agent's
+(:func:`vreact.agents.default_config`), and one the agent does not have is refused. Its
+env settings left None take the env's (:class:`vreact.config.EnvConfig`), and its frame
+size is the one its model's checkpoint records (:mod:`vreact.agents.models`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from dataclasses import dataclass
 
-from vreact.agents.base import COSTS, LONG_COSTS, SAMPLERS, AgentConfig
 from vreact.config import CAMERA_MODES, check_image_size
 from vreact.configs import arg, backend_arg, ray_address_arg
 
-# fields handed to AgentConfig and to EnvConfig (the others say how to run)
-AGENT_FIELDS = ("n_samples", "horizon", "cost", "sampler", "height_offset", "position_model")
-AGENT_FIELDS += ("device", "forecaster", "sampler_run", "model", "policy_samples")
-AGENT_FIELDS += ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
-AGENT_FIELDS += ("camera_aim",)
 ENV_FIELDS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
 ENV_FIELDS += ("proprioception", "launch_tau")
 
 
 @dataclass(frozen=True)
-class EvaluateConfig:
+class _EvaluateRun:
     """evaluate an agent on K throws x R repeats (resumable)"""
 
     agent: str = arg(help="oracle, still, random, ...")
     out: str = arg(help="run directory (resumed if it exists)")
     split: str = arg("test", choices=("val", "test"))
     episodes: int = arg(100, "K throws (the same every repeat)")
-    n_samples: int | None = arg(None, f"N (default: the agent's, {AgentConfig.n_samples})")
-    horizon: int | None = arg(None, f"H (default: the agent's, {AgentConfig.horizon})")
-    iterations: int | None = arg(
-        None, "CEM iterations of the long-horizon agents (oracle-long, ours-long)"
-    )
-    time_weight: float | None = arg(
-        None,
-        "long-horizon agents: cost per second until the catch (prefers early catches)",
-    )
-    fit_window: int | None = arg(
-        None, "ours-long: past position estimates in its ballistic fit (0: none)"
-    )
-    long_head: str | None = arg(
-        None,
-        "ours-long: learned correction to its rollout (a `vreact train long-head` run; "
-        "default: the shipped one; none: the ballistic rollout)",
-    )
-    uncertainty_weight: float | None = arg(
-        None,
-        "long-horizon agents: cost per m of the forecast's predicted std (ours-long with a "
-        "long head)",
-    )
-    camera_aim: str | None = arg(
-        None,
-        "ours-long with a long head: the camera looks at its corrected forecast or at the "
-        "ballistic rollout",
-        choices=("forecast", "ballistic"),
-    )
     seed: int = arg(0)
     draw: str = arg(
         "seeded",
@@ -87,31 +56,7 @@ class EvaluateConfig:
         "is the one its checkpoint records",
     )
     categories: str | None = arg(None, "comma list, or seen / unseen")
-    cost: str | None = arg(
-        None,
-        "l1 (default) / l2: the paper's MPC; catch (their default) / min / sum / "
-        "terminal: the long-horizon agents",
-        choices=COSTS + LONG_COSTS,
-    )
-    sampler: str | None = arg(None, "default uniform", choices=SAMPLERS)
-    device: str | None = arg(None, "planner device (cpu, cuda)")
-    forecaster: str | None = arg(
-        None, "forecaster run directory (learned agents; default: checkpoints/)"
-    )
-    sampler_run: str | None = arg(
-        None, "learned action sampler run directory (ours-full; default: checkpoints/)"
-    )
-    policy_samples: int | None = arg(
-        None,
-        "ours-full: at most this many of the N sequences from the policy, the rest "
-        "uniform (default: the N it was trained with; 0: all N, as the paper's release)",
-    )
-    model: str | None = arg(
-        None, "model-free policy run directory (modelfree; default: checkpoints/)"
-    )
     progress: bool = arg(True, flag="--no-progress")
-    height_offset: float | None = arg(None, "m below the forecast the MPC aims", cli=False)
-    position_model: str | None = arg(None, "exact | euler", cli=False)
     proprioception: bool | None = arg(None, "observe the drone state", cli=False)
     launch_tau: float | None = arg(None, "launcher force duration (s)", cli=False)
 
@@ -129,12 +74,45 @@ class EvaluateConfig:
             check_batch_size(self.batch_size)
 
     def agent_overrides(self) -> dict:
-        """The AgentConfig fields set (None: the agent's default)."""
+        """The agent options set (None: the agent's default)."""
         return {k: getattr(self, k) for k in AGENT_FIELDS if getattr(self, k) is not None}
 
     def env_overrides(self) -> dict:
         """The EnvConfig fields set (None: the env's default)."""
         return {k: getattr(self, k) for k in ENV_FIELDS if getattr(self, k) is not None}
+
+
+def _agent_options() -> list[tuple]:
+    """evaluate's agent options: every option of a registered agent's config (its help and
+    choices), unset (None: the agent's default) unless given; ``--seed`` is evaluate's."""
+    from vreact.agents import registry
+
+    owners, every = registry.option_owners(), registry.names()
+    out = []
+    for name, f in registry.option_fields().items():
+        if name == "seed":
+            continue
+        meta = dict(f.metadata)
+        who = owners[name]
+        help_ = meta.get("help") or name
+        if len(who) < len(every):
+            help_ += f" [{', '.join(who)}]"
+        hint = typing.get_type_hints(registry.get(who[0]).config)[name]
+        field = arg(None, help_, choices=meta.get("choices"), cli=meta.get("cli", True))
+        out.append((name, hint | None, field))
+    return out
+
+
+_OPTIONS = _agent_options()
+# the agent options evaluate hands to the agent's config, and those for the env's
+AGENT_FIELDS = tuple(name for name, _, _ in _OPTIONS)
+EvaluateConfig = dataclasses.make_dataclass(
+    "EvaluateConfig",
+    _OPTIONS,
+    bases=(_EvaluateRun,),
+    frozen=True,
+    namespace={"__doc__": _EvaluateRun.__doc__, "__module__": __name__},
+)
 
 
 @dataclass(frozen=True)
@@ -157,3 +135,22 @@ class EvaluateForecasterConfig:
     )
     max_samples: int | None = arg(None)
     plot_episodes: int = arg(4, "episodes in the forecast plot", cli=False)
+
+
+def own_options(cfg: dict) -> dict:
+    """An evaluate config dict ``cfg`` without the agent options its agent does not have.
+    An experiment's cells share one set of planner settings (N, H) across methods; the
+    methods without a planner (modelfree) never read them, and ``vreact evaluate`` itself
+    refuses them."""
+    from vreact.agents import registry
+    from vreact.agents.interface import is_external
+    from vreact.agents.options import AgentOptions
+
+    agent = cfg.get("agent")
+    if agent in registry.names():
+        have = set(registry.get(agent).options)
+    elif isinstance(agent, str) and is_external(agent):
+        have = {f.name for f in dataclasses.fields(AgentOptions)}
+    else:
+        return dict(cfg)  # evaluate names the unknown agent
+    return {k: v for k, v in cfg.items() if k not in AGENT_FIELDS or k in have}

@@ -47,8 +47,9 @@ from typing import Any
 import numpy as np
 
 from vreact import checks
-from vreact.agents import AGENT_NAMES, AgentConfig, check_options, default_config, make_agent
+from vreact.agents import AgentOptions, check_options, default_config, make_agent, registry
 from vreact.agents.batch import CHUNKS_PER_WORKER, DEFAULT_BATCH_SIZE, check_batch_size
+from vreact.agents.options import RUN_OPTIONS
 from vreact.config import EnvConfig
 from vreact.configs import from_dict
 from vreact.eval import records
@@ -129,7 +130,7 @@ class EpisodeRunner:
     """One env and one agent; :meth:`run` plays one episode and returns its record."""
 
     def __init__(
-        self, agent_name: str, agent_config: AgentConfig, env_config: EnvConfig, agent=None
+        self, agent_name: str, agent_config: AgentOptions, env_config: EnvConfig, agent=None
     ):
         from vreact.env import DroneCatchEnv
 
@@ -164,7 +165,7 @@ class EpisodeRunner:
 
 
 def _runner(spec: tuple):
-    """The engine's worker factory: ``spec`` is (agent name, AgentConfig, EnvConfig,
+    """The engine's worker factory: ``spec`` is (agent name, AgentOptions, EnvConfig,
     batch size): an EpisodeRunner (one episode per task) for a batch of 1, else a
     lockstep BatchRunner (a chunk of episodes per task)."""
     if len(spec) > 3 and spec[3] > 1:
@@ -175,7 +176,7 @@ def _runner(spec: tuple):
 
 
 def episode_job(
-    agent_name: str, agent_config: AgentConfig, env_config: EnvConfig, batch_size: int = 1
+    agent_name: str, agent_config: AgentOptions, env_config: EnvConfig, batch_size: int = 1
 ) -> Job:
     """The evaluation as a job of the engine (:mod:`vreact.jobs.engine`): one runner per
     worker; a Ray task asks for a GPU when the planner runs on CUDA."""
@@ -186,7 +187,7 @@ def episode_job(
 
 def run_episodes(
     agent_name: str,
-    agent_config: AgentConfig,
+    agent_config: AgentOptions,
     env_config: EnvConfig,
     tasks: list[EpisodeTask],
     workers: int = 1,
@@ -233,7 +234,7 @@ def run_episodes(
 # ---------------------------------------------------------------------------- config & files
 def run_config(
     agent: str,
-    agent_config: AgentConfig,
+    agent_config: AgentOptions,
     env_config: EnvConfig,
     episodes: int,
     repeats: int,
@@ -257,10 +258,10 @@ def run_config(
     return jsonable(cfg)
 
 
-MODEL_KEYS = ("forecaster", "sampler_run", "model")  # model run directories of an AgentConfig
+MODEL_KEYS = RUN_OPTIONS  # the options that name a model's run directory
 
 
-def model_paths(agent_config: AgentConfig, out: str | Path | None) -> tuple:
+def model_paths(agent_config: AgentOptions, out: str | Path | None) -> tuple:
     """(the config as config.json records it: model runs relative to ``out`` or
     ``checkpoints/NAME``; the config the agents load: the same runs, resolved)."""
     from vreact.jobs import read_json_dict
@@ -298,13 +299,35 @@ GROWABLE = ("episodes", "repeats")  # counts a resume may raise (the module docs
 def run_dir(out: str | Path, config: dict) -> RunDir:
     """The run directory of an evaluation (:class:`vreact.jobs.RunDir`); a resume may raise
     the counts of :data:`GROWABLE` (extending the run), never lower them."""
-    return RunDir(out, config, job="vreact evaluate", what="an evaluation", growable=GROWABLE)
+    return RunDir(
+        out,
+        config,
+        job="vreact evaluate",
+        what="an evaluation",
+        growable=GROWABLE,
+        normalize=normalized_config,
+    )
+
+
+def normalized_config(saved: dict) -> dict:
+    """A saved evaluation config as this code writes it: an ``agent_config`` recorded
+    before the agent registry (one shared set of fields for every agent) holds only the
+    agent's own options (:func:`vreact.agents.registry.normalized_record`)."""
+    from vreact.agents import registry
+
+    agent, ac = saved.get("agent"), saved.get("agent_config")
+    if agent in registry.names() and isinstance(ac, dict):
+        try:
+            saved = {**saved, "agent_config": registry.normalized_record(agent, ac)}
+        except (TypeError, ValueError):
+            pass  # the config diff names what differs
+    return saved
 
 
 # ---------------------------------------------------------------------------- entry points
 def evaluate(
     agent: str,
-    agent_config: AgentConfig | None = None,
+    agent_config: AgentOptions | None = None,
     env_config: EnvConfig | None = None,
     *,
     episodes: int = 100,
@@ -330,11 +353,11 @@ def evaluate(
     batch_size = check_batch_size(batch_size)
     check_backend(backend, ray_address)
     if not isinstance(agent, str):
-        raise ValueError(f"agent must be a name ({', '.join(AGENT_NAMES)}), got {agent!r}")
+        raise ValueError(f"agent must be a name ({', '.join(registry.names())}), got {agent!r}")
     agent_config = agent_config if agent_config is not None else default_config(agent, seed=seed)
     env_config = env_config if env_config is not None else EnvConfig(split="test")
-    if not isinstance(agent_config, AgentConfig) or not isinstance(env_config, EnvConfig):
-        raise ValueError("agent_config must be an AgentConfig and env_config an EnvConfig")
+    if not isinstance(agent_config, AgentOptions) or not isinstance(env_config, EnvConfig):
+        raise ValueError("agent_config must be an AgentOptions and env_config an EnvConfig")
     # records: model runs relative to out (or checkpoints/NAME); the agents load them resolved
     recorded, agent_config = model_paths(agent_config, out)
     prebuilt = make_agent(agent, agent_config, env_config)  # unknown names fail here
@@ -411,8 +434,8 @@ def format_summary(s: dict) -> str:
     c = s["config"]
     lo, hi = s["ci95"]
     lines = [
-        f"{c['agent']} on {c['split']} (N={c['agent_config']['n_samples']}, "
-        f"H={c['agent_config']['horizon']}): success {100 * s['success_rate']:.1f}% "
+        f"{c['agent']} on {c['split']} (N={c['agent_config'].get('n_samples', '-')}, "
+        f"H={c['agent_config'].get('horizon', '-')}): success {100 * s['success_rate']:.1f}% "
         f"± {100 * s['success_rate_std']:.1f} over {len(s['per_repeat'])} repeat(s), "
         f"95% CI [{100 * lo:.1f}, {100 * hi:.1f}], {s['episodes_done']} episodes",
         "by difficulty: "
@@ -441,9 +464,7 @@ def main(cfg: dict | EvaluateConfig) -> dict:
     agent_config = default_config(c.agent, **c.agent_overrides(), seed=seed)
     check_options(c.agent, agent_config)  # before anything is written
     env = c.env_overrides()
-    image_size = image_size_for(
-        c.image_size, model_runs(c.agent, agent_config.forecaster, agent_config.model)
-    )
+    image_size = image_size_for(c.image_size, model_runs(c.agent, agent_config))
     if image_size is not None:
         env["image_size"] = image_size
     env_config = EnvConfig(split=c.split, **env)

@@ -68,11 +68,12 @@ def make_table(runs: list[tuple[str, dict]]) -> str:
     if not runs:
         raise ValueError("no runs to tabulate")
     rows: list[str] = []
-    columns: set[int] = set()
-    cells: dict[tuple[str, int], tuple[str, dict]] = {}
+    columns: set[int | None] = set()
+    cells: dict[tuple[str, int | None], tuple[str, dict]] = {}
     for run_dir, s in runs:
         cfg = s["config"]
-        row, n = method_label(cfg), int(cfg["agent_config"]["n_samples"])
+        n = cfg["agent_config"].get("n_samples")  # None: an agent without a planner
+        row, n = method_label(cfg), None if n is None else int(n)
         if (row, n) in cells:
             other_dir, other = cells[row, n]
             diff = ", ".join(config_diff(other["config"], cfg))
@@ -85,9 +86,9 @@ def make_table(runs: list[tuple[str, dict]]) -> str:
         columns.add(n)
         if row not in rows:
             rows.append(row)
-    cols = sorted(columns)
+    cols = sorted(columns, key=lambda n: -1 if n is None else n)
     lines = [
-        "| method | " + " | ".join(f"N={n}" for n in cols) + " |",
+        "| method | " + " | ".join("no N" if n is None else f"N={n}" for n in cols) + " |",
         "|---|" + "---:|" * len(cols),
     ]
     for row in rows:

@@ -5,41 +5,75 @@ report's numbers and its section all follow from it."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 N_VALUES = (10, 100, 1000, 10000, 100000)
-NO_N_METHODS = ("modelfree",)  # no action sampler: one cell, whatever the N axis
+
+
+class _NoN:
+    """The methods without an action sampler (their agent's config has no N): one cell,
+    whatever the N axis (``method in NO_N_METHODS``; read from the registry)."""
+
+    def __contains__(self, method) -> bool:
+        from vreact.agents import registry
+        from vreact.agents.interface import is_external
+
+        if method in registry.names():
+            return "n_samples" not in registry.get(method).options
+        return isinstance(method, str) and is_external(method)  # AgentOptions: no N
+
+    def __iter__(self):
+        from vreact.agents import registry
+
+        return iter(m for m in registry.names() if m in self)
+
+
+NO_N_METHODS = _NoN()
 RETRAINABLE_METHODS = ("ours-uniform", "ours-full")
 
-METHOD_LABELS = {
-    "cpp": "CPP",
-    "cpp-kf": "CPP + Kalman filter",
-    "modelfree": "Model-free",
-    "me-uniform": "Ours, ME, uniform AS",
-    "ours-uniform": "Ours, uniform AS",
-    "ours-full": "Ours, full",
-    "oracle": "MPC upper bound (oracle)",
-    "ours": "Ours (forecaster)",
-    "oracle-long": "Oracle, plans to the catch",
-    "ours-long": "Ours, plans to the catch",
-}
+
+class _FromRegistry(Mapping):
+    """A read-only {method: value} of the registered agents (read at each access, so an
+    agent registered later is in it) and the experiments' methods that are not agents."""
+
+    def __init__(self, read, extra: dict):
+        self._read, self._extra = read, extra
+
+    def _all(self) -> dict:
+        return {**self._read(), **self._extra}
+
+    def __getitem__(self, key):
+        return self._all()[key]
+
+    def __iter__(self):
+        return iter(self._all())
+
+    def __len__(self) -> int:
+        return len(self._all())
+
+
+def _labels() -> dict:
+    from vreact.agents import registry
+
+    return registry.labels()
+
+
+def _roles() -> dict:
+    from vreact.agents import registry
+
+    return registry.roles()
+
+
+# The label of each method in tables and plots, and the model runs (roles) each evaluates:
+# the agents' own (their registration, vreact.agents.zoo), and the forecast experiment's
+# "ours", which is a forecaster, not an agent.
+METHOD_LABELS: Mapping[str, str] = _FromRegistry(_labels, {"ours": "Ours (forecaster)"})
+METHOD_ROLES: Mapping[str, tuple[str, ...]] = _FromRegistry(_roles, {"ours": ("forecaster",)})
 # The agents beyond the paper (vreact.agents.long): their cells take the val-chosen planner
 # settings (LONG_DEFAULTS), not the paper's H = 3 and the preset's N.
 LONG_METHODS = ("oracle-long", "ours-long")
-# The model runs (roles) each method evaluates.
-METHOD_ROLES = {
-    "cpp": ("cpp",),
-    "cpp-kf": ("cpp",),
-    "me-uniform": ("forecaster",),
-    "ours-uniform": ("forecaster",),
-    "ours-full": ("forecaster", "sampler"),
-    "modelfree": ("modelfree",),
-    "oracle": (),
-    "ours": ("forecaster",),
-    "oracle-long": (),
-    "ours-long": ("forecaster", "long_head"),
-}
 CAMERA_LABELS = {"oracle": "GT", "agent": "estimated", "fixed": "fixed"}
 
 # Evaluate defaults of a cell (what an axis changes).

@@ -6,6 +6,7 @@ experiments run into the same ``OUT`` share equal cells and never collide."""
 from __future__ import annotations
 
 import fnmatch
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -57,8 +58,9 @@ class Cell:
 
 
 def cell_name(method: str, ev: dict, repeats: int, retrained: bool) -> str:
-    """A name made of the settings that define the cell (shared cells share a name)."""
-    parts = [method]
+    """A name made of the settings that define the cell (shared cells share a name); an
+    agent from outside is named by its factory path with its dots and colon as dashes."""
+    parts = [re.sub(r"[^A-Za-z0-9_-]", "-", method)]
     if method not in NO_N_METHODS:
         parts.append(f"N{ev['n_samples']}")
     if ev["horizon"] != BASE["horizon"]:
@@ -190,7 +192,7 @@ def _timing_cells(exp, settings: dict, models: dict) -> list[Cell]:
             "horizon": ev["horizon"],
             "n_samples": ev["n_samples"],
         }
-        cfg.update(model_keys({role: models[role] for role in METHOD_ROLES[method]}))
+        cfg.update(model_keys({role: models[role] for role in METHOD_ROLES.get(method, ())}))
         cells.append(
             Cell(  # named by its settings, as the evaluate cells are (no repeats, shipped)
                 name=f"decision-time_{cell_name(method, ev, 1, False)}",
@@ -213,9 +215,12 @@ def build_cells(
     out: str | Path = ".",
     workers: int = 1,
     forecast_data: str | None = None,
+    agents: tuple[str, ...] = (),
 ) -> list[Cell]:
     """The cells of experiment ``name`` under ``preset`` (``settings``: resolved preset
-    settings, ``models``: role -> run directory)."""
+    settings, ``models``: role -> run directory); ``agents``: more methods beside the
+    experiment's own (any registered agent or one from outside: they get the cells of the
+    experiment's axis, and the shipped models only where their roles ask for them)."""
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {name!r}; allowed: {', '.join(EXPERIMENT_NAMES)}")
     exp = EXPERIMENTS[name]
@@ -227,13 +232,13 @@ def build_cells(
     if exp.readout == "forecast":
         return _forecast_cells(exp, settings, models, forecast_data)
     cells: list[Cell] = []
-    for method in exp.methods:
+    for method in exp.methods + tuple(a for a in agents if a not in exp.methods):
         values = exp.values if exp.axis else (None,)
         if exp.axis == "n_samples" and method in NO_N_METHODS:
             values = (settings["n_samples"],)
         for value in values:
             ev = evaluate_cfg(method, settings, repeats, exp.axis, value)
-            runs = {role: models[role] for role in METHOD_ROLES[method]}
+            runs = {role: models[role] for role in METHOD_ROLES.get(method, ())}
             retrained = retrain and method in RETRAINABLE_METHODS
             cell = Cell(
                 name=cell_name(method, ev, repeats, retrained),

@@ -61,6 +61,13 @@ class ExperimentConfig:
         "samplers) and run no cell; a later run without it evaluates them",
     )
     only: list[str] | None = arg(None, "cell names/patterns", nargs="+", metavar="CELL")
+    agents: list[str] | None = arg(
+        None,
+        "more agents to run in the experiment's cells beside its methods: registered names, "
+        "package.module:factory, or entry points of vreact.agents (docs/benchmark.md)",
+        nargs="+",
+        metavar="AGENT",
+    )
     episodes: int | None = arg(None, "override the preset's episodes")
     image_size: int | None = arg(None, "frame size (px; default: the preset's)")
     n_samples: int | None = arg(None, "default N")
@@ -83,6 +90,22 @@ class ExperimentConfig:
 
 CFG_KEYS = field_names(ExperimentConfig)
 assert set(SETTING_KEYS) <= set(CFG_KEYS), "every preset setting is an ExperimentConfig field"
+
+
+def check_agents(agents) -> tuple[str, ...]:
+    """The ``--agents`` given, each a registered agent or one from outside (a factory path
+    or an entry point); a UsageError naming one that is neither."""
+    from vreact.agents import registry
+    from vreact.agents.interface import is_external
+
+    agents = tuple(agents or ())
+    for a in agents:
+        if not isinstance(a, str) or (a not in registry.names() and not is_external(a)):
+            raise UsageError(
+                f"--agents: unknown agent {a!r}; use {', '.join(registry.names())}, "
+                "package.module:factory, or an entry point of vreact.agents"
+            )
+    return agents
 
 
 def main(cfg: dict | ExperimentConfig) -> dict:
@@ -125,6 +148,7 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         runs = {role: Path(cfg[key]) for role, key in given if cfg.get(key)}
         if (size := image_size_for(None, runs)) is not None:
             cfg["image_size"] = size
+    extra = check_agents(cfg.get("agents"))
     settings = resolve_settings(preset, cfg)
     models = default_models(preset)
     for role, key in (("forecaster", "forecaster"), ("cpp", "cpp"), ("sampler", "sampler_run")):
@@ -157,6 +181,7 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         out=out,
         workers=workers,
         forecast_data=forecast_data,
+        agents=extra,
     )
     selected = select_cells(cells, cfg.get("only"))
     check_models(selected, models, preset, settings["image_size"])

@@ -117,7 +117,7 @@ def check_models(cells: list, models: dict, preset: str, image_size: int) -> Non
     needed: dict[tuple[str, str], list[str]] = {}
     for c in cells:
         methods = (c.axes["method"],)
-        for role in (r for m in methods for r in METHOD_ROLES[m]):
+        for role in (r for m in methods for r in METHOD_ROLES.get(m, ())):
             run = models[role]
             if c.models_source == "retrained" and role in ("forecaster", "sampler"):
                 continue

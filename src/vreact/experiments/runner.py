@@ -31,8 +31,9 @@ from vreact.log import note
 # ---------------------------------------------------------------------------- the jobs
 def run_evaluate(cfg: dict) -> dict:
     from vreact.eval import evaluate
+    from vreact.eval.configs import own_options
 
-    return evaluate.main(cfg)
+    return evaluate.main(own_options(cfg))
 
 
 def run_forecast_errors(cfg: dict) -> dict:

@@ -56,7 +56,8 @@ class RunDir:
     of options added since a run started (a saved config without them had these);
     ``keep``: keys of :data:`NOT_CONFIG` that do change this job's results; ``growable``:
     integer keys a resume may raise (extending the run: :attr:`grown` says so after
-    :meth:`check`) but not lower.
+    :meth:`check`) but not lower; ``normalize``: the saved config as this code would write
+    the same one (e.g. a config written before a format change), compared instead of it.
     """
 
     def __init__(
@@ -75,6 +76,7 @@ class RunDir:
         defaults: dict | None = None,
         keep: Iterable[str] = (),
         growable: Iterable[str] = (),
+        normalize: Callable[[dict], dict] | None = None,
     ):
         self.path = Path(path)
         self.config = config
@@ -86,6 +88,7 @@ class RunDir:
         self.validate, self.owned = validate, owned
         self.defaults = dict(defaults or {})
         self.growable = tuple(growable)
+        self.normalize = normalize
         self.grown = False  # whether the last check found a raised growable count
         self.version = code_version()
         self.saved: dict | None = None
@@ -120,6 +123,8 @@ class RunDir:
             raise UsageError(f"{self.config_path} does not hold a config mapping; {self.fresh}")
         if self.validate is not None:
             self.validate(saved)
+        if self.normalize is not None:
+            saved = self.normalize(saved)
         saved = {**{k: v for k, v in self.defaults.items() if k not in saved}, **saved}
         if self.strict_version and version_key(saved.get("code_version")) != version_key(
             self.version

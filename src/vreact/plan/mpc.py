@@ -97,6 +97,16 @@ class MPC:
         fc = torch.as_tensor(f[: self.horizon], device=self.device)
         return PlanContext(pos, vel, fc, extras or {})
 
+    def forward_request(self, ctx: PlanContext):
+        """The network forward the planning of ``ctx`` needs, as ``(network, sampler)``:
+        a learned sampler's policy (a lockstep batch runs it once for the planners that
+        share it and hands each sampler its row, :func:`prefetch_distributions`); None for
+        a sampler without a network."""
+        policy = getattr(self.sampler, "policy", None)
+        if policy is None or not callable(getattr(self.sampler, "prefetch", None)):
+            return None
+        return policy, self.sampler
+
     def plan_context(self, ctx: PlanContext) -> Plan:
         """:meth:`plan` from a :meth:`context`."""
         pos, vel, fc = ctx.drone_position, ctx.drone_velocity, ctx.forecast

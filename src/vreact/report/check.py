@@ -150,7 +150,9 @@ def replay(cell_dir: Path, rows: list[dict]) -> tuple[list[dict] | None, str | N
     cfg = read_json(cell_dir / "config.json")
     ac = recorded_agent_config(cfg, cell_dir)
     missing = [
-        getattr(ac, k) for k in MODEL_KEYS if getattr(ac, k) and not Path(getattr(ac, k)).exists()
+        getattr(ac, k)
+        for k in MODEL_KEYS
+        if getattr(ac, k, None) and not Path(getattr(ac, k)).exists()
     ]
     if missing:
         return None, f"its models are not in this checkout ({', '.join(map(str, missing))})"

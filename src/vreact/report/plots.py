@@ -44,7 +44,7 @@ def plot_lines(
         if m == "modelfree":
             c = one(e.by(method=m))
             if c is not None and c.rate is not None:
-                ax.axhline(c.rate, color=color, label=METHOD_LABELS[m])
+                ax.axhline(c.rate, color=color, label=METHOD_LABELS.get(m, m))
                 drew = True
             continue
         if pts:

@@ -11,6 +11,8 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 
+from vreact.agents.options import RUN_OPTIONS
+
 STRIP_FRAMES = 5
 RENDER_SIZE = (192, 144)  # px, third-person view (the ego frame is scaled to its height)
 
@@ -26,7 +28,7 @@ def pick_episode(cell_dir: Path, caught: bool) -> dict | None:
     return min(rows, key=lambda r: r["episode"]) if rows else None
 
 
-MODEL_KEYS = ("forecaster", "sampler_run", "model")  # run directories in an agent config
+MODEL_KEYS = RUN_OPTIONS  # the options that name a model's run directory
 
 
 def relocate(path: str, cell_dir: Path | None = None) -> str:
@@ -42,11 +44,12 @@ def relocate(path: str, cell_dir: Path | None = None) -> str:
 
 
 def recorded_agent_config(cfg: dict, cell_dir: Path | None = None):
-    """The :class:`AgentConfig` an evaluation cell ran with (its ``config.json``), its
-    model paths relocated (:func:`relocate`). Options added since keep the behaviour of
-    the code that ran it: a cell from before ``policy_samples`` existed had ours-full draw
-    all N sequences from its policy (0); the other agents never read it (and refuse it)."""
-    from vreact.agents import AgentConfig
+    """The agent config an evaluation cell ran with (its ``config.json``, read by the
+    registry: :func:`vreact.agents.registry.from_record`), its model paths relocated
+    (:func:`relocate`). Options added since keep the behaviour of the code that ran it: a
+    cell from before ``policy_samples`` existed had ours-full draw all N sequences from its
+    policy (0); the other agents never read it (and refuse it)."""
+    from vreact.agents import registry
 
     ac = dict(cfg["agent_config"])
     if cfg.get("agent") == "ours-full":
@@ -54,7 +57,7 @@ def recorded_agent_config(cfg: dict, cell_dir: Path | None = None):
     for key in MODEL_KEYS:
         if ac.get(key):
             ac[key] = relocate(ac[key], cell_dir)
-    return AgentConfig(**ac)
+    return registry.from_record(cfg["agent"], ac)
 
 
 def replay_strip(cell_dir: str | Path, caught: bool, path: str | Path) -> dict | None:

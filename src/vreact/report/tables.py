@@ -92,7 +92,7 @@ def table_main(e: ExperimentResult) -> str:
         paper = PAPER["main"].get(m, {})
         if m == "modelfree":
             c = one(cells)
-            rows.append([METHOD_LABELS[m], *["-"] * len(ns), fmt_cell(c)])
+            rows.append([METHOD_LABELS.get(m, m), *["-"] * len(ns), fmt_cell(c)])
             rows.append(["  paper", *["-"] * len(ns), _paper(paper.get(None))])
             continue
         vals = [one(e.by(method=m, n=n)) for n in ns]

@@ -99,8 +99,8 @@ def rollout_job(cfg: SamplerTrainConfig) -> Job:
 def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = None):
     """An env, agent and teacher for ``split``; ``shared``: the (forecaster, policy) of
     another slot, used instead of loading new ones."""
-    from vreact.agents.base import AgentConfig
     from vreact.agents.learned import OursFullAgent
+    from vreact.agents.zoo.learned import OursFullConfig
     from vreact.env import DroneCatchEnv
     from vreact.forecast.checkpoint import load_forecaster
     from vreact.forecast.inference import inference_form
@@ -114,7 +114,7 @@ def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = Non
         policy = SamplerPolicy(_sampler_config(cfg, net))
     else:
         net, policy = shared
-    agent_cfg = AgentConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
+    agent_cfg = OursFullConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
     agent = OursFullAgent(agent_cfg, env_cfg, net, policy)
     teacher = MPC(
         agent.model,
