@@ -45,7 +45,7 @@ os.environ.setdefault("LP_NUM_THREADS", "1")  # one llvmpipe thread, as in env_t
 
 import torch  # noqa: E402
 
-from vreact.agents import default_config  # noqa: E402
+from vreact.agents.registry import shared_config  # noqa: E402
 from vreact.config import EnvConfig  # noqa: E402
 from vreact.eval.batch import DEFAULT_BATCH_SIZE, chunk_tasks  # noqa: E402
 from vreact.eval.evaluate import _runner, make_tasks  # noqa: E402
@@ -71,7 +71,7 @@ def measure(
     if warmup < 1:
         raise SystemExit("--warmup must be >= 1 (the first episode pays one-off costs)")
     env_cfg = EnvConfig(split="test", image_size=size)
-    agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
+    agent_cfg = shared_config(agent, n_samples=n, horizon=3, seed=seed)
     warmup = max(warmup, batch)
     tasks = make_tasks(seed, warmup + episodes, 1, env_cfg)
     t0 = time.perf_counter()
@@ -143,11 +143,11 @@ def worker_startup_s(agent: str, n: int, size: int, batch: int = 1) -> float:
     """Wall seconds of a fresh interpreter importing vreact and building the envs and the
     agents (what a spawned worker does before its first task)."""
     code = (
-        "from vreact.agents import default_config\n"
+        "from vreact.agents.registry import shared_config\n"
         "from vreact.config import EnvConfig\n"
         "from vreact.eval.evaluate import _runner\n"
         f"e = EnvConfig(split='test', image_size={size})\n"
-        f"c = default_config({agent!r}, n_samples={n}, horizon=3)\n"
+        f"c = shared_config({agent!r}, n_samples={n}, horizon=3)\n"
         f"r = _runner(({agent!r}, c, e, {batch}))\n"
         "r.close()\n"
     )
@@ -167,7 +167,7 @@ def ipc_s(rec: dict, task) -> float:
 
 def profile(agent: str, n: int, size: int, seed: int, episodes: int, batch: int = 1) -> dict:
     env_cfg = EnvConfig(split="test", image_size=size)
-    agent_cfg = default_config(agent, n_samples=n, horizon=3, seed=seed)
+    agent_cfg = shared_config(agent, n_samples=n, horizon=3, seed=seed)
     tasks = make_tasks(seed, episodes + batch, 1, env_cfg)
     t0 = time.perf_counter()
     runner = _runner((agent, agent_cfg, env_cfg, batch))

@@ -30,7 +30,7 @@ from vreact.jobs import ray_backend
 RAY = str(Path(sys.executable).with_name("ray"))
 SRC = str(Path(vreact.__file__).resolve().parents[1])  # what the nodes must import
 EVAL = ["--agent", "random", "--split", "val", "--episodes", "3", "--repeats", "2"]
-EVAL += ["--image-size", "16", "--n-samples", "4", "--horizon", "2", "--no-progress"]
+EVAL += ["--image-size", "16", "--no-progress"]  # random has no planner: no N, no H
 
 
 def journal(out: Path) -> list[dict]:

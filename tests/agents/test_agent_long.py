@@ -8,12 +8,13 @@ import numpy as np
 import pytest
 
 from vreact.agents import AGENT_NAMES, default_config, make_agent
-from vreact.agents.long import LONG_AGENTS, LONG_DEFAULTS, OracleLongAgent
+from vreact.agents.long import LONG_AGENTS, LONG_DEFAULTS
 from vreact.agents.options import PlannerOptions
-from vreact.agents.oracle import free_flight, free_trajectory
+from vreact.agents.oracle import OracleAgent, free_flight, free_trajectory
 from vreact.cli import main as cli_main
 from vreact.config import EnvConfig
 from vreact.env import DroneCatchEnv
+from vreact.plan.long_horizon import LongHorizonPlanner
 from vreact.task.rules import MAX_STEPS
 from vreact.task.throws import Throw
 from vreact.world.mujoco_world import MujocoWorld
@@ -110,7 +111,7 @@ def test_oracle_long_catches_test_throws():
     env_cfg = EnvConfig(split="test", image_size=SIZE)
     env = DroneCatchEnv(config=env_cfg)
     agent = make_agent("oracle-long", env_cfg=env_cfg)
-    assert isinstance(agent, OracleLongAgent)
+    assert isinstance(agent, OracleAgent) and isinstance(agent.planner, LongHorizonPlanner)
     caught = 0
     try:
         for seed in range(3):

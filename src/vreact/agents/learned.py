@@ -1,6 +1,7 @@
 """The forecaster-based agents of the paper, all planning with the same MPC.
 
-- ``ours-uniform``: forecaster (o_t, v_t, a_t) + NME rollout + uniform sampler.
+- ``ours-uniform``: forecaster (o_t, v_t, a_t) + NME rollout + uniform sampler;
+  ``ours-full``: the same composed with the learned action sampler (:func:`ours_full`).
 - ``cpp``: current position predictor (a forecaster trained with the position head only);
   the MPC plans to that position at every step of the horizon.
 - ``cpp-kf``: CPP followed by a constant-velocity Kalman filter (filterpy) over its position
@@ -39,9 +40,14 @@ class LearnedForecastAgent(ForecastingAgent):
     """A ForecastingAgent whose forecast comes from a trained forecaster."""
 
     def __init__(
-        self, agent_cfg: PlannerOptions, env_cfg: EnvConfig, forecaster: Forecaster, sampler=None
+        self,
+        agent_cfg: PlannerOptions,
+        env_cfg: EnvConfig,
+        forecaster: Forecaster,
+        sampler=None,
+        name: str | None = None,
     ):
-        super().__init__(agent_cfg, env_cfg, sampler)
+        super().__init__(agent_cfg, env_cfg, sampler, name=name)
         self.net = forecaster
         self.features = torch.zeros(256)
         if forecaster.cfg.image_size != env_cfg.image_size:
@@ -95,6 +101,14 @@ class LearnedForecastAgent(ForecastingAgent):
         computed in a batch: the next :meth:`estimate` uses it instead of a forward."""
         self._prefetched = out
 
+    def plan_extras(self) -> dict:
+        """A learned sampler's inputs besides the forecast: the forecaster's features and
+        the drone's acceleration (a uniform sampler reads neither)."""
+        extras = super().plan_extras()
+        if hasattr(self.sampler, "policy"):
+            extras.update(features=self.features, drone_acceleration=self.dr.acc)
+        return extras
+
     def finish(self, pos, vel, fc, plan) -> np.ndarray:
         action = super().finish(pos, vel, fc, plan)
         if self.env_cfg.camera_mode == "agent":
@@ -129,31 +143,24 @@ class OursUniformAgent(LearnedForecastAgent):
         return _rollout(est, self.cfg.horizon)
 
 
-class OursFullAgent(OursUniformAgent):
-    """The full model: forecaster + NME + the learned action sampler (actor-critic)."""
+def ours_full(
+    agent_cfg: PlannerOptions,
+    env_cfg: EnvConfig,
+    forecaster: Forecaster,
+    policy,
+    trained_n_samples: int | None = None,
+) -> OursUniformAgent:
+    """``ours-full``, the full model: the forecaster + NME agent composed with the learned
+    action sampler (actor-critic) ``policy``. ``trained_n_samples``: the N the sampler was
+    trained with, the cap on its share of the N sequences when ``agent_cfg.policy_samples``
+    is None (None: no cap)."""
+    from vreact.plan.learned_sampler import LearnedSampler, forecaster_fingerprint
 
-    name = "ours-full"
-
-    def __init__(
-        self,
-        agent_cfg: PlannerOptions,
-        env_cfg: EnvConfig,
-        forecaster: Forecaster,
-        policy,
-        trained_n_samples: int | None = None,
-    ):
-        """``trained_n_samples``: the N the sampler was trained with, the cap on its share
-        of the N sequences when ``agent_cfg.policy_samples`` is None (None: no cap)."""
-        from vreact.plan.learned_sampler import LearnedSampler, forecaster_fingerprint
-
-        check_sampler(policy.cfg, forecaster_fingerprint(forecaster), agent_cfg, env_cfg)
-        cap = agent_cfg.policy_samples
-        cap = trained_n_samples if cap is None else (cap or None)
-        sampler = LearnedSampler(policy, agent_cfg.seed, agent_cfg.device, policy_samples=cap)
-        super().__init__(agent_cfg, env_cfg, forecaster, sampler=sampler)
-
-    def plan_extras(self) -> dict:
-        return {"features": self.features, "drone_acceleration": self.dr.acc}
+    check_sampler(policy.cfg, forecaster_fingerprint(forecaster), agent_cfg, env_cfg)
+    cap = getattr(agent_cfg, "policy_samples", None)
+    cap = trained_n_samples if cap is None else (cap or None)
+    sampler = LearnedSampler(policy, agent_cfg.seed, agent_cfg.device, policy_samples=cap)
+    return OursUniformAgent(agent_cfg, env_cfg, forecaster, sampler=sampler, name="ours-full")
 
 
 def check_sampler(scfg, forecaster_id: str, agent_cfg: PlannerOptions, env_cfg: EnvConfig) -> None:
@@ -248,12 +255,6 @@ class MEUniformAgent(LearnedForecastAgent):
         super().reset(obs, info, seed)
         self._initial: dict | None = None
         self._t0 = 0
-
-    def forward_request(self, obs: dict):
-        """This step's forecaster forward as ``(network, input rows)``, or None when this
-        step estimates nothing (a lockstep batch runs one forward for the agents sharing
-        the network and hands each its row through :meth:`prefetch`)."""
-        return (self.net, self.forecaster_inputs(obs)) if self.wants_estimate() else None
 
     def wants_estimate(self) -> bool:
         return self._initial is None

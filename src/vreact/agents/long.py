@@ -1,9 +1,9 @@
 """Agents that plan all the way to the catch (beyond the paper; issue 18).
 
-- ``oracle-long``: the oracle's perfect forecast (the throw's free flight, as
-  :mod:`vreact.agents.oracle`) for the whole remaining flight, with the long-horizon
-  planner (:mod:`vreact.plan.long_horizon`); the steps after the object first touches the
-  floor are not catchable.
+- ``oracle-long``: the oracle's perfect forecast (the throw's free flight:
+  :class:`vreact.agents.oracle.OracleAgent`, composed with the long-horizon planner
+  :mod:`vreact.plan.long_horizon` by its config) for the whole remaining flight; the steps
+  after the object first touches the floor are not catchable.
 - ``ours-long``: pixels only: the shipped forecaster, its NME rollout over the long
   horizon corrected by the learned long head (:mod:`vreact.forecast.long_head`: drag,
   collisions, the estimate's own errors; ``--long-head none``: the ballistic rollout alone),
@@ -23,14 +23,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vreact.agents.learned import OursUniformAgent, _rollout
+from vreact.agents.learned import LearnedForecastAgent, _rollout
 from vreact.agents.options import PlannerOptions
-from vreact.agents.oracle import OracleAgent, free_flight
 from vreact.errors import UsageError
 from vreact.plan.camera import active_camera_action
-from vreact.plan.long_horizon import LONG_COSTS, LongHorizonPlanner, LongPlanConfig, catchable_steps
+from vreact.plan.long_horizon import catchable_steps
 from vreact.task.rules import MAX_STEPS
-from vreact.task.throws import Throw
 from vreact.world.drone import PITCH_SCALE, YAW_SCALE
 from vreact.world.scene import CONTROL_TIMESTEP
 
@@ -38,77 +36,6 @@ LONG_AGENTS = ("oracle-long", "ours-long")
 VELOCITY_PRIOR = 0.01  # s^2: weight of the forecaster's velocity in the ballistic fit
 # the val-chosen settings, the defaults of the agents' configs (registered there)
 from vreact.agents.long_defaults import LONG_DEFAULTS  # noqa: E402
-
-
-def plan_config(name: str, agent_cfg: PlannerOptions) -> LongPlanConfig:
-    """The planner settings of long agent ``name`` from ``agent_cfg`` (``iterations`` None:
-    the agent's default)."""
-    if agent_cfg.cost not in LONG_COSTS:
-        raise UsageError(
-            f"{name} plans to the catch with cost {' / '.join(LONG_COSTS)}, not "
-            f"{agent_cfg.cost!r} (the paper's MPC costs); pass --cost catch or build its "
-            f"config with vreact.agents.default_config({name!r})"
-        )
-    d = LONG_DEFAULTS[name]
-    iters = d["iterations"] if agent_cfg.iterations is None else agent_cfg.iterations
-    tw = d["time_weight"] if agent_cfg.time_weight is None else agent_cfg.time_weight
-    uw = agent_cfg.uncertainty_weight
-    uw = d.get("uncertainty_weight", 0.0) if uw is None else uw
-    n = agent_cfg.n_samples
-    return LongPlanConfig(
-        horizon=agent_cfg.horizon,
-        n_samples=n,
-        iterations=iters,
-        cost=agent_cfg.cost,
-        time_weight=float(tw),
-        uncertainty_weight=float(uw),
-        n_elites=max(4, min(16, n // 8)),
-        n_uniform=max(1, min(32, n // 8)),
-    )
-
-
-class _LongMixin:
-    """Swaps the paper's MPC for the long-horizon planner (a ForecastingAgent mixin)."""
-
-    _catchable: int | None = None
-
-    def make_planner(self) -> LongHorizonPlanner:
-        cfg = plan_config(self.name, self.cfg)
-        return LongHorizonPlanner(self.model, cfg, self.cfg.seed, self.cfg.device)
-
-    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
-        super().reset(obs, info, seed)
-        self.mpc.reset(self.cfg.seed if seed is None else seed)
-
-    def remaining_steps(self) -> int:
-        return max(MAX_STEPS - self.step_index, 1)
-
-    def plan_extras(self) -> dict:
-        return {"catchable": self._catchable}
-
-
-class OracleLongAgent(_LongMixin, OracleAgent):
-    name = "oracle-long"
-
-    def __init__(self, agent_cfg: PlannerOptions, env_cfg):
-        super().__init__(agent_cfg, env_cfg)
-        self._landing: dict[Throw, int] = {}
-        self.landing = MAX_STEPS + 1
-
-    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
-        throw = Throw.from_dict(info["throw"])
-        if throw not in self._cache:
-            if len(self._cache) > 256:
-                self._cache.clear()
-                self._landing.clear()
-            self._cache[throw], self._landing[throw] = free_flight(self._world, throw)
-        self.landing = self._landing.get(throw, MAX_STEPS + 1)
-        super().reset(obs, info, seed)
-
-    def forecast(self, obs: dict) -> np.ndarray:
-        k = self.step_index
-        self._catchable = min(self.landing, MAX_STEPS) - k
-        return super().forecast(obs)
 
 
 def fit_ballistic(
@@ -137,7 +64,7 @@ def fit_ballistic(
     return (a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
 
 
-class OursLongAgent(_LongMixin, OursUniformAgent):
+class OursLongAgent(LearnedForecastAgent):
     """``fit_window`` W > 1: the object state is the ballistic least-squares fit over the
     last W position estimates (weighted by the forecaster's visibility, a floor of 0.05),
     rolled out with the forecaster's acceleration; W <= 1: the forecaster's own state.
@@ -178,6 +105,9 @@ class OursLongAgent(_LongMixin, OursUniformAgent):
         super().reset(obs, info, seed)
         self._history = []
         self._sigma = None
+
+    def remaining_steps(self) -> int:
+        return max(MAX_STEPS - self.step_index, 1)
 
     def finish(self, pos: np.ndarray, vel: np.ndarray, fc: np.ndarray, plan) -> np.ndarray:
         action = super().finish(pos, vel, fc, plan)

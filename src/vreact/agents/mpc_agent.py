@@ -1,8 +1,13 @@
-"""Shared machinery of the forecasting agents: forecast -> MPC -> active camera.
+"""Shared machinery of the forecasting agents: forecast -> planner -> active camera.
 
-Subclasses implement :meth:`ForecastingAgent.forecast`, the object's positions at the next
-H steps; this class keeps the dead-reckoned drone state (or reads proprioception when the
-env gives it), plans with the MPC and points the camera at the forecast.
+A forecasting agent is composed of a forecast (its class's :meth:`ForecastingAgent.forecast`:
+the object's positions at the next H steps), an action sampler and a planner, both chosen
+by its config: the paper's MPC (:class:`vreact.plan.mpc.MPC`, with the uniform or a
+learned sampler) for a :class:`~vreact.agents.options.PlannerOptions`, the long-horizon CEM
+planner (:class:`vreact.plan.long_horizon.LongHorizonPlanner`) for a
+:class:`~vreact.agents.options.LongPlannerOptions`. This class keeps the dead-reckoned
+drone state (or reads proprioception when the env gives it), plans, and points the camera
+at the forecast.
 """
 
 from __future__ import annotations
@@ -12,10 +17,13 @@ from abc import abstractmethod
 import numpy as np
 
 from vreact.agents.base import Agent
-from vreact.agents.options import PlannerOptions
+from vreact.agents.long_defaults import LONG_DEFAULTS
+from vreact.agents.options import LongPlannerOptions, PlannerOptions
 from vreact.config import EnvConfig
+from vreact.errors import UsageError
 from vreact.plan.camera import active_camera_action
 from vreact.plan.dynamics import DeadReckoning, DroneModel
+from vreact.plan.long_horizon import LONG_COSTS, LongHorizonPlanner, LongPlanConfig
 from vreact.plan.mpc import MPC, Plan
 from vreact.plan.samplers import ActionSampler, make_sampler
 
@@ -31,8 +39,16 @@ class ForecastingAgent(Agent):
             cls.lockstep_halves = False
 
     def __init__(
-        self, agent_cfg: PlannerOptions, env_cfg: EnvConfig, sampler: ActionSampler | None = None
+        self,
+        agent_cfg: PlannerOptions,
+        env_cfg: EnvConfig,
+        sampler: ActionSampler | None = None,
+        name: str | None = None,
     ):
+        """``sampler``: the action sampler (None: the config's uniform or discrete one);
+        ``name``: the agent's name where its class serves several agents."""
+        if name is not None:
+            self.name = name
         self.cfg, self.env_cfg = agent_cfg, env_cfg
         self.model = DroneModel.for_mobility(env_cfg.mobility, agent_cfg.position_model)
         self.sampler = sampler or make_sampler(
@@ -43,6 +59,7 @@ class ForecastingAgent(Agent):
         self.step_index = 0
         self.last_plan: Plan | None = None
         self.last_forecast: np.ndarray | None = None
+        self._catchable: int | None = None  # leading forecast steps that can end in a catch
 
     @property
     def planner(self):
@@ -50,9 +67,12 @@ class ForecastingAgent(Agent):
         return self.mpc
 
     def make_planner(self):
-        """The planner :meth:`act` calls (``plan(pos, vel, forecast, extras) -> Plan``):
-        the paper's MPC; the long-horizon agents (agents/long.py) plan with their own."""
+        """The planner :meth:`act` calls (``plan(pos, vel, forecast, extras) -> Plan``),
+        as the config asks: the long-horizon planner for long-planner options, else the
+        paper's MPC with this agent's sampler."""
         c = self.cfg
+        if isinstance(c, LongPlannerOptions):
+            return LongHorizonPlanner(self.model, plan_config(self.name, c), c.seed, c.device)
         return MPC(self.model, self.sampler, c.n_samples, c.horizon, c.cost, c.height_offset)
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
@@ -62,6 +82,8 @@ class ForecastingAgent(Agent):
         self.step_index = int(info.get("step", 0))
         self.last_plan = None
         self.last_forecast = None
+        if isinstance(self.mpc, LongHorizonPlanner):  # forget the warm start; reseed
+            self.mpc.reset(self.cfg.seed if seed is None else seed)
 
     def drone_state(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
         """(position, velocity): true with proprioception, dead-reckoned otherwise."""
@@ -75,9 +97,10 @@ class ForecastingAgent(Agent):
         """The object's positions at the next ``horizon`` steps, ``(H, 3)`` (drone-start frame)."""
 
     def plan_extras(self) -> dict:
-        """What the sampler may condition on besides the forecast and the drone state
-        (a learned sampler reads the forecaster's features); {} by default."""
-        return {}
+        """What the planner and the sampler may read besides the forecast and the drone
+        state: ``catchable`` (the long planner: leading forecast steps that can end in a
+        catch) where the forecast set it; a learned sampler's inputs (agents/learned.py)."""
+        return {} if self._catchable is None else {"catchable": self._catchable}
 
     def act(self, obs: dict) -> np.ndarray:
         pos, vel, fc, extras = self.prepare(obs)
@@ -101,3 +124,30 @@ class ForecastingAgent(Agent):
         cam = active_camera_action(fc[0], next_pos)
         action = np.concatenate([acc / self.model.max_acceleration, cam])
         return np.clip(action, -1.0, 1.0).astype(np.float32)
+
+
+def plan_config(name: str, agent_cfg: LongPlannerOptions) -> LongPlanConfig:
+    """The long-horizon planner's settings of agent ``name`` from ``agent_cfg`` (an option
+    left None: the agent's val-chosen default, :data:`LONG_DEFAULTS`)."""
+    if agent_cfg.cost not in LONG_COSTS:
+        raise UsageError(
+            f"{name} plans to the catch with cost {' / '.join(LONG_COSTS)}, not "
+            f"{agent_cfg.cost!r} (the paper's MPC costs); pass --cost catch or build its "
+            f"config with vreact.agents.default_config({name!r})"
+        )
+    d = LONG_DEFAULTS.get(name, LONG_DEFAULTS["oracle-long"])
+    iters = d["iterations"] if agent_cfg.iterations is None else agent_cfg.iterations
+    tw = d["time_weight"] if agent_cfg.time_weight is None else agent_cfg.time_weight
+    uw = agent_cfg.uncertainty_weight
+    uw = d.get("uncertainty_weight", 0.0) if uw is None else uw
+    n = agent_cfg.n_samples
+    return LongPlanConfig(
+        horizon=agent_cfg.horizon,
+        n_samples=n,
+        iterations=iters,
+        cost=agent_cfg.cost,
+        time_weight=float(tw),
+        uncertainty_weight=float(uw),
+        n_elites=max(4, min(16, n // 8)),
+        n_uniform=max(1, min(32, n // 8)),
+    )

@@ -33,26 +33,32 @@ def free_flight(world: MujocoWorld, throw: Throw, steps: int = MAX_STEPS) -> tup
 
 
 class OracleAgent(ForecastingAgent):
+    """The throw's free flight as the forecast, with the planner of its config: the paper's
+    MPC (``oracle``) or the long-horizon planner (``oracle-long``, which also knows the
+    step the object lands: the steps after it are not catchable)."""
+
     name = "oracle"
 
-    def __init__(self, agent_cfg: PlannerOptions, env_cfg: EnvConfig):
-        super().__init__(agent_cfg, env_cfg)
+    def __init__(self, agent_cfg: PlannerOptions, env_cfg: EnvConfig, name: str | None = None):
+        super().__init__(agent_cfg, env_cfg, name=name)
         self._world = MujocoWorld(launch_tau=env_cfg.launch_tau)
-        self._cache: dict[Throw, np.ndarray] = {}
+        self._cache: dict[Throw, tuple[np.ndarray, int]] = {}
         self.trajectory: np.ndarray | None = None
+        self.landing = MAX_STEPS + 1
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
-        super().reset(obs, info, seed)
         throw = Throw.from_dict(info["throw"])
         if throw not in self._cache:
             if len(self._cache) > 256:
                 self._cache.clear()
-            self._cache[throw] = free_trajectory(self._world, throw)
-        self.trajectory = self._cache[throw]
+            self._cache[throw] = free_flight(self._world, throw)
+        self.trajectory, self.landing = self._cache[throw]
+        super().reset(obs, info, seed)
 
     def forecast(self, obs: dict) -> np.ndarray:
         assert self.trajectory is not None, "call reset() first"
         k = self.step_index
+        self._catchable = min(self.landing, MAX_STEPS) - k
         idx = np.clip(np.arange(k + 1, k + 1 + self.cfg.horizon), 0, len(self.trajectory) - 1)
         return self.trajectory[idx]
 

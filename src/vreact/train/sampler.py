@@ -99,7 +99,7 @@ def rollout_job(cfg: SamplerTrainConfig) -> Job:
 def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = None):
     """An env, agent and teacher for ``split``; ``shared``: the (forecaster, policy) of
     another slot, used instead of loading new ones."""
-    from vreact.agents.learned import OursFullAgent
+    from vreact.agents.learned import ours_full
     from vreact.agents.zoo.learned import OursFullConfig
     from vreact.env import DroneCatchEnv
     from vreact.forecast.checkpoint import load_forecaster
@@ -115,7 +115,7 @@ def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = Non
     else:
         net, policy = shared
     agent_cfg = OursFullConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
-    agent = OursFullAgent(agent_cfg, env_cfg, net, policy)
+    agent = ours_full(agent_cfg, env_cfg, net, policy)
     teacher = MPC(
         agent.model,
         UniformSampler(agent.model.max_acceleration, cfg.seed),

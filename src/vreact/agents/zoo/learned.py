@@ -109,9 +109,7 @@ def build_ours_full(cfg: OursFullConfig, env_cfg, loaded=None):
     policy = shared(
         loaded, ("sampler", str(srun), cfg.device), lambda: load_sampler(srun, device=cfg.device)
     )
-    return learned.OursFullAgent(
-        cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun)
-    )
+    return learned.ours_full(cfg, env_cfg, net, policy, trained_n_samples=trained_n_samples(srun))
 
 
 for _name, _label, _config, _build, _roles in (

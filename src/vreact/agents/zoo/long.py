@@ -76,9 +76,10 @@ class OursLongConfig(LongPlannerOptions):
 
 
 def build_oracle_long(cfg: OracleLongConfig, env_cfg, loaded=None):
-    from vreact.agents.long import OracleLongAgent
+    from vreact.agents.oracle import OracleAgent
 
-    return OracleLongAgent(cfg, env_cfg)
+    # the oracle's forecast composed with the long planner (its config's)
+    return OracleAgent(cfg, env_cfg, name="oracle-long")
 
 
 def build_ours_long(cfg: OursLongConfig, env_cfg, loaded=None):
