@@ -82,8 +82,6 @@ class MujocoWorld(World):
             self._scenes[index] = load_scene(index)
         self._sm = self._scenes[index]
         self._data = mujoco.MjData(self._sm.model)
-        if self._renderer is not None:
-            self._renderer.set_model(self._sm.model, HIDDEN_GROUP)
 
     def _activate(self, name: str) -> None:
         sm, m, d = self.scene, self.model, self.data
@@ -218,11 +216,14 @@ class MujocoWorld(World):
 
     # ------------------------------------------------------------------ rendering
     def _ensure_renderer(self):
+        """The process's shared renderer (:func:`vreact.world.render.shared_renderer`),
+        set to this world's scene (its uploaded assets are shared with every world of the
+        process that renders the same scene)."""
         if self._renderer is None:
-            from vreact.world.render import Renderer
+            from vreact.world.render import shared_renderer
 
-            self._renderer = Renderer(MAX_RENDER_WIDTH, MAX_RENDER_HEIGHT)
-            self._renderer.set_model(self.model, HIDDEN_GROUP)
+            self._renderer = shared_renderer(MAX_RENDER_WIDTH, MAX_RENDER_HEIGHT)
+        self._renderer.set_model(self.model, HIDDEN_GROUP, key=("scene", self.scene.layout.index))
         return self._renderer
 
     def render_ego(self, pitch: float, yaw: float, size: int) -> np.ndarray:
@@ -316,5 +317,7 @@ class MujocoWorld(World):
 
     def close(self) -> None:
         if self._renderer is not None:
-            self._renderer.close()
+            from vreact.world.render import release_shared
+
+            release_shared(self._renderer)
             self._renderer = None

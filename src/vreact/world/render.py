@@ -2,6 +2,12 @@
 
 One :class:`Renderer` keeps one GL context and rebuilds only the model-dependent
 ``MjrContext`` when the scene changes. Images come back as ``(H, W, 3)`` uint8 arrays.
+
+The worlds of a process share one renderer (:func:`shared_renderer`): a worker's lockstep
+envs render through one GL context, and each scene's textures and meshes are uploaded
+once per process (its ``MjrContext``, keyed by the scene, serves every world's private copy
+of that scene's model), not once per env. The frames are the same, bit for bit
+(tests/world/test_shared_renderer.py).
 """
 
 from __future__ import annotations
@@ -106,7 +112,9 @@ class Renderer:
         self._scn: mujoco.MjvScene | None = None
         self.option = mujoco.MjvOption()
         self._pert = mujoco.MjvPerturb()
-        self._contexts: dict[int, tuple] = {}  # id(model) -> (model, MjrContext, MjvScene)
+        # ("key", scene) or ("model", id(model)) -> (model, MjrContext, MjvScene)
+        self._contexts: dict[tuple, tuple] = {}
+        self._key: tuple | None = None
         self._buffers: dict[tuple[int, int], tuple[mujoco.MjrRect, np.ndarray]] = {}
 
     def _make_current(self) -> None:
@@ -116,14 +124,22 @@ class Renderer:
             self._gl.make_current()
             _current = self
 
-    def set_model(self, model: mujoco.MjModel, hidden_group: int | None = None) -> None:
+    def set_model(self, model: mujoco.MjModel, hidden_group: int | None = None, key=None) -> None:
+        """Render ``model`` from now on. ``key``: what identifies its rendering assets
+        (textures, meshes, materials; e.g. its scene), so that the copies of one model
+        share one uploaded ``MjrContext``; None: the model object itself."""
         if model is self._model:
             return
+        cache_key = ("key", key) if key is not None else ("model", id(model))
+        if key is not None and self._key == cache_key:  # another copy of the same scene
+            self._model = model
+            return
         self._make_current()
-        # one MjrContext (textures uploaded) per recently used model: switching scenes
-        # between episodes then costs nothing instead of ~15 ms
-        cached = self._contexts.pop(id(model), None)
-        if cached is not None and cached[0] is model:
+        # one MjrContext (textures uploaded) per recently used scene: switching scenes
+        # between episodes (or between the lockstep envs of a worker) then costs nothing
+        # instead of ~15 ms
+        cached = self._contexts.pop(cache_key, None)
+        if cached is not None and (key is not None or cached[0] is model):
             _, self._con, self._scn = cached
         else:
             self._con = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_100)
@@ -131,7 +147,7 @@ class Renderer:
             self._scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
             self._scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
             self._scn.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = 0
-        self._contexts[id(model)] = (model, self._con, self._scn)
+        self._contexts[cache_key] = (model, self._con, self._scn)
         evicted = False
         while len(self._contexts) > MAX_CACHED_CONTEXTS:
             _, con, _ = self._contexts.pop(next(iter(self._contexts)))
@@ -142,7 +158,7 @@ class Renderer:
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._con)
         if hidden_group is not None:
             self.option.geomgroup[hidden_group] = 0
-        self._model = model
+        self._model, self._key = model, cache_key
 
     def render(
         self,
@@ -200,9 +216,46 @@ class Renderer:
         for _, con, _ in self._contexts.values():
             con.free()
         self._contexts.clear()
-        self._con = None
+        self._con, self._model, self._key = None, None, None
         if self._gl is not None:
             self._gl.free()
             self._gl = None
         if _current is self:
             _current = None
+
+
+# the process's shared renderer: (pid, renderer, users); a forked child makes its own
+_shared: tuple[int, Renderer, int] | None = None
+
+
+def shared_renderer(max_width: int, max_height: int) -> Renderer:
+    """The renderer the worlds of this process share (one GL context, one cache of
+    uploaded scenes), made on first use; give it back with :func:`release_shared`."""
+    global _shared
+    pid = os.getpid()
+    if _shared is not None and _shared[0] == pid:
+        r = _shared[1]
+        if max_width > r._max[0] or max_height > r._max[1]:
+            raise ValueError(
+                f"the shared renderer's framebuffer is {r._max[0]}x{r._max[1]}, smaller than "
+                f"{max_width}x{max_height}; make every world with the same maximum size"
+            )
+        _shared = (pid, r, _shared[2] + 1)
+        return r
+    r = Renderer(max_width, max_height)
+    _shared = (pid, r, 1)
+    return r
+
+
+def release_shared(renderer: Renderer) -> None:
+    """A world is done with the shared renderer; the last one closes it."""
+    global _shared
+    if _shared is None or _shared[1] is not renderer or _shared[0] != os.getpid():
+        renderer.close()  # not (or no longer) this process's shared one
+        return
+    pid, r, users = _shared
+    if users > 1:
+        _shared = (pid, r, users - 1)
+        return
+    _shared = None
+    r.close()
