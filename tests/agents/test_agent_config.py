@@ -184,3 +184,27 @@ def test_records_from_before_the_registry_read_as_the_agents_own_config():
     )
     with pytest.raises(ValueError, match="sampler_run applies to ours-full only"):
         registry.from_record("oracle", {**legacy, "sampler_run": "runs/s"})
+
+
+def test_a_run_recorded_before_the_registry_resumes(tmp_path):
+    """A run directory whose config.json holds the old shared AgentConfig (every field for
+    every agent) is resumed (and extended) by the same command, not refused as different."""
+    import json
+
+    from vreact.eval.evaluate import evaluate
+
+    def run(episodes):
+        cfg = default_config("random", seed=0)
+        env = EnvConfig(split="val", image_size=16)
+        return evaluate("random", cfg, env, episodes=episodes, out=tmp_path, progress=False)
+
+    run(2)
+    path = tmp_path / "config.json"
+    saved = json.loads(path.read_text())
+    saved["agent_config"] = {
+        "n_samples": 1000, "horizon": 3, "cost": "l1", "height_offset": 0.25,
+        "sampler": "uniform", "position_model": "exact", "seed": 0, "device": "cpu",
+        "forecaster": None, "sampler_run": None, "model": None, "policy_samples": None,
+    }  # fmt: skip
+    path.write_text(json.dumps(saved))
+    assert run(3)["episodes_done"] == 3  # resumed: the two recorded, one more played
