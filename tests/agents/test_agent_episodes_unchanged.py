@@ -17,8 +17,8 @@ from vreact.jobs.kernels import kernel_set, same_kernels
 BEFORE = json.loads((Path(__file__).parent / "data" / "episodes_before_registry.json").read_text())
 
 
-def test_every_registered_shipped_agent_is_in_the_records():
-    assert set(BEFORE["agents"]) == set(registry.names())
+def test_every_agent_shipped_before_the_registry_is_still_registered():
+    assert set(BEFORE["agents"]) <= set(registry.names())  # later agents have no "before"
 
 
 @pytest.mark.parametrize("name", sorted(BEFORE["agents"]))

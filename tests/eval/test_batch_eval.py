@@ -47,6 +47,7 @@ FAMILIES = [
     ("ours-uniform", 200, 2),
     ("ours-full", 1000, 3),
     ("cpp-kf", 200, 2),
+    ("cpp-kf-ballistic", 200, 2),
     ("me-uniform", 200, 2),
     ("oracle-long", 100, 2),
     ("ours-long", 100, 2),
