@@ -23,7 +23,7 @@ from vreact.agents.options import ForecasterOptions
 from vreact.agents.registry import AgentSpec, register_agent
 from vreact.configs.base import arg
 
-# The CPP's position error (records of this repository, main's cpp cells: median 0.41 m in
+# The CPP's position error (records of this repository, main's cpp cells: mean 0.410 m in
 # 3-D), per axis about 0.41 / sqrt(3) = 0.24 m
 CPP_ERROR_STD = 0.24  # m, per axis
 INITIAL_VELOCITY_STD = 3.0  # m/s: the spread of launch velocities the filter starts with
@@ -134,6 +134,7 @@ def _agent_class():
             super().__init__(cfg, env_cfg, forecaster)
             # the filter starts at the average training velocity (per-step displacement / dt)
             self.initial_velocity = np.asarray(mean_displacement, dtype=np.float64) / self.model.dt
+            self.kf: BallisticKF | None = None  # made at each reset
 
         def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
             super().reset(obs, info, seed)
@@ -158,7 +159,8 @@ def _agent_class():
             return kf.rollout(self.cfg.horizon)
 
         def episode_stats(self) -> dict:
-            return {**super().episode_stats(), "kf_gated": int(self.kf.gated)}
+            stats = super().episode_stats()
+            return stats if self.kf is None else {**stats, "kf_gated": int(self.kf.gated)}
 
     _CLASS = CPPKFBallisticAgent
     return _CLASS
