@@ -3,7 +3,8 @@
 
 Usage: python benchmarks/scaling.py [--agent ours-uniform] [--episodes 8] [--n-samples 1000]
 
-Each configuration evaluates the same ``--episodes`` test throws into a fresh directory;
+Each configuration evaluates the same ``--episodes`` val throws (a speed run is no test look:
+test throws feed only the page's cells) into a fresh directory;
 the wall time includes starting its workers (spawned processes, or Ray workers on a Ray
 session that is started once, before, and timed apart as ``ray_start_s``). Per
 configuration it reports episodes/s, env steps/s and the CPU-seconds per step
@@ -35,7 +36,7 @@ def run(agent: str, n: int, episodes: int, size: int, backend: str, workers: int
     ev.evaluate(
         agent,
         shared_config(agent, n_samples=n),
-        EnvConfig(split="test", image_size=size),
+        EnvConfig(split="val", image_size=size),
         episodes=episodes,
         workers=workers,
         backend=backend,
