@@ -1,5 +1,5 @@
 """cpp-kf-ballistic: a ballistic filter that tracks a thrown object, gates outliers and
-skips frames where the object is out of view; one module registers all of it."""
+skips frames where the object is out of view; registered with its own options."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from vreact.agents import default_config, make_agent, registry
-from vreact.agents.zoo.cpp_kf_ballistic import BallisticKF
+from vreact.agents.learned import BallisticKF
 from vreact.config import EnvConfig
 from vreact.env import GRAVITY
 from vreact.world.scene import CONTROL_TIMESTEP as DT
@@ -62,7 +62,7 @@ def test_bad_noise_settings_are_refused_by_name(kw, match):
         default_config("cpp-kf-ballistic", **kw)
 
 
-def test_it_is_one_registered_module_with_its_own_options():
+def test_it_is_registered_with_its_own_options():
     spec = registry.get("cpp-kf-ballistic")
     assert spec.roles == ("cpp",) and spec.label == "CPP + ballistic Kalman filter"
     assert registry.option_owners()["gate"] == ("cpp-kf-ballistic",)

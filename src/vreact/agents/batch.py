@@ -107,7 +107,9 @@ class BatchedAgent:
         if len(agents) == 1:
             return [agents[0].act(obs_list[0])]
         # 1. one forward per shared network, over the agents that request one this step
-        groups = _requests(agents, obs_list)
+        groups = _by_network(
+            (k, getattr(a, "forward_request", None), obs_list[k]) for k, a in enumerate(agents)
+        )
         for items in groups.values():
             if len(items) < 2:
                 continue  # alone: the agent runs its own forward
@@ -130,12 +132,10 @@ class BatchedAgent:
             for k, p in prepared.items()
             if callable(getattr(agents[k].planner, "context", None))
         }
-        policies: dict[int, list[tuple[int, object]]] = {}
-        for k, ctx in contexts.items():
-            req = getattr(agents[k].planner, "forward_request", None)
-            got = req(ctx) if callable(req) else None
-            if got is not None:
-                policies.setdefault(id(got[0]), []).append((k, got))
+        policies = _by_network(
+            (k, getattr(agents[k].planner, "forward_request", None), ctx)
+            for k, ctx in contexts.items()
+        )
         for items in policies.values():
             if len(items) > 1:
                 prefetch_distributions(
@@ -154,13 +154,13 @@ class BatchedAgent:
             a.close()
 
 
-def _requests(agents: list, obs_list: list[dict]) -> dict[int, list[tuple[int, tuple]]]:
-    """{id(network): [(slot, (network, input rows))]} of the agents whose
-    ``forward_request`` asks for a forward this step."""
+def _by_network(requests) -> dict[int, list[tuple[int, tuple]]]:
+    """{id(network): [(slot, (network, ...))]} of the ``(slot, forward_request, argument)``
+    whose request asks for a forward (an agent's for its observation, a planner's for its
+    context)."""
     groups: dict[int, list[tuple[int, tuple]]] = {}
-    for k, a in enumerate(agents):
-        req = getattr(a, "forward_request", None)
-        got = req(obs_list[k]) if callable(req) else None
+    for k, req, arg in requests:
+        got = req(arg) if callable(req) else None
         if got is not None:
             groups.setdefault(id(got[0]), []).append((k, got))
     return groups

@@ -6,6 +6,9 @@
   the MPC plans to that position at every step of the horizon.
 - ``cpp-kf``: CPP followed by a constant-velocity Kalman filter (filterpy) over its position
   estimates; the filter's state is rolled out H steps.
+- ``cpp-kf-ballistic``: CPP followed by a ballistic Kalman filter (gravity a known input,
+  the CPP's measured noise, gated, visibility-skipped measurements), beside the paper's
+  recipe (issue 31; :class:`CPPKFBallisticAgent`).
 - ``me-uniform``: the motion-equation ablation: the object state is estimated once, at the
   first action, and rolled out with the motion equation with no further visual update.
 
@@ -21,7 +24,7 @@ import torch
 from vreact.agents.mpc_agent import ForecastingAgent
 from vreact.agents.options import PlannerOptions
 from vreact.config import EnvConfig
-from vreact.env import initial_camera_angles
+from vreact.env import GRAVITY, initial_camera_angles
 from vreact.forecast.model import Forecaster
 from vreact.forecast.nme import nme_rollout
 from vreact.world.drone import PITCH_SCALE, YAW_SCALE
@@ -34,6 +37,26 @@ KF_DEFAULT_PROCESS_STD = 0.05  # m per step, used when the run does not record o
 
 
 KF_STATS = "kf.json"  # in the CPP run directory (see vreact.data.kf_stats)
+# cpp-kf-ballistic: the spread of launch velocities its filter starts with (m/s), and the
+# direction of gravity (drone-start frame, z up)
+INITIAL_VELOCITY_STD = 3.0
+GRAVITY_VEC = np.array([0.0, 0.0, -1.0])
+
+
+def kf_stats(run) -> dict:
+    """The training-throw statistics a CPP run records for its filters (:data:`KF_STATS`:
+    mean per-step displacement, process std, measurement variance); {} without them."""
+    import json
+    from pathlib import Path
+
+    path = Path(run) / KF_STATS
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def visibility(estimate: dict) -> float:
+    """The forecaster's probability that the object is in view (its ``visible_logit``; 0.5
+    for a network without the visibility output)."""
+    return 1.0 / (1.0 + np.exp(-float(estimate.get("visible_logit", 0.0))))
 
 
 class LearnedForecastAgent(ForecastingAgent):
@@ -266,3 +289,86 @@ class MEUniformAgent(LearnedForecastAgent):
         future = _rollout(self._initial, k + self.cfg.horizon)
         self._log(future[k - 1] if k > 0 else self._initial["position"])
         return future[k : k + self.cfg.horizon]
+
+
+class BallisticKF:
+    """A constant-velocity filter with gravity as a known input, gated (numpy; units m, s)."""
+
+    def __init__(self, dt: float, accel_std: float, measurement_std: float, gate: float):
+        self.dt, self.gate = dt, gate
+        eye = np.eye(3)
+        self.F = np.block([[eye, dt * eye], [np.zeros((3, 3)), eye]])
+        self.g = GRAVITY_VEC * GRAVITY  # m/s^2
+        self.u = np.concatenate([0.5 * dt * dt * self.g, dt * self.g])
+        g = np.array([[dt**4 / 4, dt**3 / 2], [dt**3 / 2, dt**2]]) * accel_std**2
+        self.Q = np.kron(g, eye)  # white acceleration noise, per axis
+        self.R = measurement_std**2 * eye
+        self.H = np.hstack([eye, np.zeros((3, 3))])
+        self.x: np.ndarray | None = None
+        self.P: np.ndarray | None = None
+        self.gated = 0  # measurements rejected as outliers
+
+    def start(self, z: np.ndarray, velocity: np.ndarray) -> None:
+        self.x = np.concatenate([z, velocity]).astype(np.float64)
+        self.P = np.diag([self.R[0, 0]] * 3 + [INITIAL_VELOCITY_STD**2] * 3)
+
+    def predict(self) -> None:
+        self.x = self.F @ self.x + self.u
+        self.P = self.F @ self.P @ self.F.T + self.Q
+
+    def update(self, z: np.ndarray) -> bool:
+        """Fold in measurement ``z``; False (and no change) when the gate rejects it."""
+        y = z - self.H @ self.x
+        S = self.H @ self.P @ self.H.T + self.R
+        if self.gate > 0 and float(y @ np.linalg.solve(S, y)) > self.gate:
+            self.gated += 1
+            return False
+        K = self.P @ self.H.T @ np.linalg.inv(S)
+        self.x = self.x + K @ y
+        self.P = (np.eye(6) - K @ self.H) @ self.P
+        return True
+
+    def rollout(self, horizon: int) -> np.ndarray:
+        """Positions at the next ``horizon`` steps, ``(H, 3)``: ballistic from the state."""
+        t = self.dt * np.arange(1, horizon + 1)[:, None]
+        return self.x[:3] + t * self.x[3:] + 0.5 * t * t * self.g
+
+
+class CPPKFBallisticAgent(LearnedForecastAgent):
+    """``cpp-kf-ballistic`` (config and registration: :mod:`vreact.agents.zoo.cpp_kf_ballistic`):
+    the CPP's estimates through :class:`BallisticKF`, skipped while the object is out of
+    view (``min_visible``), gated (``gate``); the filter's state rolled out ballistically."""
+
+    name = "cpp-kf-ballistic"
+
+    def __init__(self, cfg, env_cfg, forecaster, mean_displacement=(0.0, 0.0, 0.0)):
+        super().__init__(cfg, env_cfg, forecaster)
+        # the filter starts at the average training velocity (per-step displacement / dt)
+        self.initial_velocity = np.asarray(mean_displacement, dtype=np.float64) / self.model.dt
+        self.kf: BallisticKF | None = None  # made at each reset
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        c = self.cfg
+        self.kf = BallisticKF(self.model.dt, c.accel_std, c.measurement_std, c.gate)
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        est = self.estimate(obs)
+        z = est["position"]
+        vis = visibility(est)
+        kf = self.kf
+        if kf.x is None:
+            if vis < self.cfg.min_visible:  # nothing seen yet: the CPP's own estimate
+                self._log(z)
+                return np.repeat(z[None], self.cfg.horizon, axis=0)
+            kf.start(z, self.initial_velocity)
+        else:
+            kf.predict()
+            if vis >= self.cfg.min_visible:
+                kf.update(z)
+        self._log(kf.x[:3])
+        return kf.rollout(self.cfg.horizon)
+
+    def episode_stats(self) -> dict:
+        stats = super().episode_stats()
+        return stats if self.kf is None else {**stats, "kf_gated": int(self.kf.gated)}

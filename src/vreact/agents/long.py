@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vreact.agents.learned import LearnedForecastAgent, _rollout
+from vreact.agents.learned import LearnedForecastAgent, _rollout, visibility
 from vreact.agents.options import PlannerOptions
 from vreact.errors import UsageError
 from vreact.plan.camera import active_camera_action
@@ -148,7 +148,7 @@ class OursLongAgent(LearnedForecastAgent):
             self._catchable = min(catchable_steps(fc), self.remaining_steps())
             return fc
         if self.fit_window > 1:
-            vis = 1.0 / (1.0 + np.exp(-float(est.get("visible_logit", 0.0))))
+            vis = visibility(est)
             self._history.append((self.step_index, est["position"], max(vis, 0.05)))
             hist = self._history[-self.fit_window :]
             pos, vel = fit_ballistic(

@@ -41,7 +41,8 @@ MODEL_OPTIONS = {
 }
 
 
-def _check_int(value, name: str, lo: int = 0) -> None:
+def check_optional_int(value, name: str, lo: int = 0) -> None:
+    """``value`` is None or an integer >= ``lo``; a ValueError naming ``name`` otherwise."""
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < lo):
         raise ValueError(f"{name} must be an integer >= {lo} or None, got {value!r}")
 
@@ -164,14 +165,9 @@ class LongPlannerOptions(PlannerOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _check_int(self.iterations, "iterations")
+        check_optional_int(self.iterations, "iterations")
         _check_weight(self.time_weight, "time_weight")
         _check_weight(self.uncertainty_weight, "uncertainty_weight")
-
-
-def option_help(cls: type, name: str) -> dataclasses.Field | None:
-    """The field ``name`` of config class ``cls`` (None if it has none)."""
-    return next((f for f in dataclasses.fields(cls) if f.name == name), None)
 
 
 __all__ = [

@@ -191,12 +191,20 @@ def from_record(name: str, recorded: dict) -> AgentOptions:
     agent; the fields this agent's config lacks were never read by it and are dropped,
     except a model run or option that was set (refused by name, as the evaluation would)."""
     cls = get(name).config
+    return cls(**own_fields(cls, recorded, name, dropped=_LEGACY_SHARED))
+
+
+def own_fields(cls: type, recorded: dict, name: str, dropped: tuple = ()) -> dict:
+    """The entries of ``recorded`` (a config recorded with one shared set of fields) that
+    config class ``cls`` has. A field it lacks is dropped where it was unset (None) or is
+    one of ``dropped`` (fields every agent recorded, read or not); one that was set is
+    refused by name (:func:`refuse_foreign`, for agent ``name``)."""
     have = {f.name for f in dataclasses.fields(cls)}
-    ignored_defaults = _LEGACY_SHARED
-    foreign = {k: v for k, v in recorded.items() if k not in have}
-    set_foreign = {k: v for k, v in foreign.items() if k not in ignored_defaults and v is not None}
+    set_foreign = {
+        k: v for k, v in recorded.items() if k not in have and k not in dropped and v is not None
+    }
     refuse_foreign(name, set_foreign, cls)
-    return cls(**{k: v for k, v in recorded.items() if k in have})
+    return {k: v for k, v in recorded.items() if k in have}
 
 
 def normalized_record(name: str, recorded: dict) -> dict:
@@ -222,9 +230,13 @@ __all__ = [
     "normalized_record",
     "option_fields",
     "option_owners",
+    "options_of",
+    "own_fields",
     "refuse_foreign",
     "register_agent",
     "roles",
+    "shared",
+    "shared_config",
     "specs",
 ]
 
@@ -244,7 +256,14 @@ def shared_config(name: str, **settings: Any) -> AgentOptions:
     For loops that give several agents one set of settings (an experiment's cells, a
     benchmark's N): a single agent's options go through :func:`config_for`, which refuses
     an option the agent does not have."""
+    have = options_of(name)
+    own = {k: v for k, v in settings.items() if k in have}
+    return config_for(name, **own) if name in names() else AgentOptions(**own)
+
+
+def options_of(name: str) -> tuple[str, ...]:
+    """The options agent ``name`` has: its config's fields, or :class:`AgentOptions`'s for
+    an agent from outside (a factory path or an entry point)."""
     if name in names():
-        return config_for(name, **{k: v for k, v in settings.items() if k in get(name).options})
-    have = {f.name for f in dataclasses.fields(AgentOptions)}  # an agent from outside
-    return AgentOptions(**{k: v for k, v in settings.items() if k in have})
+        return get(name).options
+    return tuple(f.name for f in dataclasses.fields(AgentOptions))

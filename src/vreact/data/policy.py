@@ -3,10 +3,13 @@ there, and in ``vreact generate --help``)."""
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 
-from vreact.agents import default_config, make_agent
+from vreact.agents import make_agent
 from vreact.agents.options import ForecasterOptions
+from vreact.agents.registry import shared_config
 from vreact.config import EnvConfig
 from vreact.data.mix import MODES, POLICIES, MixConfig, check_policy
 from vreact.plan.camera import active_camera_action
@@ -35,12 +38,12 @@ class BehaviorPolicy:
         agent_config = agent_config or ForecasterOptions()
         env_config = env_config or EnvConfig()
         self.oracle = (
-            make_agent("oracle", own_config("oracle", agent_config), env_config)
+            make_agent("oracle", shared_config("oracle", **asdict(agent_config)), env_config)
             if policy in ("oracle", "mixed")
             else None
         )
         self.random = (
-            make_agent("random", own_config("random", agent_config), env_config)
+            make_agent("random", shared_config("random", **asdict(agent_config)), env_config)
             if policy == "random"
             else None
         )
@@ -48,7 +51,10 @@ class BehaviorPolicy:
         # the given forecaster) so the recordings cover the views it produces itself
         self.learner = (
             make_agent(
-                "ours-uniform", own_config("ours-uniform", agent_config), env_config, loaded=loaded
+                "ours-uniform",
+                shared_config("ours-uniform", **asdict(agent_config)),
+                env_config,
+                loaded=loaded,
             )
             if policy == "learner"
             else None
@@ -149,16 +155,3 @@ class BehaviorPolicy:
         for agent in (self.oracle, self.random, self.learner):
             if agent is not None:
                 agent.close()
-
-
-def own_config(name: str, recording: ForecasterOptions):
-    """Agent ``name``'s config with the recording's settings of the options it has (one
-    recording config drives the oracle, the random and the learner policies)."""
-    import dataclasses
-
-    from vreact.agents import registry
-
-    have = registry.get(name).options
-    return default_config(
-        name, **{k: v for k, v in dataclasses.asdict(recording).items() if k in have}
-    )

@@ -124,15 +124,15 @@ def _normalized(saved: dict) -> dict:
     (:class:`vreact.agents.options.ForecasterOptions`) keeps its own, the others were
     unset (None) and are dropped."""
     from vreact.agents.options import ForecasterOptions
+    from vreact.agents.registry import own_fields
 
     ac = saved.get("agent_config")
     if not isinstance(ac, dict):
         return saved
-    have = {f.name for f in dataclasses.fields(ForecasterOptions)}
-    if any(k not in have and v is not None for k, v in ac.items()):
+    try:
+        return {**saved, "agent_config": own_fields(ForecasterOptions, ac, "the recording")}
+    except ValueError:
         return saved  # a foreign option that was set: the config diff names it
-    kept = {k: v for k, v in ac.items() if k in have}
-    return {**saved, "agent_config": kept}
 
 
 def read_journal(out: Path) -> list[dict]:

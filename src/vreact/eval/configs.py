@@ -144,13 +144,9 @@ def own_options(cfg: dict) -> dict:
     refuses them."""
     from vreact.agents import registry
     from vreact.agents.interface import is_external
-    from vreact.agents.options import AgentOptions
 
     agent = cfg.get("agent")
-    if agent in registry.names():
-        have = set(registry.get(agent).options)
-    elif isinstance(agent, str) and is_external(agent):
-        have = {f.name for f in dataclasses.fields(AgentOptions)}
-    else:
+    if not isinstance(agent, str) or (agent not in registry.names() and not is_external(agent)):
         return dict(cfg)  # evaluate names the unknown agent
+    have = registry.options_of(agent)
     return {k: v for k, v in cfg.items() if k not in AGENT_FIELDS or k in have}

@@ -8,7 +8,6 @@ Kalman filter)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,9 +86,9 @@ def build_cpp_kf(cfg: ForecasterOptions, env_cfg, loaded=None):
     from vreact.agents import learned
 
     net, run = forecaster_net("cpp-kf", cfg, loaded)
-    if not (run / learned.KF_STATS).is_file():
+    stats = learned.kf_stats(run)
+    if not stats:
         return learned.CPPKalmanAgent(cfg, env_cfg, net)
-    stats = json.loads((run / learned.KF_STATS).read_text())
     return learned.CPPKalmanAgent(
         cfg,
         env_cfg,

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vreact.agents.long_defaults import LONG_DEFAULTS  # noqa: E402
-from vreact.agents.options import CAMERA_AIMS, LongPlannerOptions
+from vreact.agents.options import CAMERA_AIMS, LongPlannerOptions, check_optional_int
 from vreact.agents.registry import AgentSpec, register_agent
 from vreact.configs.base import arg
 
@@ -66,9 +66,7 @@ class OursLongConfig(LongPlannerOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        w = self.fit_window
-        if w is not None and (isinstance(w, bool) or not isinstance(w, int) or w < 0):
-            raise ValueError(f"fit_window must be an integer >= 0 or None, got {w!r}")
+        check_optional_int(self.fit_window, "fit_window")
         if self.camera_aim is not None and self.camera_aim not in CAMERA_AIMS:
             raise ValueError(
                 f"unknown camera_aim {self.camera_aim!r}; allowed: {', '.join(CAMERA_AIMS)}"
