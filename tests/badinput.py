@@ -233,6 +233,16 @@ def _out_cases(base: list[str], opt: str = "--out") -> list:
 
 
 CASES: list = []
+# ------------------------------------------------------------------ view
+VIEW = ["view", "--agent", "oracle"]
+CASES += _count_cases(
+    VIEW, {"--episode": ["-1", "5000"], "--seed": ["-1", BIG_SEED], "--n-samples": ["0"]}
+)
+CASES += [
+    (VIEW + ["--speed", "-2"], [flag("--speed"), "-2"]),
+    (VIEW + ["--split", "test", "--episode", "5000"], [flag("--episode"), "5000"]),
+    (["view", "--agent", "nobody"], [flag("--agent"), "nobody"]),
+]
 # ------------------------------------------------------------------ calibrate
 CASES += _count_cases(
     CAL,

@@ -22,7 +22,7 @@ The layer order, lowest first (a module may import its own layer or a lower one)
 10. ``eval``
 11. ``experiments``
 12. ``report``
-13. ``demo``, ``reproduce`` (the whole pipeline)
+13. ``demo``, ``view``, ``reproduce`` (the whole pipeline)
 14. ``cli``
 """
 
@@ -50,7 +50,7 @@ LAYERS: list[tuple[str, ...]] = [
     ("eval",),
     ("experiments",),
     ("report",),
-    ("demo", "reproduce"),
+    ("demo", "view", "reproduce"),
     ("cli",),
 ]
 RANK = {name: i for i, names in enumerate(LAYERS) for name in names}

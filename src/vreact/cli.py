@@ -35,6 +35,7 @@ SUMMARY = {
     "(ours-long, oracle-long) on a few dozen test throws: success table + videos of a catch "
     "and a miss",
     "evaluate": "evaluate an agent on K throws x R repeats (resumable)",
+    "view": "watch one agent's episode live in MuJoCo's viewer (pause, step and restart with keys)",
     "table": "markdown results table (method x N) from run directories",
     "compare": "paired comparison of two runs on the throws both ran (difference, interval, test)",
     "benchmark": "an agent on the standard suite (the page's test throws), or the leaderboard",
@@ -69,6 +70,7 @@ COMMANDS: dict[str, Spec] = {
     ),
     "demo": (("vreact.demo:DemoConfig",), "vreact.demo:main", {}),
     "evaluate": (("vreact.eval.configs:EvaluateConfig",), "vreact.eval.evaluate:main", {}),
+    "view": (("vreact.view:ViewConfig",), "vreact.view:main", {}),
     "table": (("vreact.eval.configs:TableConfig",), "vreact.eval.table:main", {}),
     "compare": (("vreact.report.compare:CompareConfig",), "vreact.report.compare:main", {}),
     "benchmark": (
@@ -128,7 +130,8 @@ TRAIN: dict[str, Spec] = {
     ),
 }
 TRAIN_HELP = "train a model: forecaster (or CPP), sampler, modelfree, long-head"
-ORDER = ("objects", "scenes", "calibrate", "throw-facts", "demo", "evaluate", "table", "compare")
+ORDER = ("objects", "scenes", "calibrate", "throw-facts", "demo", "evaluate", "view", "table")
+ORDER += ("compare",)
 ORDER += ("benchmark", "throws")
 ORDER += ("generate",)
 ORDER += ("stats", "export", "train", "evaluate-forecaster", "experiment", "report")

@@ -1,9 +1,12 @@
 """Load a `vreact export --format lerobot` dataset with lerobot's own LeRobotDataset.
 
-Not a pytest test (lerobot pins its own Python >= 3.12 and torch; it cannot share the
-project's venv). Run it by hand in a separate venv that has lerobot:
+Not a pytest test (lerobot pins its own torch < 2.11, and its stand-alone reader
+lerobot-dataset decodes video with torchvision's VideoReader, which torchvision 0.29 no
+longer has: neither can share the project's venv). Run it by hand in a separate venv that
+has lerobot-dataset (its module is ``ledataset``) or lerobot, e.g.
 
-    python3.12 -m venv LEROBOT_VENV && LEROBOT_VENV/bin/pip install 'lerobot[dataset]' h5py
+    python3 -m venv LEROBOT_VENV && LEROBOT_VENV/bin/pip install lerobot-dataset==0.4.4 \
+        torch==2.6.0 torchvision==0.21.0 h5py
     vreact generate --split val --episodes 3 --policy random --image-size 32 --out DATA
     vreact export --format lerobot DATA OUT
     LEROBOT_VENV/bin/python tests/export/lerobot_load_check.py OUT DATA/shard_0.h5
@@ -21,7 +24,11 @@ import h5py
 import numpy as np
 import pyarrow.parquet as pq
 import torch
-from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+try:  # lerobot-dataset (the stand-alone reader), else lerobot itself
+    from ledataset.datasets.lerobot_dataset import LeRobotDataset
+except ImportError:
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 
 def main(root: str, shard: str) -> None:
@@ -29,6 +36,10 @@ def main(root: str, shard: str) -> None:
     print(f"LeRobotDataset: {ds.num_episodes} episodes, {ds.num_frames} frames, {ds.fps} fps")
     print("features:", {k: v["dtype"] for k, v in ds.features.items()})
     eps = pq.read_table(f"{root}/meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    files = {(e["data/chunk_index"], e["data/file_index"]) for e in eps}
+    videos = {(e["videos/observation.images.ego/chunk_index"],
+               e["videos/observation.images.ego/file_index"]) for e in eps}  # fmt: skip
+    print(f"{len(eps)} episodes in {len(files)} data and {len(videos)} video files")
     worst = 0.0
     with h5py.File(shard, "r") as f:
         for e in eps:

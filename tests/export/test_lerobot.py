@@ -1,8 +1,10 @@
 """`vreact export --format lerobot` against LeRobot's documented v3.0 layout (lerobot's
 ``datasets/utils.py``: INFO_PATH, DEFAULT_DATA_PATH, DEFAULT_VIDEO_PATH, DEFAULT_EPISODES_PATH,
-DEFAULT_TASKS_PATH; the episode columns of its ``dataset_writer.py``). lerobot itself pins
-its own torch and Python and is not installed here; tests/export/lerobot_load_check.py loads
-the export with LeRobotDataset in a separate venv."""
+DEFAULT_TASKS_PATH; the episode columns of its writer), read back file by file: many
+episodes per data and video file, split at the size limits. lerobot itself cannot share this
+project's torch; test_lerobot_writer_layout.py compares an export with a dataset its writer
+made, and tests/export/lerobot_load_check.py loads one with LeRobotDataset in a separate
+venv."""
 
 from __future__ import annotations
 
@@ -80,16 +82,70 @@ def test_info_json(exported):
 
 
 def test_episodes_data_and_videos(exported, shard_frames):
+    locs = check_export(exported, shard_frames)
+    # lerobot's default limits (100 / 200 MB): every episode in one data and one video file
+    assert set(locs) == {((0, 0), (0, 0))}
+
+
+def test_files_split_at_their_size_limit(recorded, shard_frames, tmp_path, monkeypatch):
+    """Limits below one episode's size: each episode opens the next file, and after
+    CHUNKS_SIZE files the next chunk (lerobot's update_chunk_file_indices)."""
+    from vreact.export import lerobot
+
+    monkeypatch.setattr(lerobot, "CHUNKS_SIZE", 2)
+    out = tmp_path / "split"
+    argv = ["export", "--format", "lerobot", str(recorded), str(out)]
+    assert main(argv + ["--data-file-mb", "0.000001", "--video-file-mb", "0.000001"]) == 0
+    locs = check_export(out, shard_frames)
+    want = [(0, 0), (0, 1), (1, 0)]
+    assert locs == [(w, w) for w in want]
+    info = json.loads((out / "meta/info.json").read_text())
+    assert info["data_files_size_in_mb"] == 1e-6 and info["chunks_size"] == 2
+    # a limit of about two episodes' encoded video: files of two episodes, then one
+    sizes = [(out / _video_path(info, e)).stat().st_size for e in _episodes(out)]
+    out2 = tmp_path / "two"
+    limit = (sizes[0] + sizes[1] + sizes[2] / 2) / 1024**2
+    assert main(argv[:-1] + [str(out2), "--video-file-mb", str(limit)]) == 0
+    locs = check_export(out2, shard_frames)
+    assert [v for _, v in locs] == [(0, 0), (0, 0), (0, 1)]
+
+
+def _episodes(root):
+    return pq.read_table(root / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+
+
+def _video_path(info, e):
+    return info["video_path"].format(
+        video_key="observation.images.ego",
+        chunk_index=e["videos/observation.images.ego/chunk_index"],
+        file_index=e["videos/observation.images.ego/file_index"],
+    )
+
+
+def test_bad_file_size_refused(recorded, tmp_path, capsys):
+    out = tmp_path / "bad"
+    argv = ["export", "--format", "lerobot", str(recorded), str(out), "--video-file-mb", "0"]
+    assert main(argv) == 2
+    assert "--video-file-mb must be a size in MB > 0" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def check_export(exported, shard_frames) -> list[tuple]:
+    """Every episode's rows and frames read back from the files its episode row names;
+    [(data (chunk, file), video (chunk, file))] per episode."""
     info = json.loads((exported / "meta/info.json").read_text())
-    eps = pq.read_table(exported / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    eps = _episodes(exported)
     assert EPISODE_COLUMNS <= set(eps[0])
     assert [e["episode_index"] for e in eps] == list(range(EPISODES))
     tasks = pq.read_table(exported / "meta/tasks.parquet")
     pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])
-    assert pandas_meta["index_columns"] == ["task"]  # lerobot reads it with pandas
-    task_index = dict(zip(tasks.column("task").to_pylist(),
+    assert pandas_meta["index_columns"] == ["__index_level_0__"]  # read with pandas
+    task_index = dict(zip(tasks.column("__index_level_0__").to_pylist(),
                           tasks.column("task_index").to_pylist(), strict=True))  # fmt: skip
-    start = 0
+    start, locs, videos, video_end = 0, [], {}, {}
+    files = sorted((exported / "data").rglob("*.parquet"))
+    seen_rows = sum(pq.read_metadata(f).num_rows for f in files)
+    assert seen_rows == info["total_frames"]  # no row twice, none left out
     for e in eps:
         assert e["dataset_from_index"] == start
         start = e["dataset_to_index"]
@@ -97,10 +153,12 @@ def test_episodes_data_and_videos(exported, shard_frames):
                                "file_index": e["data/file_index"]}  # fmt: skip
         table = pq.read_table(exported / info["data_path"].format(**loc))
         assert {f.name: str(f.type) for f in table.schema} == DATA_COLUMNS
-        rows = table.to_pydict()
+        all_rows = table.to_pydict()
+        mine = [i for i, x in enumerate(all_rows["episode_index"]) if x == e["episode_index"]]
+        assert mine == list(range(mine[0], mine[0] + n))  # contiguous, in frame order
+        rows = {k: v[mine[0] : mine[0] + n] for k, v in all_rows.items()}
         assert rows["frame_index"] == list(range(n))
         assert rows["index"] == list(range(e["dataset_from_index"], e["dataset_to_index"]))
-        assert set(rows["episode_index"]) == {e["episode_index"]}
         assert set(rows["task_index"]) == {task_index[e["tasks"][0]]}
         np.testing.assert_allclose(rows["timestamp"], np.arange(n) / 50, atol=1e-6)
         assert rows["next.done"][-1] and not any(rows["next.done"][:-1])
@@ -108,15 +166,17 @@ def test_episodes_data_and_videos(exported, shard_frames):
         np.testing.assert_array_equal(
             np.asarray(rows["action"], np.float32), shard_frames[e["vreact/episode"], "actions"]
         )
-        video = exported / info["video_path"].format(
-            video_key="observation.images.ego",
-            chunk_index=e["videos/observation.images.ego/chunk_index"],
-            file_index=e["videos/observation.images.ego/file_index"],
-        )
-        frames = iio.imread(video)  # imageio-ffmpeg (or pyav where installed)
+        video = exported / _video_path(info, e)
+        if video not in videos:
+            videos[video] = iio.imread(video)  # imageio-ffmpeg (or pyav where installed)
+            assert iio.immeta(video)["fps"] == 50
+        t0 = e["videos/observation.images.ego/from_timestamp"]
+        t1 = e["videos/observation.images.ego/to_timestamp"]
+        # episodes follow each other in their file, frame for frame
+        assert t0 == pytest.approx(video_end.get(video, 0.0)) and t1 == pytest.approx(t0 + n / 50)
+        video_end[video] = t1
+        frames = videos[video][round(t0 * 50) : round(t1 * 50)]
         assert frames.shape == (n, IMAGE, IMAGE, 3)
-        assert iio.immeta(video)["fps"] == 50
-        assert e["videos/observation.images.ego/to_timestamp"] == pytest.approx(n / 50)
         # frame t is the latest frame of observation t (recorded frame t + 2), up to H.264
         want = shard_frames[e["vreact/episode"]][2 : 2 + n].astype(np.float64)
         err = np.abs(frames.astype(np.float64) - want).mean(axis=(1, 2, 3))
@@ -124,4 +184,14 @@ def test_episodes_data_and_videos(exported, shard_frames):
         # (levels of 255; 32 px yuv420p loses much of the colour: ~3 on average here)
         assert err.mean() < 5.0 and err.max() < 10.0, (err.mean(), err.max())
         assert err.mean() < shifted.mean() / 3  # the alignment, not just a similar frame
+        locs.append(((loc["chunk_index"], loc["file_index"]), _video_loc(e)))
     assert start == info["total_frames"]
+    for video, frames in videos.items():
+        assert len(frames) == round(video_end[video] * 50)  # nothing after the last episode
+    assert not (exported / ".episode-videos").exists()
+    return locs
+
+
+def _video_loc(e) -> tuple[int, int]:
+    k = "videos/observation.images.ego/"
+    return (e[k + "chunk_index"], e[k + "file_index"])

@@ -5,6 +5,7 @@ which also aligns each frame with the action taken on it."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,9 +22,10 @@ class ExportConfig:
 
     Export the HDF5 shards of `vreact generate` for other tools: robomimic (one HDF5 file:
     data/demo_N, mask/train and mask/valid, loads with robomimic's SequenceDataset) or
-    lerobot (a LeRobot v3.0 dataset directory: meta/, parquet, one mp4 per episode at 50
-    fps; loads with lerobot's LeRobotDataset). Each frame is the one the drone saw when it
-    chose the action beside it."""
+    lerobot (a LeRobot v3.0 dataset directory: meta/, parquet and 50 fps mp4 files that
+    hold many episodes each, as lerobot's writer packs them; loads with lerobot's
+    LeRobotDataset). Each frame is the one the drone saw when it chose the action beside
+    it."""
 
     format: str = arg(choices=FORMATS, required=True)
     data: str = arg(help="dataset directory (vreact generate --out)", positional=True)
@@ -32,6 +34,12 @@ class ExportConfig:
         0.1, "share of episodes in the validation split (every k-th episode)"
     )
     overwrite: bool = arg(False, "replace OUT if it exists")
+    data_file_mb: float = arg(
+        100.0, "lerobot: size limit of one data parquet file, MB (lerobot's default 100)"
+    )
+    video_file_mb: float = arg(
+        200.0, "lerobot: size limit of one video file, MB (lerobot's default 200)"
+    )
 
     def __post_init__(self) -> None:
         if self.format not in FORMATS:
@@ -41,6 +49,11 @@ class ExportConfig:
         valid = float(self.valid_fraction)
         if not 0.0 <= valid < 1.0:
             raise UsageError(f"--valid-fraction must be in [0, 1), got {valid}")
+        for name in ("data_file_mb", "video_file_mb"):
+            v = float(getattr(self, name))
+            if not (v > 0 and math.isfinite(v)):
+                flag = "--" + name.replace("_", "-")
+                raise UsageError(f"{flag} must be a size in MB > 0, got {v}")
 
 
 def main(cfg: dict | ExportConfig) -> Path:
@@ -68,7 +81,13 @@ def main(cfg: dict | ExportConfig) -> Path:
     else:
         from vreact.export.lerobot import export_lerobot
 
-        path = export_lerobot(cfg["data"], out, valid_fraction=valid)
+        path = export_lerobot(
+            cfg["data"],
+            out,
+            valid_fraction=valid,
+            data_file_mb=float(c.data_file_mb),
+            video_file_mb=float(c.video_file_mb),
+        )
     note(f"wrote {path}")
     return path
 

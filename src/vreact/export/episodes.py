@@ -75,11 +75,16 @@ def episode_indices(root: str | Path) -> list[tuple[int, Path, str, dict]]:
     return sorted(found, key=lambda x: x[0])
 
 
-def iter_episodes(root: str | Path) -> Iterator[Episode]:
-    """Every complete episode of ``root``, in episode order, read one at a time."""
+def iter_episodes(root: str | Path, order: list[int] | None = None) -> Iterator[Episode]:
+    """Every complete episode of ``root``, read one at a time: in episode order, or in
+    ``order`` (a permutation of the episode indices)."""
     from vreact.data import shards
 
-    for episode, path, group, _ in episode_indices(root):
+    where = {e: (path, group) for e, path, group, _ in episode_indices(root)}
+    if order is not None and sorted(order) != sorted(where):
+        raise ValueError("order must list every complete episode once")
+    for episode in where if order is None else order:
+        path, group = where[episode]
         with shards.open_shard(path) as f:
             g = f[group]
             arrays = shards.read_episode(g)
