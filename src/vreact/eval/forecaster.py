@@ -1,6 +1,12 @@
 """``vreact evaluate-forecaster``: L2 errors of the estimated object position, velocity and
 acceleration on recorded val/test episodes (the paper's appendix table), and a plot of
-forecast vs true trajectories for a few throws (the paper's forecast figure)."""
+forecast vs true trajectories for a few throws (the paper's forecast figure).
+
+Units: position m, velocity m/s, acceleration m/s^2, in the drone-start frame, for the
+window's latest frame. Besides the means (``errors.json``), every window's errors go to
+``window_errors.csv.gz`` (episode, t, one column per head), so that two forecasters
+measured on the same recordings can be compared window by window
+(:mod:`vreact.eval.forecast_pairs`)."""
 
 from __future__ import annotations
 
@@ -44,13 +50,41 @@ def forecast_errors(
     idx = np.linspace(0, len(ds) - 1, n).astype(int).tolist()
     loader = DataLoader(torch.utils.data.Subset(ds, idx), batch_size=batch_size)
     sums = {h: 0.0 for h in net.cfg.heads}
+    per: dict[str, list[np.ndarray]] = {h: [] for h in net.cfg.heads}
     for batch in tqdm(loader, disable=not progress, desc="forecast errors", unit="batch"):
         out = net(batch["frames"], batch["drone_state"].float())
         for h in net.cfg.heads:
-            sums[h] += float(
-                torch.linalg.vector_norm(out[h] - batch[HEADS[h]].float(), dim=1).sum()
-            )
-    return {"samples": n, **{f"l2_{h}": v / n for h, v in sums.items()}}
+            err = torch.linalg.vector_norm(out[h] - batch[HEADS[h]].float(), dim=1)
+            sums[h] += float(err.sum())
+            per[h].append(err.double().numpy())
+    where = [ds.locate(i) for i in idx]
+    windows = {
+        "episode": np.array([e for _, e, _ in where], dtype=np.int64),
+        "t": np.array([t for _, _, t in where], dtype=np.int64),
+        **{f"l2_{h}": np.concatenate(v) for h, v in per.items()},
+    }
+    return {"samples": n, **{f"l2_{h}": v / n for h, v in sums.items()}, "windows": windows}
+
+
+WINDOWS_FILE = "window_errors.csv.gz"
+
+
+def write_windows(path: Path, windows: dict[str, np.ndarray]) -> Path:
+    """The per-window errors as a gzipped CSV (episode, t, l2_<head>...; errors to 1e-6 m,
+    written without a timestamp: the same errors give the same bytes)."""
+    import gzip
+    import io
+
+    cols = list(windows)
+    buf = io.StringIO()
+    buf.write(",".join(cols) + "\n")
+    for i in range(len(windows["episode"])):
+        vals = [str(int(windows[c][i])) if c in ("episode", "t") else f"{windows[c][i]:.6f}"
+                for c in cols]  # fmt: skip
+        buf.write(",".join(vals) + "\n")
+    with open(path, "wb") as raw, gzip.GzipFile(fileobj=raw, mode="wb", mtime=0) as f:
+        f.write(buf.getvalue().encode())
+    return path
 
 
 @torch.no_grad()
@@ -127,6 +161,8 @@ def main(cfg: dict | EvaluateForecasterConfig) -> dict:
     out = checks.out_dir(cfg.get("out") or Path(run) / "forecast_eval", create=False)
     res = forecast_errors(run, data, cfg.get("max_samples"))
     out.mkdir(parents=True, exist_ok=True)
+    write_windows(out / WINDOWS_FILE, res.pop("windows"))
+    res["windows"] = WINDOWS_FILE
     res["plot"] = str(
         plot_forecasts(run, data, out / "forecast.png", int(cfg.get("plot_episodes", 4)))
     )

@@ -18,6 +18,7 @@ class Claim:
     holds: bool | None  # None: not run / nothing to judge
     detail: str
     paper: str = ""
+    basis: str = "point estimates"  # what it was judged on, as the page labels it
 
     @property
     def verdict(self) -> str:
@@ -264,10 +265,22 @@ def claim_forecast(data: dict | None) -> Claim:
     ours, cpp = (data or {}).get("ours") or {}, (data or {}).get("cpp") or {}
     if "position" not in ours or "position" not in cpp:
         return Claim(title, None, "forecast-error not run", paper)
+    pair = (data or {}).get("paired")
+    if pair:  # judged on the paired difference: the interval must lie below 0
+        lo, hi = pair["ci95"]
+        holds = hi < 0
+        detail = (
+            f"ours {ours['position']:.3f} m vs CPP {cpp['position']:.3f} m; paired over "
+            f"{pair['windows']} windows of {pair['episodes']} episodes: "
+            f"{pair['difference']:+.3f} m [{lo:+.3f}, {hi:+.3f}] (episodes resampled), "
+            f"ours better in {pair['episodes_a_better']} of "
+            f"{pair['episodes_a_better'] + pair['episodes_b_better']} episodes "
+            f"(sign test p = {pair['p_sign']:.2g})"
+        )
+        return Claim(title, holds, detail, paper, basis="paired windows")
     holds = ours["position"] < cpp["position"]
-    return Claim(
-        title, holds, f"ours {ours['position']:.3f} m vs CPP {cpp['position']:.3f} m", paper
-    )
+    detail = f"ours {ours['position']:.3f} m vs CPP {cpp['position']:.3f} m"
+    return Claim(title, holds, detail, paper)
 
 
 @dataclass(frozen=True)

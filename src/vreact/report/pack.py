@@ -199,6 +199,8 @@ def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
                 (out / f).write_text(dump(rec))
         for png in sorted(src.glob("*.png")):
             shutil.copyfile(png, out / png.name)
+        if (src / "window_errors.csv.gz").is_file():  # a forecast cell's per-window errors
+            shutil.copyfile(src / "window_errors.csv.gz", out / "window_errors.csv.gz")
         summary = read_json(src / "summary.json") if (src / "summary.json").is_file() else None
         if summary is not None:
             kernels[name] = summary.get("kernels")

@@ -23,8 +23,10 @@ AS) is judged on the difference of gains (:func:`vreact.eval.paired.gain_differe
 the gain at the smallest N must be positive and larger than at every other N. Unseen
 categories play other throws than the seen ones, so that claim compares the ratio of the
 two success rates with a two-sample bootstrap interval (:func:`vreact.eval.paired.rate_ratio`)
-against its threshold. Claims with no per-episode records (or not of this kind: forecast
-errors, recorded as means) are left to the point estimates (:mod:`vreact.report.claims`)."""
+against its threshold. Claims with no per-episode records are left to the point estimates
+(:mod:`vreact.report.claims`); the forecast-error claim is paired window by window there
+where both forecasters' per-window errors are recorded (:mod:`vreact.eval.forecast_pairs`:
+the interval resamples episodes)."""
 
 from __future__ import annotations
 

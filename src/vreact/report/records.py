@@ -111,6 +111,22 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
     )
 
 
+def forecast_paired(e: ExperimentResult) -> dict | None:
+    """The forecaster's minus the CPP's position error, paired window by window
+    (:func:`vreact.eval.forecast_pairs.paired`), where both cells recorded their windows."""
+    cells = {c.axes.get("method"): c for c in e.cells if c.errors}
+    files = {}
+    for m in ("ours", "cpp"):
+        c = cells.get(m)
+        name = (c.errors or {}).get("windows") if c else None
+        if not name or not (e.directory / c.name / name).is_file():
+            return None
+        files[m] = e.directory / c.name / name
+    from vreact.eval.forecast_pairs import paired
+
+    return paired(files["ours"], files["cpp"])
+
+
 def check_same_code(directory: Path, cell_dir: Path, record: dict, summary: dict) -> None:
     """Refuse a cell made (or resumed) by other code than its experiment: its numbers would
     mix code behaviour."""
@@ -207,6 +223,9 @@ def numbers_from(results: dict[str, ExperimentResult]) -> dict:
                 for c in e.cells
                 if c.errors
             }
+            paired = forecast_paired(e)
+            if paired is not None:
+                d["paired"] = paired
         elif exp.readout in ("per_category", "per_difficulty"):
             for c in e.cells:
                 if c.summary and c.summary.get(exp.readout):

@@ -193,9 +193,12 @@ def render(
         "flight, the same for every agent) on the two adjacent pairs of groups of throws, "
         "and mass where it varies, over the categories (Spearman's rho of the categories' "
         "success against their mass, bootstrapped over categories). The rules are fixed in "
-        "`vreact.report.paired_claims`. The other claims are judged "
-        "on the point estimates (success %). Where an experiment ran with both shipped and "
-        "retrained models, the retrained run is used once all its cells are done.\n"
+        "`vreact.report.paired_claims`. The forecast-error claim is judged on the paired "
+        "difference of the two forecasters' errors on the same windows (episodes "
+        "resampled) where both cells recorded their per-window errors, else on the means. "
+        "The other claims are judged on the point estimates (success %). Where an experiment "
+        "ran with both shipped and retrained models, the retrained run is used once all its "
+        "cells are done.\n"
     )
     for spec, c in zip(CLAIMS, cl, strict=True):
         if spec.name in pv:
@@ -207,7 +210,7 @@ def render(
             )
         else:
             parts.append(
-                f"- **{c.title}**: **{c.verdict}** (point estimates). {c.detail}. Paper: {c.paper}."
+                f"- **{c.title}**: **{c.verdict}** ({c.basis}). {c.detail}. Paper: {c.paper}."
             )
     parts.append("\n## Experiments\n")
     figs: list[Path] = []

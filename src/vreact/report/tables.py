@@ -192,6 +192,9 @@ def table_difficulty(e: ExperimentResult) -> str:
     return _table(header, rows) + _caption(e)
 
 
+CONTROL_DT_S = 0.02  # s per control step (50 Hz): the unit step of the paper reading below
+
+
 def table_forecast(e: ExperimentResult) -> str:
     heads = ("position", "velocity", "acceleration")
     header = ["", "position m", "velocity m/s", "acceleration m/s^2", "samples"]
@@ -208,4 +211,18 @@ def table_forecast(e: ExperimentResult) -> str:
         rows.append(["  paper", *[_paper(pm.get(h)) for h in heads], "-"])
     data = next((c.errors.get("data") for c in e.cells if c.errors and c.errors.get("data")), None)
     data = data or e.record.get("forecast_data")
-    return _table(header, rows) + (f"\nRecordings: {data}.\n" if data else "")
+    units = "\nUnits: ours in m, m/s and m/s^2 (drone-start frame, the window's latest frame)."
+    ours = next((c.errors for c in e.cells if c.axes["method"] == "ours" and c.errors), {})
+    pm = PAPER["forecast-error"].get("ours", {})
+    vel, acc = ours.get("l2_velocity"), ours.get("l2_acceleration")
+    if vel is not None and acc is not None and pm.get("velocity") and pm.get("acceleration"):
+        dt = CONTROL_DT_S
+        units += (
+            " The paper gives no units. Its velocity and acceleration errors are of the size "
+            f"of ours per {dt} s control step: {vel:.2f} m/s x {dt} s = {vel * dt:.3f} m per "
+            f"step (paper {pm['velocity']}), {acc:.1f} m/s^2 x {dt}^2 s^2 = "
+            f"{acc * dt * dt:.4f} m per step^2 (paper {pm['acceleration']}), which suggests "
+            "per-step (per-frame) units there: a reading, not a statement of the paper."
+        )
+    units += "\n"
+    return _table(header, rows) + (f"\nRecordings: {data}.\n" if data else "") + units
