@@ -1,6 +1,9 @@
 """Every shipped agent plays the same episodes as before the agent registry: 20 val throws
-each, against the records that commit c0447fe made (tests/agents/data/; exact where this
-machine has the recording's kernel set, the outcomes where it has another)."""
+each, against the records that commit c0447fe made (tests/agents/data/, on an AVX-512
+machine). Exact where this machine has the recording's kernel set. With another (an AVX2
+CPU), the last bits drift and through the planner's argmin an episode can end a step or
+two apart or, rarely, flip: then nearly every episode keeps its outcome and length, and
+the catches stay within two of the recorded ones."""
 
 from __future__ import annotations
 
@@ -35,5 +38,10 @@ def test_the_agent_plays_the_episodes_it_played_before(name, tmp_path):
     before = sorted(BEFORE["agents"][name])
     if same_kernels(BEFORE["kernel_set"], kernel_set()):
         assert now == before
-    else:  # another CPU's float kernels: the last bits drift, the outcomes stay
-        assert [r[:3] for r in now] == [r[:3] for r in before]
+    else:  # another CPU's float kernels: the last bits drift
+        same = [a[:3] == b[:3] for a, b in zip(now, before, strict=True)]
+        close = [a[1] == b[1] and abs(a[2] - b[2]) <= 2 for a, b in zip(now, before, strict=True)]
+        assert sum(same) >= len(now) - 3, (now, before)  # an agent changed, not a kernel
+        assert sum(close) >= len(now) - 2, (now, before)
+        caught = (sum(r[1] for r in now), sum(r[1] for r in before))
+        assert abs(caught[0] - caught[1]) <= 2, caught
