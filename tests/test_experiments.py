@@ -500,6 +500,63 @@ def test_the_retrain_plan_orders_steps_and_asks_ray_for_cpus_and_a_gpu(tmp_path)
     assert {s.num_gpus for s in cpu_plan} == {0}
 
 
+def test_published_models_are_taken_and_the_rest_trained(fakes, tmp_path):
+    """--published: the published forecaster and samplers of a condition are copied in (no
+    recording, no training); the samplers that are not published are trained against it;
+    the cells read the copies."""
+    models = fake_models(tmp_path / "m")
+    pub = tmp_path / "published"
+    fc = pub / "default" / "forecaster"
+    fc.mkdir(parents=True)
+    (fc / "forecaster.json").write_text(json.dumps({"model": {"image_size": 64}}))
+    (fc / "forecaster.safetensors").write_bytes(b"published forecaster")
+    for mob in ("1", "0.6"):
+        s = pub / "default" / f"sampler-mob{mob}"
+        s.mkdir()
+        acc = 25.0 * float(mob)
+        (s / "sampler.json").write_text(
+            json.dumps({"sampler": {"max_acceleration": acc, "horizon": 3}})
+        )
+        (s / "sampler.safetensors").write_bytes(b"published sampler")
+    res = run(tmp_path, models, name="mobility", retrain=True, published=str(pub))
+    assert fakes["generate"] == [] and fakes["forecaster"] == []
+    assert sorted(s["mobility"] for s in fakes["sampler"]) == [0.2, 0.4, 0.8]
+    root = (tmp_path / "exp" / "models" / "default").resolve()
+    assert {s["forecaster"] for s in fakes["sampler"]} == {str(root / "forecaster")}
+    assert (root / "forecaster" / "forecaster.safetensors").read_bytes() == b"published forecaster"
+    assert (root / "sampler-mob0.6" / "sampler.safetensors").read_bytes() == b"published sampler"
+    rec = json.loads((tmp_path / "exp" / "experiment.json").read_text())
+    published = {Path(k).name for k, v in rec["retrain_steps"].items() if v.get("published")}
+    assert published == {"data-train", "data-val", "forecaster", "sampler-mob1", "sampler-mob0.6"}
+    assert all(v == "done" for v in res["cells"].values()) and len(res["cells"]) == 10
+    by_name = {Path(c["out"]).name: c for c in fakes["evaluate"]}
+    assert by_name["ours-full_N1000_mob0.6_retrained"]["sampler_run"] == str(
+        root / "sampler-mob0.6"
+    )
+    from vreact.experiments.records import STEP_SUFFIX
+
+    marker = json.loads((root / f"forecaster{STEP_SUFFIX}").read_text())
+    assert marker["result"] == {"published": "default/forecaster"}
+    n = {k: len(v) for k, v in fakes.items()}
+    run(tmp_path, models, name="mobility", retrain=True, published=str(pub))
+    assert {k: len(v) for k, v in fakes.items()} == n  # all finished before: nothing reruns
+    # a sampler published without its condition's forecaster is trained, not taken
+    from vreact.experiments.retrain import Step
+    from vreact.experiments.runner import published_source
+
+    (pub / "noise-0.05" / "sampler-mob1").mkdir(parents=True)
+    lone = Step("sampler", str(tmp_path / "e" / "models" / "noise-0.05" / "sampler-mob1"), {})
+    assert published_source(lone, pub) is None
+    data = Step("generate", str(tmp_path / "e" / "models" / "noise-0.05" / "data-train"), {})
+    assert published_source(data, pub) is None  # its forecaster is trained: it needs data
+    mine = Step("sampler", str(tmp_path / "e" / "models" / "default" / "sampler-mob1"), {})
+    assert published_source(mine, pub) == pub / "default" / "sampler-mob1"
+    with pytest.raises(UsageError, match="add --retrain"):
+        run(tmp_path / "x", models, name="mobility", published=str(pub))
+    with pytest.raises(UsageError, match="--published"):
+        run(tmp_path / "y", models, name="mobility", retrain=True, published=str(tmp_path / "no"))
+
+
 def test_models_only_trains_the_retrained_models_and_runs_no_cell(fakes, tmp_path):
     models = fake_models(tmp_path / "m")
     res = run(tmp_path, models, name="mobility", retrain=True, models_only=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import time
+from pathlib import Path
 
 import pytest
 
@@ -187,6 +188,16 @@ def test_shipped_models_leave_out_the_model_steps(tmp_path):
             cli.build_parser().parse_args(list(s.argv))
     retrained = [s for s in steps if s.name in {f"exp-{n}" for n in reproduce.RETRAINED}]
     assert retrained and all("--retrain" in s.argv for s in retrained)
+    # from a checkout: the published retrained models, named relative to where it runs
+    pub = reproduce.published_models()
+    assert pub is not None and (pub / "default" / "forecaster").is_dir()
+    for s in retrained:
+        i = s.argv.index("--published")
+        assert Path(s.argv[i + 1]).resolve() == pub
+    others = [s for s in steps if s.argv and s.argv[0] == "experiment" and s not in retrained]
+    assert others and not any("--published" in s.argv for s in others)
+    trained = reproduce.pipeline(tmp_path / "r2", "cpu", [], "train")
+    assert not any("--published" in s.argv for s in trained if s.argv)
     with pytest.raises(UsageError, match="--models"):
         reproduce.pipeline(tmp_path / "r", "cpu", [], "borrowed")
 

@@ -24,9 +24,12 @@ time of the killed ones to its own (``seconds``; ``seconds_last`` is the last in
 ``OUT`` (as given: with a relative ``--out`` the steps get relative paths), so a copy of
 ``OUT`` continues on another machine, run from the same place relative to it.
 ``--models shipped`` leaves out the data and model steps: the experiments then evaluate the
-shipped models (checkpoints/, each with the command that made it; the retrained experiments
-still train theirs per condition). ``--only STEP [STEP ...]`` runs a subset (patterns like
-``exp-*``), in pipeline order; a step whose inputs are missing says which step makes them.
+shipped models (checkpoints/, each with the command that made it), and the retrained
+experiments take the published retrained models of a checkout (``models/retrained``,
+``vreact experiment --retrain --published``), training per condition only the ones not
+published (an installed package has none: it trains them all). ``--only STEP [STEP ...]``
+runs a subset (patterns like ``exp-*``), in pipeline order; a step whose inputs are missing
+says which step makes them.
 """
 
 from __future__ import annotations
@@ -212,8 +215,11 @@ def pipeline(out: Path, preset: str, parallel: list[str], models: str = "train")
             )
         )
     minutes = {"main": 85.0, "mobility": 40.0, "noise": 180.0, "unseen": 35.0}
+    published = published_models() if shipped else None
     for name in EXPERIMENTS:
         flags = ("--retrain",) if name in RETRAINED else ()
+        if flags and published is not None:  # the published retrained models, not retraining
+            flags += ("--published", _shown(published))
         steps.append(
             Step(
                 f"exp-{name}",
@@ -237,6 +243,24 @@ def pipeline(out: Path, preset: str, parallel: list[str], models: str = "train")
         )
     )
     return steps
+
+
+def published_models() -> Path | None:
+    """The checkout's published retrained models (``models/retrained``: models/README.md),
+    or None (an installed package has none: its retrained experiments train theirs)."""
+    import vreact
+
+    path = Path(vreact.__file__).resolve().parents[2] / "models" / "retrained"
+    return path if path.is_dir() else None
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the current directory where it lies below it (a step's command
+    line holds no machine path then), else as it is."""
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def select(steps: list[Step], only: list[str] | None) -> list[Step]:

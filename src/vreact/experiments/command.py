@@ -60,6 +60,13 @@ class ExperimentConfig:
         "with --retrain: train the models of the selected cells (their data, forecasters and "
         "samplers) and run no cell; a later run without it evaluates them",
     )
+    published: str | None = arg(
+        None,
+        "with --retrain: a folder of published retrained models (CONDITION/forecaster, "
+        "CONDITION/sampler-mobM: the checkout's models/retrained); each model found there is "
+        "taken (copied, hash-checked on load) instead of trained, and a condition whose "
+        "forecaster is there records no training data; the others are trained",
+    )
     only: list[str] | None = arg(None, "cell names/patterns", nargs="+", metavar="CELL")
     agents: list[str] | None = arg(
         None,
@@ -199,6 +206,14 @@ def main(cfg: dict | ExperimentConfig) -> dict:
     if cfg.get("batch_size") is not None:  # lockstep episodes per worker: speed only
         run_opts["batch_size"] = cfg["batch_size"]
     runtime = {"backend": backend, "ray_address": cfg.get("ray_address")}
+    if cfg.get("published"):
+        if not retrain:
+            raise UsageError("--published takes published retrained models: add --retrain")
+        from vreact import checks
+
+        runtime["published"] = str(
+            checks.in_dir(cfg["published"], "--published", "e.g. models/retrained").resolve()
+        )
     if workers > 1:  # the sampler's rollout workers too (the records do not change)
         runtime["workers"] = workers
     with run.open():
@@ -245,6 +260,8 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         def finished(step: GraphStep, result) -> None:
             if step.key in kinds:
                 record["retrain_steps"][step.key]["status"] = "done"
+                if result == "published":  # taken from --published, not trained here
+                    record["retrain_steps"][step.key]["published"] = True
             else:
                 entry["status"][step.key] = "done" if cell_done(out, step.args[1]) else "unfinished"
                 statuses[step.key] = entry["status"][step.key]

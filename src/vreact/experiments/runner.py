@@ -8,6 +8,7 @@ module-level so the tests can replace them (monkeypatch) with fast fakes."""
 from __future__ import annotations
 
 import contextlib
+import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -101,6 +102,15 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
                 f"{out} was trained with another recipe ({marker.get('cfg')}); delete it to retrain"
             )
         return "done"
+    runtime = dict(runtime or {})
+    published = runtime.pop("published", None)
+    source = published_source(step, Path(published)) if published else None
+    if source is not None:
+        what = take_published(step, source, out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_json(marker_path, {"cfg": cfg, "result": {"published": what}})
+        note(f"[experiment] retrain step {step.kind}: {out} from the published {what}")
+        return "published"
     note(f"[experiment] retrain step {step.kind}: {out}")
     # run in the experiment directory with paths relative to it, so that what the trainer
     # and recorder write (train_config.json, sampler.json) holds no absolute path either
@@ -119,6 +129,43 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json(marker_path, {"cfg": cfg, "result": portable(jsonable(result), root)})
     return "ran"
+
+
+def published_source(step: Step, published: Path) -> Path | None:
+    """Where ``published`` (``--published``: CONDITION/forecaster, CONDITION/sampler-mobM)
+    holds the model of ``step``, or None (then it is trained). A generate step of a
+    condition whose forecaster is published has nothing to feed: its source is that
+    forecaster (no recording is made)."""
+    out = Path(step.out)
+    cond = published / out.parent.name
+    if step.kind == "generate" and out.name.startswith("data-"):
+        return cond / "forecaster" if (cond / "forecaster").is_dir() else None
+    if step.kind == "forecaster" and (cond / out.name).is_dir():
+        return cond / out.name
+    # a sampler learned against its condition's published forecaster, and only with it
+    if step.kind == "sampler" and (cond / out.name).is_dir() and (cond / "forecaster").is_dir():
+        return cond / out.name
+    return None
+
+
+def take_published(step: Step, source: Path, out: Path) -> str:
+    """Copy the published model ``source`` into ``out`` (what its trainer would have
+    written; the weights' hashes are checked when it loads); its name, CONDITION/MODEL.
+    A generate step copies nothing."""
+    what = f"{source.parent.name}/{source.name}"
+    if step.kind == "generate":
+        return what + " (no recording needed)"
+    role = "forecaster" if step.kind == "forecaster" else "sampler"
+    missing = missing_model_files(str(source), role)
+    if missing:
+        raise FileNotFoundError(
+            f"the published {role} {source} lacks {', '.join(missing)}; restore it "
+            "(git checkout models/) or drop --published to train it"
+        )
+    if out.exists():
+        shutil.rmtree(out)
+    shutil.copytree(source, out)
+    return what
 
 
 def run_cell(out: Path, cell: Cell, run_opts: dict) -> dict:
