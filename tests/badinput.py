@@ -214,6 +214,7 @@ TS = ["train", "sampler", "--forecaster", str(CKPT / "forecaster_cpu"), "--out",
 TM = ["train", "modelfree", "--out", "{tmp}/tm", "--no-progress"]
 EF = ["evaluate-forecaster", "--run", str(CKPT / "forecaster_cpu"), "--data", "{ds}"]
 EX = ["experiment", "main", "--out", "{tmp}/ex", "--no-progress"]
+EXM = ["experiment", "mobility", "--out", "{tmp}/ex", "--no-progress"]
 DEMO = ["demo", "--out", "{tmp}/demo"]
 CAL = ["calibrate"]
 
@@ -553,6 +554,11 @@ CASES += _count_cases(
 )
 CASES += [
     (EX + ["--forecaster", "{missing}"], ["{missing}"]),
+    (EX + ["--retrain", "--train-seed", "-1"], [flag("--train-seed"), "-1"]),
+    (EX + ["--retrain", "--train-seed", BIG_SEED], [flag("--train-seed"), BIG_SEED]),
+    (EX + ["--train-seed", "3"], [flag("--train-seed"), "--retrain"]),
+    (EX + ["--published", "{missing}"], [flag("--published"), "--retrain"]),
+    (EXM + ["--retrain", "--published", "{missing}"], [flag("--published"), "{missing}"]),
     (EX + ["--cpp", "{missing}"], ["{missing}"]),
     (EX + ["--sampler-run", "{missing}"], ["{missing}"]),
     (EX + ["--model", "{missing}"], ["{missing}"]),

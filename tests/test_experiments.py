@@ -557,6 +557,27 @@ def test_published_models_are_taken_and_the_rest_trained(fakes, tmp_path):
         run(tmp_path / "y", models, name="mobility", retrain=True, published=str(tmp_path / "no"))
 
 
+def test_train_seed_seeds_data_forecaster_and_sampler_only(fakes, tmp_path):
+    """--train-seed (the training spread): the recordings, the forecaster and the samplers
+    get it; the cells keep --seed's throws; without it the recipes are as before."""
+    models = fake_models(tmp_path / "m")
+    run(tmp_path / "a", models, name="mobility", retrain=True, models_only=True)
+    assert {g["seed"] for g in fakes["generate"]} == {0}
+    assert "seed" not in fakes["forecaster"][0]  # the preset's: the old recipe, unchanged
+    assert {s["seed"] for s in fakes["sampler"]} == {0}
+    for k in fakes:
+        fakes[k].clear()
+    run(tmp_path / "b", models, name="mobility", retrain=True, train_seed=7, only=["*mob0.6*"])
+    assert {g["seed"] for g in fakes["generate"]} == {7}
+    assert fakes["forecaster"][0]["seed"] == 7
+    assert {s["seed"] for s in fakes["sampler"]} == {7}
+    assert fakes["evaluate"] and {c["seed"] for c in fakes["evaluate"]} == {0}  # same throws
+    rec = json.loads((tmp_path / "b" / "exp" / "experiment.json").read_text())
+    assert rec["settings"]["train_seed"] == 7
+    with pytest.raises(UsageError, match="--train-seed seeds the retrained models"):
+        run(tmp_path / "c", models, name="mobility", train_seed=7)
+
+
 def test_models_only_trains_the_retrained_models_and_runs_no_cell(fakes, tmp_path):
     models = fake_models(tmp_path / "m")
     res = run(tmp_path, models, name="mobility", retrain=True, models_only=True)

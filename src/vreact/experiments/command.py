@@ -79,6 +79,12 @@ class ExperimentConfig:
     image_size: int | None = arg(None, "frame size (px; default: the preset's)")
     n_samples: int | None = arg(None, "default N")
     seed: int | None = arg(None)
+    train_seed: int | None = arg(
+        None,
+        "with --retrain: seed of the retrained models' recordings, forecaster and sampler "
+        "(default: --seed); another one measures the training spread (the cells keep --seed's "
+        "throws; use its own --out)",
+    )
     forecaster: str | None = arg(None, "forecaster run (default: the preset's)")
     cpp: str | None = arg(None, "CPP run (default: the preset's)")
     sampler_run: str | None = arg(None, "sampler run")
@@ -146,6 +152,10 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         check_batch_size(cfg["batch_size"])
     if cfg.get("seed") is not None:
         checks.count(cfg["seed"], "--seed", 0)
+    if cfg.get("train_seed") is not None:
+        if not cfg.get("retrain"):
+            raise UsageError("--train-seed seeds the retrained models: add --retrain")
+        checks.count(cfg["train_seed"], "--train-seed", 0)
     out = checks.out_dir(cfg["out"], create=False)
     check_backend(backend, cfg.get("ray_address"), connect=True)
     if cfg.get("image_size") is None:  # the frame size of the models given, if they agree
@@ -157,6 +167,8 @@ def main(cfg: dict | ExperimentConfig) -> dict:
             cfg["image_size"] = size
     extra = check_agents(cfg.get("agents"))
     settings = resolve_settings(preset, cfg)
+    if cfg.get("train_seed") is not None:  # only when set: other experiments' identity as before
+        settings["train_seed"] = int(cfg["train_seed"])
     models = default_models(preset)
     for role, key in (("forecaster", "forecaster"), ("cpp", "cpp"), ("sampler", "sampler_run")):
         if cfg.get(key):

@@ -41,6 +41,10 @@ def retrain_steps(
     cond, data = retrain_condition(exp, ev)
     root = (out / "models" / cond).resolve()
     size = settings["image_size"]
+    # the training seed (--train-seed: data, forecaster and sampler; the training spread);
+    # by default the experiment's seed, and then the recipes as they always were
+    train_seed = settings.get("train_seed")
+    seed = settings["seed"] if train_seed is None else train_seed
     steps = []
     for split, n in (("train", settings["train_episodes"]), ("val", settings["val_episodes"])):
         gcfg = {
@@ -48,7 +52,7 @@ def retrain_steps(
             "episodes": n,
             "policy": "mixed",
             "workers": workers,
-            "seed": settings["seed"],
+            "seed": seed,
             "image_size": size,
             "movement_noise": data["movement_noise"],
             "categories": data["categories"],
@@ -63,6 +67,7 @@ def retrain_steps(
         "preset": preset,
         "image_size": size,
         **settings["retrain_options"]["forecaster"],
+        **({} if train_seed is None else {"seed": train_seed}),
         "out": str(root / "forecaster"),
     }
     steps.append(Step("forecaster", fcfg["out"], fcfg))
@@ -76,7 +81,7 @@ def retrain_steps(
             "preset": preset,
             "mobility": mob,
             "image_size": size,
-            "seed": settings["seed"],
+            "seed": seed,
             **settings["retrain_options"]["sampler"],
             "out": str(root / f"sampler-mob{fmt_value(mob)}"),
         }
