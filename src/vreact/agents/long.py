@@ -163,3 +163,77 @@ class OursLongAgent(LearnedForecastAgent):
         fc = _rollout(est, self.cfg.horizon)
         self._catchable = min(catchable_steps(fc), self.remaining_steps())
         return fc
+
+
+class OursLongKFAgent(OursLongAgent):
+    """``ours-long-kf`` (config and registration: :mod:`vreact.agents.zoo.ours_long_kf`):
+    ours-long whose object state comes from a filter over every position estimate of the
+    episode so far (issue 32, item 1), not from the latest window alone: ``state_filter``
+    ``drag`` (:class:`vreact.agents.drag_filter.DragKF`: position, velocity, a drag rate
+    inferred from the observed deceleration) or ``ballistic``
+    (:class:`vreact.agents.learned.BallisticKF`). Estimates the forecaster sees out of view
+    (visibility below ``min_visible``) are skipped, outliers gated. The forecast is the
+    filter's rollout; with a long head, plus the head's correction (learned against the
+    forecaster's own rollout)."""
+
+    name = "ours-long-kf"
+
+    def __init__(self, agent_cfg, env_cfg, forecaster, head_run: Path | None = None):
+        super().__init__(agent_cfg, env_cfg, forecaster, head_run)
+        self.kf = None
+
+    def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
+        super().reset(obs, info, seed)
+        c = self.cfg
+        if c.state_filter == "drag":
+            from vreact.agents.drag_filter import DragKF
+
+            self.kf = DragKF(
+                self.model.dt, c.accel_std, c.measurement_std, c.gate, c.drag_prior, c.drag_std
+            )
+        else:
+            from vreact.agents.learned import BallisticKF
+
+            self.kf = BallisticKF(self.model.dt, c.accel_std, c.measurement_std, c.gate)
+
+    def forecast(self, obs: dict) -> np.ndarray:
+        est = self.estimate(obs)
+        self.last_estimate = est
+        z, kf, h = est["position"], self.kf, self.cfg.horizon
+        seen = visibility(est) >= self.cfg.min_visible
+        if kf.x is None and seen:
+            kf.start(z, est["velocity"])
+        elif kf.x is not None:
+            kf.predict()
+            if seen:
+                kf.update(z)
+        if kf.x is None:  # nothing seen yet: the forecaster's own rollout
+            self._log(z)
+            fc = _rollout(est, h)
+        else:
+            self._log(kf.x[:3])
+            fc = kf.rollout(h)
+        self._ballistic_next = fc[0]
+        if self.head is not None:
+            from vreact.forecast.long_head import head_inputs
+
+            x = head_inputs(self.features.numpy(), est, self.state_vector(obs), self.step_index)
+            with torch.inference_mode():
+                res, sig = self.head(torch.from_numpy(x)[None])
+            res, sig = res[0].numpy().astype(np.float64), sig[0].numpy().astype(np.float64)
+            if len(res) < h:
+                res = np.concatenate([res, np.repeat(res[-1:], h - len(res), axis=0)])
+                sig = np.concatenate([sig, np.repeat(sig[-1:], h - len(sig))])
+            fc = fc + res[:h]
+            self._sigma = sig[:h]
+        self._catchable = min(catchable_steps(fc), self.remaining_steps())
+        return fc
+
+    def episode_stats(self) -> dict:
+        stats = super().episode_stats()
+        if self.kf is None or self.kf.x is None:
+            return stats
+        out = {**stats, "kf_gated": int(self.kf.gated)}
+        if hasattr(self.kf, "drag"):
+            out["kf_drag"] = self.kf.drag
+        return out
