@@ -181,9 +181,12 @@ class OursLongKFAgent(OursLongAgent):
     def __init__(self, agent_cfg, env_cfg, forecaster, head_run: Path | None = None):
         super().__init__(agent_cfg, env_cfg, forecaster, head_run)
         self.kf = None
+        self._gated_run = 0  # consecutive gated estimates (a bounce, when it lasts)
+        self.restarts = 0
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         super().reset(obs, info, seed)
+        self._gated_run, self.restarts = 0, 0
         c = self.cfg
         if c.state_filter == "drag":
             from vreact.agents.drag_filter import DragKF
@@ -206,7 +209,12 @@ class OursLongKFAgent(OursLongAgent):
         elif kf.x is not None:
             kf.predict()
             if seen:
-                kf.update(z)
+                ok = kf.update(z)
+                self._gated_run = 0 if ok else self._gated_run + 1
+                n = self.cfg.reset_after
+                if n and self._gated_run >= n:  # the object bounced: start again from here
+                    kf.start(z, est["velocity"])
+                    self._gated_run, self.restarts = 0, self.restarts + 1
         if kf.x is None:  # nothing seen yet: the forecaster's own rollout
             self._log(z)
             fc = _rollout(est, h)
@@ -233,7 +241,7 @@ class OursLongKFAgent(OursLongAgent):
         stats = super().episode_stats()
         if self.kf is None or self.kf.x is None:
             return stats
-        out = {**stats, "kf_gated": int(self.kf.gated)}
+        out = {**stats, "kf_gated": int(self.kf.gated), "kf_restarts": self.restarts}
         if hasattr(self.kf, "drag"):
             out["kf_drag"] = self.kf.drag
         return out

@@ -41,6 +41,11 @@ class OursLongKFConfig(OursLongConfig):
     min_visible: float = arg(0.5, "ours-long-kf: skip an estimate whose visibility is below this")
     drag_prior: float = arg(0.2, "ours-long-kf drag: the drag rate's starting mean (1/s)")
     drag_std: float = arg(0.4, "ours-long-kf drag: the drag rate's starting std (1/s)")
+    reset_after: int = arg(
+        0,
+        "ours-long-kf: restart the filter from the forecaster's estimate after this many "
+        "gated estimates in a row (a bounce; 0: never)",
+    )
 
     def __post_init__(self) -> None:
         from vreact import checks
@@ -56,6 +61,7 @@ class OursLongKFConfig(OursLongConfig):
         checks.number(self.min_visible, "min_visible", lo=0.0, hi=1.0)
         checks.number(self.drag_prior, "drag_prior", lo=0.0, unit="1/s")
         checks.number(self.drag_std, "drag_std", lo=0.0, lo_open=True, unit="1/s")
+        checks.count(self.reset_after, "reset_after", 0, 50)
 
 
 def build(cfg: OursLongKFConfig, env_cfg, loaded=None):
