@@ -65,8 +65,8 @@ def test_bad_noise_settings_are_refused_by_name(kw, match):
 def test_it_is_registered_with_its_own_options():
     spec = registry.get("cpp-kf-ballistic")
     assert spec.roles == ("cpp",) and spec.label == "CPP + ballistic Kalman filter"
-    assert registry.option_owners()["gate"] == ("cpp-kf-ballistic",)
-    with pytest.raises(ValueError, match="gate applies to cpp-kf-ballistic only"):
+    assert "cpp-kf-ballistic" in registry.option_owners()["gate"]  # ours-long-kf's too
+    with pytest.raises(ValueError, match="gate applies to cpp-kf-ballistic"):
         default_config("cpp", gate=4.0)
 
 
