@@ -292,6 +292,8 @@ CASES += _count_cases(
         "--seed": ["-1", BIG_SEED],
         "--mobility": ["0", "2", "nan", "-1"],
         "--movement-noise": ["-1", "nan", "inf"],
+        "--latency-ms": ["-20", "30", "nan", "2000"],
+        "--camera-hz": ["0", "30", "100", "inf"],
         "--image-size": ["0", "8", "10000"],
         "--categories": ["bogus", ","],
         "--device": ["bogus", "cuda:99", "cpu:x"],

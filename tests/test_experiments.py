@@ -136,6 +136,9 @@ def test_every_paper_experiment_is_defined():
         "beyond",
         "beyond-horizon",
         "beyond-n",
+        "beyond-fresh",
+        "beyond-latency",
+        "beyond-camera-rate",
     }
 
 
@@ -590,3 +593,37 @@ def test_models_only_trains_the_retrained_models_and_runs_no_cell(fakes, tmp_pat
     assert len(fakes["evaluate"]) == 10
     with pytest.raises(UsageError, match="--models-only trains the retrained models"):
         run(tmp_path / "x", models, name="mobility", models_only=True)
+
+
+def test_the_sensing_experiments_share_their_default_cell_and_name_the_rest():
+    """beyond-latency / beyond-camera-rate: the 0 ms, 50 Hz cell is the beyond experiment's
+    own (same name, same config: no sensing keys), the others name their timing."""
+    base = {c.name: c.cfg for c in cells("beyond") if c.kind == "evaluate"}
+    for name, key, unit in (
+        ("beyond-latency", "latency_ms", "ms"),
+        ("beyond-camera-rate", "camera_hz", "Hz"),
+    ):
+        got = cells(name)
+        assert {c.cfg["agent"] for c in got} == {"oracle-long", "ours-long"}
+        for c in got:
+            if key in c.cfg:
+                assert c.name.endswith(f"{c.cfg[key]:g}{unit}") and c.axes[key] == c.cfg[key]
+                assert c.cfg[key] != E.SENSING_DEFAULTS[key]
+            else:
+                assert base[c.name] == c.cfg and key not in c.axes
+        assert len({c.name for c in got}) == len(got)
+
+
+def test_the_fresh_draw_is_balanced_and_on_a_seed_never_used_on_test():
+    from vreact.eval.looks import read_looks
+
+    got = [c for c in cells("beyond-fresh") if c.kind == "evaluate"]
+    assert {c.cfg["agent"] for c in got} == {"oracle-long", "ours-long"}
+    for c in got:
+        assert (c.cfg["draw"], c.cfg["episodes"]) == ("balanced", 1000)
+        assert c.cfg["seed"] == E.FRESH_SEED and "balanced1000" in c.name
+    log = Path(__file__).resolve().parents[1] / "results" / "test_looks.jsonl"
+    if log.is_file():  # no look but this experiment's own used the seed
+        used = [r for r in read_looks(log) if r.get("seed") == E.FRESH_SEED]
+        assert all(r.get("draw") == "balanced" for r in used)
+        assert {r.get("agent") for r in used} <= {"oracle-long", "ours-long"}

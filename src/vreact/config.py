@@ -6,6 +6,7 @@ The jobs' configs and the named presets (``cpu``, ``paper``) are in :mod:`vreact
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -35,6 +36,8 @@ class EnvConfig:
     proprioception: bool = False
     categories: tuple[str, ...] | None = None  # None: all 20
     launch_tau: float = 0.03  # s, launcher force duration (force-to-velocity model)
+    latency_ms: float = 0.0  # ms, perception-to-action latency (vreact.task.sensing)
+    camera_hz: float = 50.0  # Hz, ego camera frame rate (50: a frame every control step)
 
     def __post_init__(self) -> None:
         from vreact.task.splits import SPLITS, resolve_categories
@@ -71,3 +74,23 @@ class EnvConfig:
         object.__setattr__(self, "proprioception", bool(self.proprioception))
         if self.categories is not None:
             object.__setattr__(self, "categories", resolve_categories(self.categories))
+        self.sensor_timing()  # latency_ms, camera_hz: whole control steps (their errors)
+
+    def sensor_timing(self):
+        """The sensor's timing in control steps (:class:`vreact.task.sensing.SensorTiming`)."""
+        from vreact.task.sensing import SensorTiming
+
+        return SensorTiming.of(self.latency_ms, self.camera_hz)
+
+    def record(self) -> dict:
+        """The config as records hold it: every field, but the sensor's timing only where it
+        is not the default (so the records made before it existed still match)."""
+        d = dataclasses.asdict(self)
+        for k in SENSING_FIELDS:
+            if d[k] == SENSING_DEFAULTS[k]:
+                del d[k]
+        return d
+
+
+SENSING_FIELDS = ("latency_ms", "camera_hz")
+SENSING_DEFAULTS = {"latency_ms": 0.0, "camera_hz": 50.0}

@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from vreact.config import EnvConfig
 from vreact.task import rules
+from vreact.task.sensing import SensorBuffer
 from vreact.task.throws import Throw, sample_throw
 from vreact.world import drone as drone_mod
 from vreact.world.base import World, look_at_angles
@@ -45,6 +46,10 @@ class DroneCatchEnv(gym.Env):
     - ``proprio`` (only with ``proprioception=True``): ``Box(-inf, inf, (11,), float32)``,
       the true drone position, velocity, acceleration and the camera pitch and yaw (rad).
       By default, as in the paper, the agent knows only its own commands.
+    - ``frame_steps`` (only with a ``latency_ms`` or ``camera_hz`` other than the default):
+      ``Box(-1, 50, (3,), int32)``, the control step each stacked frame was taken in (oldest
+      first; -1: none yet, the frame black). With them the frames, ``camera`` and
+      ``proprio`` are those a delayed or slower sensor gives (:mod:`vreact.task.sensing`).
 
     **Action**: ``Box(-1, 1, (5,), float32)``: ``[ax, ay, az]`` times the maximum
     acceleration ``25 * mobility`` m/s^2 (each axis clipped; gravity is compensated; speed is
@@ -82,7 +87,10 @@ class DroneCatchEnv(gym.Env):
     :mod:`vreact.task.table`, a parquet path or a ``ThrowTable``; an unknown id raises
     ``ValueError``), ``render_mode``
     (``rgb_array``: third-person view), ``render_size`` (width, height of that view),
-    ``launch_tau`` (s, the launcher's force-to-velocity model), ``world`` (a backend).
+    ``launch_tau`` (s, the launcher's force-to-velocity model), ``world`` (a backend),
+    ``latency_ms`` (ms, a multiple of 20: the decision at step t sees what was sensed at
+    step t - latency; default 0) and ``camera_hz`` (50 / k Hz: a frame every k control
+    steps; default 50): the sensor's timing, :mod:`vreact.task.sensing`.
 
     **Strictness.** ``reset`` options other than ``throw`` and ``throw_id`` raise
     ``ValueError``; so do constructor arguments of the wrong type (``proprioception`` must
@@ -91,7 +99,8 @@ class DroneCatchEnv(gym.Env):
 
     The same seed and throw give bit-identical frames and states.
 
-    **Version history**: v0, initial release.
+    **Version history**: v0, initial release; ``latency_ms`` and ``camera_hz`` added later
+    in v0 (at their defaults the env is unchanged, bit for bit).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -112,6 +121,8 @@ class DroneCatchEnv(gym.Env):
         world: World | None = None,
         config: EnvConfig | None = None,
         throw_table: Any = None,
+        latency_ms: float = 0.0,
+        camera_hz: float = 50.0,
     ):
         super().__init__()
         self.config = config or EnvConfig(
@@ -123,6 +134,8 @@ class DroneCatchEnv(gym.Env):
             proprioception=proprioception,
             categories=categories,
             launch_tau=launch_tau,
+            latency_ms=latency_ms,
+            camera_hz=camera_hz,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; allowed: rgb_array or None")
@@ -150,6 +163,12 @@ class DroneCatchEnv(gym.Env):
         if self.config.camera_mode == "oracle":
             # the env, not the agent, turns the camera: its angles are observed
             obs["camera"] = spaces.Box(-np.pi, np.pi, (2,), dtype=np.float32)
+        timing = self.config.sensor_timing()
+        # the paper's sensing (the default) keeps its own path; another timing senses
+        # through a buffer (vreact.task.sensing)
+        self._sensor = None if timing.default else SensorBuffer(timing, (3, s, s))
+        if self._sensor is not None:
+            obs["frame_steps"] = spaces.Box(-1, rules.MAX_STEPS, (3,), dtype=np.int32)
         self.observation_space = spaces.Dict(obs)
         self.action_space = spaces.Box(-1.0, 1.0, (5,), dtype=np.float32)
         self.max_acceleration = drone_mod.MAX_ACCELERATION * self.config.mobility
@@ -192,8 +211,16 @@ class DroneCatchEnv(gym.Env):
         # the camera starts on the launcher (the agent knows where it is)
         self._pitch, self._yaw = initial_camera_angles()
         self._update_camera(None)
-        self._frames = [self._render_frame()]
         self._last_terms = {"success": 0.0, "distance": 0.0}
+        if self._sensor is not None:
+            self._sensor.reset()
+            self._sense()
+            for _ in range(rules.N_PASSIVE_FRAMES - 1):
+                self._advance(np.zeros(3))
+                self._update_camera(None)
+                self._sense()
+            return self._observation(), self._info()
+        self._frames = [self._render_frame()]
         for _ in range(rules.N_PASSIVE_FRAMES - 1):
             self._advance(np.zeros(3))
             self._update_camera(None)
@@ -224,7 +251,10 @@ class DroneCatchEnv(gym.Env):
         if self.tracker.termination_reason is None:
             self._advance(a[:3] * self.max_acceleration)
         self._update_camera(a[3:])
-        self._frames = [*self._frames[1:], self._render_frame()]
+        if self._sensor is not None:
+            self._sense()
+        else:
+            self._frames = [*self._frames[1:], self._render_frame()]
         caught = self.tracker.termination_reason == rules.CAUGHT
         r, self._last_terms = rules.reward(
             caught, self.world.drone_position(), self.world.object_position()
@@ -293,17 +323,36 @@ class DroneCatchEnv(gym.Env):
         img = self.world.render_ego(self._pitch, self._yaw, self.config.image_size)
         return np.ascontiguousarray(img.transpose(2, 0, 1))
 
+    def _proprio(self) -> np.ndarray:
+        return np.concatenate(
+            [
+                self.world.drone_position(),
+                self.world.drone_velocity(),
+                self._drone_acc,
+                [self._pitch, self._yaw],
+            ]
+        ).astype(np.float32)
+
+    def _sense(self) -> None:
+        """What this control step senses, into the sensor buffer: a frame where the camera
+        takes one (the others are not rendered), the camera angles, the proprioception."""
+        step = self.tracker.steps
+        frame = self._render_frame() if self._sensor.timing.takes_frame(step) else None
+        proprio = self._proprio() if self.config.proprioception else None
+        self._sensor.add(step, frame, (self._pitch, self._yaw), proprio)
+
     def _observation(self) -> dict:
+        if self._sensor is not None:
+            seen = self._sensor.observe(self.tracker.steps)
+            obs = {"frames": seen["frames"], "frame_steps": seen["frame_steps"]}
+            if self.config.proprioception:
+                obs["proprio"] = seen["proprio"]
+            if self.config.camera_mode == "oracle":
+                obs["camera"] = seen["camera"]
+            return obs
         obs = {"frames": np.concatenate(self._frames, axis=0)}
         if self.config.proprioception:
-            obs["proprio"] = np.concatenate(
-                [
-                    self.world.drone_position(),
-                    self.world.drone_velocity(),
-                    self._drone_acc,
-                    [self._pitch, self._yaw],
-                ]
-            ).astype(np.float32)
+            obs["proprio"] = self._proprio()
         if self.config.camera_mode == "oracle":
             obs["camera"] = np.array([self._pitch, self._yaw], dtype=np.float32)
         return obs

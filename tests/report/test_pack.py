@@ -86,6 +86,28 @@ def test_the_cells_looks_are_collected_and_the_page_counts_them_per_agent(run, t
     assert "| oracle | 1 | 1 | 0 | 0 |" in page and "| ours-long | 0 | 0 | 0 | 1 |" in page
 
 
+def test_pack_add_keeps_the_packed_runs_and_refuses_a_damaged_pack(run, tmp_path):
+    res = packed(run, tmp_path)
+    other = tmp_path / "raw" / "exp2"  # a second experiment run, packed later
+    shutil.copytree(run, other)
+    before = (res / "exp" / CELL / ROWS_FILE).read_bytes()
+    index = pack([other], res, add=True)
+    assert [r["run"] for r in index["runs"]] == ["exp", "exp2"]
+    assert (res / "exp" / CELL / ROWS_FILE).read_bytes() == before  # kept as packed
+    again = pack([other], res, add=True)  # the same run again replaces itself
+    assert [r["run"] for r in again["runs"]] == ["exp", "exp2"]
+    from vreact.report.integrity import verify
+
+    verify(res)  # sealed anew, over both runs
+    alone = pack([other], tmp_path / "alone")  # without --add: the given runs only
+    assert [r["run"] for r in alone["runs"]] == ["exp2"]
+    _edit_summary(res, success_rate=0.999)  # a kept run edited by hand
+    with pytest.raises(UsageError, match="summary.json"):
+        report({"dir": ["pack", str(other)], "into": str(res), "add": True})
+    with pytest.raises(UsageError, match="pack without --add"):
+        pack([other], tmp_path / "empty", add=True)
+
+
 def test_a_reproduce_runs_step_times_are_packed_and_rendered(run, tmp_path):
     made = tmp_path / "repro"  # as `vreact reproduce --out repro` leaves it
     shutil.copytree(run, made / "experiments")

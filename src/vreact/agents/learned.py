@@ -18,6 +18,8 @@ and the camera pitch and yaw of the current frame (rad), as in the paper.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -82,6 +84,7 @@ class LearnedForecastAgent(ForecastingAgent):
         self._errors: list[float] = []
         self._cam = initial_camera_angles()
         self._prefetched: dict[str, torch.Tensor] | None = None
+        self.blind = False  # this step sees no frame yet (vreact.task.sensing)
 
     def reset(self, obs: dict, info: dict, seed: int | None = None) -> None:
         super().reset(obs, info, seed)
@@ -89,11 +92,37 @@ class LearnedForecastAgent(ForecastingAgent):
         self._errors = []
         self._truth = np.asarray(info["object_position"])  # for logging errors only
         self._prefetched = None
+        self._poses: dict[int, np.ndarray] = {}  # state vector per step (a delayed sensor)
 
     def state_vector(self, obs: dict) -> np.ndarray:
+        """The forecaster's drone-state input for ``obs``'s newest frame: this step's
+        dead-reckoned state and camera angles, or, where the frame was taken at an earlier
+        step (``obs["frame_steps"]``, :mod:`vreact.task.sensing`), that step's."""
+        if "frame_steps" in obs:
+            taken = int(obs["frame_steps"][-1])
+            if taken < self.step_index and self._poses:
+                # before the first decision the drone held still: the first state
+                return self._poses.get(taken, self._poses[min(self._poses)])
+        return self._state_now(obs)
+
+    def _state_now(self, obs: dict) -> np.ndarray:
         pos, vel = self.drone_state(obs)
         cam = obs["camera"] if "camera" in obs else self._cam  # oracle camera: observed angles
         return np.concatenate([pos, vel, self.dr.acc, cam]).astype(np.float32)
+
+    def frame_delay(self, obs: dict) -> int:
+        """Control steps between ``obs``'s newest frame and this decision (0 but under a
+        delayed or slower sensor): the forecast is rolled that much further."""
+        if "frame_steps" not in obs:
+            return 0
+        return max(self.step_index - int(obs["frame_steps"][-1]), 0)
+
+    def prepare(self, obs: dict):
+        self.blind = False
+        if "frame_steps" in obs:  # remember this step's state for the frames taken now
+            self._poses.setdefault(self.step_index, self._state_now(obs))
+            self.blind = int(obs["frame_steps"][-1]) < 0  # no frame old enough to see yet
+        return super().prepare(obs)
 
     def forecaster_inputs(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
         """The forecaster's input rows of this step: frames (1, 9, S, S), state (1, 11)."""
@@ -133,7 +162,12 @@ class LearnedForecastAgent(ForecastingAgent):
         return extras
 
     def finish(self, pos, vel, fc, plan) -> np.ndarray:
+        if self.blind:  # nothing seen yet (a latency longer than the warm-up): hold still
+            plan = dataclasses.replace(plan, acceleration=np.zeros(3))
         action = super().finish(pos, vel, fc, plan)
+        if self.blind:  # and keep the camera on the launcher
+            pitch, yaw = initial_camera_angles()
+            action[3:5] = np.clip([pitch / PITCH_SCALE, yaw / YAW_SCALE], -1.0, 1.0)
         if self.env_cfg.camera_mode == "agent":
             self._cam = (float(action[3]) * PITCH_SCALE, float(action[4]) * YAW_SCALE)
         return action
@@ -162,8 +196,13 @@ class OursUniformAgent(LearnedForecastAgent):
 
     def forecast(self, obs: dict) -> np.ndarray:
         est = self.estimate(obs)
-        self._log(est["position"])
-        return _rollout(est, self.cfg.horizon)
+        d = self.frame_delay(obs)  # the estimate is of the newest frame's step
+        if d == 0:
+            self._log(est["position"])
+            return _rollout(est, self.cfg.horizon)
+        future = _rollout(est, d + self.cfg.horizon)
+        self._log(future[d - 1])
+        return future[d:]
 
 
 def ours_full(

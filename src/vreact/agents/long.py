@@ -115,6 +115,7 @@ class OursLongAgent(LearnedForecastAgent):
             self.head is not None
             and self.camera_aim == "ballistic"
             and self.env_cfg.camera_mode == "agent"
+            and not self.blind
         ):  # look where the ballistic rollout puts the object next, from the planned pose
             cam = active_camera_action(self._ballistic_next, self.last_plan.positions[0])
             action[3:5] = np.clip(cam, -1.0, 1.0)
@@ -126,30 +127,37 @@ class OursLongAgent(LearnedForecastAgent):
 
     def forecast(self, obs: dict) -> np.ndarray:
         est = self.estimate(obs)
-        self._log(est["position"])
+        # the estimate is of the newest frame's step, d steps ago under a delayed or slower
+        # sensor (vreact.task.sensing): the rollout starts there and is read from now on
+        d = self.frame_delay(obs)
+        if d == 0:
+            self._log(est["position"])
         self.last_estimate = est
         if self.head is not None or self.record_inputs:
             from vreact.forecast.long_head import head_inputs
 
-            x = head_inputs(self.features.numpy(), est, self.state_vector(obs), self.step_index)
+            x = head_inputs(self.features.numpy(), est, self.state_vector(obs), self.step_index - d)
             self.last_inputs = x
         if self.head is not None:
             h = self.cfg.horizon
+            n = h + d
             with torch.inference_mode():
                 res, sig = self.head(torch.from_numpy(x)[None])
             res, sig = res[0].numpy().astype(np.float64), sig[0].numpy().astype(np.float64)
-            if len(res) < h:  # past the head's horizon: its last correction held
-                res = np.concatenate([res, np.repeat(res[-1:], h - len(res), axis=0)])
-                sig = np.concatenate([sig, np.repeat(sig[-1:], h - len(sig))])
-            base = _rollout(est, h)
-            self._ballistic_next = base[0]
-            fc = base + res[:h]
-            self._sigma = sig[:h]
+            if len(res) < n:  # past the head's horizon: its last correction held
+                res = np.concatenate([res, np.repeat(res[-1:], n - len(res), axis=0)])
+                sig = np.concatenate([sig, np.repeat(sig[-1:], n - len(sig))])
+            base = _rollout(est, n)
+            self._ballistic_next = base[d]
+            fc = base + res[:n]
+            if d:
+                self._log(fc[d - 1])
+            fc, self._sigma = fc[d:], sig[d:n]
             self._catchable = min(catchable_steps(fc), self.remaining_steps())
             return fc
         if self.fit_window > 1:
             vis = visibility(est)
-            self._history.append((self.step_index, est["position"], max(vis, 0.05)))
+            self._history.append((self.step_index - d, est["position"], max(vis, 0.05)))
             hist = self._history[-self.fit_window :]
             pos, vel = fit_ballistic(
                 np.array([h[0] for h in hist]),
@@ -160,7 +168,13 @@ class OursLongAgent(LearnedForecastAgent):
                 est["acceleration"],
             )
             est = {**est, "position": pos, "velocity": vel}
-        fc = _rollout(est, self.cfg.horizon)
+            if d:
+                self._log(pos)
+            d = 0  # the fit's state is of this step
+        fc = _rollout(est, self.cfg.horizon + d)
+        if d:
+            self._log(fc[d - 1])
+        fc = fc[d:]
         self._catchable = min(catchable_steps(fc), self.remaining_steps())
         return fc
 

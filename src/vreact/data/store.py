@@ -5,7 +5,6 @@ the run directory, the journal and the index, and the scan of its shards (with r
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import os
 from pathlib import Path
@@ -72,7 +71,7 @@ def dataset_config(
             "policy": policy,
             "mix": mix.as_dict() if policy == "mixed" else None,
             "seed": seed,
-            "env_config": dataclasses.asdict(env_config),
+            "env_config": env_config.record(),
             "agent_config": agent,
             "throw_table": table_info,
             "storage": {

@@ -19,7 +19,7 @@ from vreact.config import CAMERA_MODES, check_image_size
 from vreact.configs import arg, backend_arg, ray_address_arg
 
 ENV_FIELDS = ("image_size", "camera_mode", "mobility", "movement_noise", "categories")
-ENV_FIELDS += ("proprioception", "launch_tau")
+ENV_FIELDS += ("proprioception", "launch_tau", "latency_ms", "camera_hz")
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,14 @@ class _EvaluateRun:
         "is the one its checkpoint records",
     )
     categories: str | None = arg(None, "comma list, or seen / unseen")
+    latency_ms: float | None = arg(
+        None,
+        "perception-to-action latency (ms, a multiple of the 20 ms control step; default 0): "
+        "the decision at step t sees what was sensed at t - latency",
+    )
+    camera_hz: float | None = arg(
+        None, "ego camera frame rate (Hz, 50 / k: 50, 25, 12.5, ...; default 50)"
+    )
     progress: bool = arg(True, flag="--no-progress")
     proprioception: bool | None = arg(None, "observe the drone state", cli=False)
     launch_tau: float | None = arg(None, "launcher force duration (s)", cli=False)

@@ -37,7 +37,6 @@ are the job engine's (:mod:`vreact.jobs.engine`).
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import sys
 from collections.abc import Iterable, Iterator
 from functools import partial
@@ -246,7 +245,7 @@ def run_config(
     cfg = {
         "agent": agent,
         "agent_config": agent_config.record(),
-        "env_config": dataclasses.asdict(env_config),
+        "env_config": env_config.record(),
         "split": env_config.split,
         "episodes": episodes,
         "repeats": repeats,

@@ -86,7 +86,16 @@ AXIS_COLUMNS = {
     "movement_noise": "noise",
     "camera_mode": "camera",
     "categories": "categories",
+    "latency_ms": "latency_ms",
+    "camera_hz": "camera_hz",
 }
+# The sensor's timing (vreact.task.sensing): a cell sets it only away from the default, so
+# the default's cell is the one the other experiments run (a shared cell, one name).
+SENSING_DEFAULTS = {"latency_ms": 0.0, "camera_hz": 50.0}
+# The first test draw a fresh one is not: seed 0's seeded draw (every other cell's throws).
+# FRESH_SEED was never used on the test split before its experiment (results/test_looks.jsonl).
+FRESH_SEED = 20261222
+FRESH_DRAW = {"draw": "balanced", "seed": FRESH_SEED, "episodes": 1000}
 # How the report lays a section out (vreact.report.sections.SECTIONS has one per layout).
 LAYOUTS = ("by_n", "axis", "per_category", "per_difficulty", "forecast", "beyond")
 
@@ -123,6 +132,7 @@ class Experiment:
     plot: Plot | None = None
     shipped_caveat: str = ""
     timing: tuple[str, ...] = ()  # methods whose decision time it measures (decision-time cells)
+    fixed: dict = field(default_factory=dict)  # evaluate settings of all its cells (a draw)
 
     @property
     def column(self) -> str | None:
@@ -250,6 +260,37 @@ EXPERIMENTS: dict[str, Experiment] = {
             paper="not in the paper",
             labels=tuple(f"N={n}" for n in (16, 64, 256, 1024)),
             plot=Plot("N per CEM iteration (log)", "success vs N, long agents", logx=True),
+        ),
+        Experiment(
+            "beyond-fresh",
+            "Beyond the paper: the agents that plan to the catch on a fresh, "
+            "category-balanced test draw (50 throws per category)",
+            LONG_METHODS,
+            paper="not in the paper (issue 30: a fresh draw for what was tuned while looking)",
+            layout="beyond",
+            fixed=FRESH_DRAW,
+        ),
+        Experiment(
+            "beyond-latency",
+            "Beyond the paper: success vs perception-to-action latency (the decision at "
+            "step t sees the frames of step t - latency)",
+            LONG_METHODS,
+            axis="latency_ms",
+            values=(0.0, 20.0, 40.0, 80.0),
+            paper="not in the paper (issue 32: a real camera and computer)",
+            labels=("0 ms", "20 ms", "40 ms", "80 ms"),
+            plot=Plot("latency (ms)", "success vs latency, long agents"),
+        ),
+        Experiment(
+            "beyond-camera-rate",
+            "Beyond the paper: success vs camera frame rate (a frame every 1, 2 or 4 "
+            "control steps)",
+            LONG_METHODS,
+            axis="camera_hz",
+            values=(50.0, 25.0, 12.5),
+            paper="not in the paper (issue 32: a real camera and computer)",
+            labels=("50 Hz", "25 Hz", "12.5 Hz"),
+            plot=Plot("camera frame rate (Hz)", "success vs camera rate, long agents"),
         ),
     )
 }

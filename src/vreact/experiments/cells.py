@@ -20,6 +20,7 @@ from vreact.experiments.catalogue import (
     METHOD_ROLES,
     NO_N_METHODS,
     RETRAINABLE_METHODS,
+    SENSING_DEFAULTS,
     fmt_value,
 )
 from vreact.experiments.models import sampler_mismatch
@@ -73,6 +74,12 @@ def cell_name(method: str, ev: dict, repeats: int, retrained: bool) -> str:
         parts.append(f"cam-{ev['camera_mode']}")
     if ev.get("categories"):
         parts.append(f"cat-{ev['categories']}")
+    if "latency_ms" in ev:
+        parts.append(f"lat{fmt_value(float(ev['latency_ms']))}ms")
+    if "camera_hz" in ev:
+        parts.append(f"cam{fmt_value(float(ev['camera_hz']))}Hz")
+    if ev.get("draw", "seeded") != "seeded":
+        parts.append(f"{ev['draw']}{ev['episodes']}-s{ev['seed']}")
     if repeats != 1:
         parts.append(f"x{repeats}")
     if retrained:
@@ -95,15 +102,28 @@ def cell_label(method: str, ev: dict, axis: str | None) -> str:
         bits.append(f"camera {CAMERA_LABELS[ev['camera_mode']]}")
     if axis == "categories":
         bits.append(f"{ev['categories']} categories")
+    if axis == "latency_ms":
+        bits.append(f"latency {fmt_value(float(ev.get('latency_ms', 0.0)))} ms")
+    if axis == "camera_hz":
+        bits.append(f"camera {fmt_value(float(ev.get('camera_hz', 50.0)))} Hz")
+    if ev.get("draw", "seeded") != "seeded":
+        bits.append(f"{ev['draw']} draw of {ev['episodes']}, seed {ev['seed']}")
     return label + (f" ({', '.join(bits)})" if bits else "")
 
 
 def evaluate_cfg(
-    method: str, settings: dict, repeats: int, axis: str | None = None, value=None
+    method: str,
+    settings: dict,
+    repeats: int,
+    axis: str | None = None,
+    value=None,
+    fixed: dict | None = None,
 ) -> dict:
     """The ``vreact evaluate`` config of one cell, before its model runs are set: the
-    preset's settings, the defaults of :data:`BASE`, ``axis`` set to ``value``. The one
-    place where a cell's evaluate settings are made."""
+    preset's settings, the defaults of :data:`BASE`, the experiment's ``fixed`` settings
+    (a draw: draw, seed, episodes), ``axis`` set to ``value`` (the sensor's timing only
+    where it is not the default: :data:`SENSING_DEFAULTS`). The one place where a cell's
+    evaluate settings are made."""
     ev = {
         "agent": method,
         "split": "test",
@@ -119,7 +139,11 @@ def evaluate_cfg(
 
         ev["horizon"] = LONG_DEFAULTS[method]["horizon"]
         ev["n_samples"] = LONG_DEFAULTS[method]["n_samples"]
-    if axis:
+    ev.update(fixed or {})
+    if axis in SENSING_DEFAULTS:
+        if float(value) != SENSING_DEFAULTS[axis]:
+            ev[axis] = float(value)
+    elif axis:
         ev[axis] = value
     return ev
 
@@ -135,6 +159,9 @@ def cell_axes(method: str, ev: dict, retrained: bool) -> dict:
         "camera": ev["camera_mode"],
         "categories": ev.get("categories"),
         "retrained": retrained,
+        # only where a cell sets them (the records made before they existed match)
+        **{k: float(ev[k]) for k in SENSING_DEFAULTS if k in ev},
+        **({"draw": ev["draw"], "seed": ev["seed"]} if "draw" in ev else {}),
     }
 
 
@@ -237,7 +264,7 @@ def build_cells(
         if exp.axis == "n_samples" and method in NO_N_METHODS:
             values = (settings["n_samples"],)
         for value in values:
-            ev = evaluate_cfg(method, settings, repeats, exp.axis, value)
+            ev = evaluate_cfg(method, settings, repeats, exp.axis, value, exp.fixed)
             runs = {role: models[role] for role in METHOD_ROLES.get(method, ())}
             retrained = retrain and method in RETRAINABLE_METHODS
             cell = Cell(

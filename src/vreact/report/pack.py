@@ -229,8 +229,16 @@ def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
     }
 
 
-def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None = None) -> dict:
-    """Pack experiment runs into ``into`` (see the module docstring); returns the index."""
+def pack(
+    runs: list[str | Path],
+    into: str | Path,
+    preamble: str | Path | None = None,
+    add: bool = False,
+) -> dict:
+    """Pack experiment runs into ``into`` (see the module docstring); returns the index.
+    ``add``: keep the runs ``into`` already holds (its index's entries), the new ones
+    added after them or in place of the one of their name; else the index lists ``runs``
+    alone."""
     from vreact.report.records import find_experiment_dirs
 
     into = Path(into)
@@ -249,6 +257,9 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
         raise UsageError(f"two runs are both named {', '.join(dup)}; rename one folder")
     if preamble is not None and not Path(preamble).is_file():
         raise UsageError(f"--preamble {preamble}: no such file")
+    kept: list[dict] = []
+    if add:
+        kept = packed_runs(into, exclude=set(names))
     into.mkdir(parents=True, exist_ok=True)
     facts = ThrowFactsCache()
     try:
@@ -261,7 +272,7 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
             note(f"[pack] {d} -> {into / d.name}")
     finally:
         facts.close()
-    index = {"format": FORMAT, "runs": entries}
+    index = {"format": FORMAT, "runs": kept + entries}
     (into / INDEX_FILE).write_text(dump(index))
     if preamble is not None:
         shutil.copyfile(preamble, into / PREAMBLE_FILE)
@@ -269,6 +280,18 @@ def pack(runs: list[str | Path], into: str | Path, preamble: str | Path | None =
     size = sum(p.stat().st_size for p in into.rglob("*") if p.is_file())
     note(f"[pack] wrote {into} ({len(entries)} run(s), {size / 1e6:.2f} MB)")
     return index
+
+
+def packed_runs(into: Path, exclude: set[str]) -> list[dict]:
+    """The index entries of the runs packed in ``into`` but those named in ``exclude``
+    (``vreact report pack --add`` checks the pack against its hashes first:
+    :func:`vreact.report.integrity.verify`, so that it never seals an edited pack anew)."""
+    index = read_index(into)
+    if index is None:
+        raise UsageError(
+            f"--add: {into} holds no packed results ({INDEX_FILE}); pack without --add"
+        )
+    return [r for r in index.get("runs", []) if r.get("run") not in exclude]
 
 
 def collect_looks(run: Path, into: Path) -> int:

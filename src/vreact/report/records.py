@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from vreact.errors import UsageError
-from vreact.experiments.catalogue import EXPERIMENTS
+from vreact.experiments.catalogue import EXPERIMENTS, SENSING_DEFAULTS
 from vreact.experiments.records import EXPERIMENT_FILE
 from vreact.jobs import read_json_dict
 
@@ -97,7 +97,8 @@ def load_experiment(directory: Path, key: str, record: dict) -> ExperimentResult
             CellResult(
                 name=name,
                 label=meta.get("label", name),
-                axes=meta.get("axes", {"method": name}),
+                # the sensor's timing where the cell left it at the default
+                axes={**SENSING_DEFAULTS, **meta.get("axes", {"method": name})},
                 status=status,
                 summary=summary,
                 errors=errors,

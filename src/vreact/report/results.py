@@ -282,6 +282,11 @@ class ReportConfig:
     into: str | None = arg(
         None, "report pack RUN ...: the results folder to write (default: results)"
     )
+    add: bool = arg(
+        False,
+        "report pack RUN ...: keep the runs already packed in --into (the new runs are "
+        "added, or replace the packed run of the same name), instead of packing RUN ... alone",
+    )
     check: bool = arg(
         False, "replay a fixed sample of the recorded episodes at this code; fail on a change"
     )
@@ -315,7 +320,12 @@ def main(cfg: dict | ReportConfig) -> dict:
     if roots[0] == "pack" and not Path("pack").is_dir():
         if len(roots) < 2:
             raise UsageError("report pack needs RUN ... (experiment directories to pack)")
-        return pack(roots[1:], cfg.get("into") or "results", cfg.get("preamble"))
+        into = cfg.get("into") or "results"
+        if cfg.get("add") and Path(into, "index.json").is_file():
+            from vreact.report.integrity import verify
+
+            verify(into)  # keep only what was packed: never seal an edited pack anew
+        return pack(roots[1:], into, cfg.get("preamble"), add=bool(cfg.get("add")))
     if roots[0] == "seal" and not Path("seal").is_dir():
         if len(roots) != 2:
             raise UsageError("report seal needs one DIR (a packed results folder)")
