@@ -49,10 +49,12 @@ install: $(STAMP)
 # stale, re-recorded.
 UPGRADE ?=
 # (not after `install`: its check refuses a lock that no longer matches pyproject.toml,
-# which is what `make lock` mends; a changed lock then reinstalls at the next target)
+# which is what `make lock` mends; a changed lock then reinstalls at the next target);
+# pip-tools itself is installed at the lock's versions (its pins, without hashes, as constraints)
 lock:
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q pip-tools
+	sed -e '/--hash/d' -e 's/ \\$$//' requirements.lock > $(VENV)/lock-constraints.txt
+	$(PY) -m pip install -q -c $(VENV)/lock-constraints.txt pip-tools
 	CUSTOM_COMPILE_COMMAND="make lock" $(VENV)/bin/pip-compile --quiet --extra train \
 	  --extra ray --extra dev --generate-hashes --allow-unsafe --strip-extras \
 	  --no-emit-index-url --no-emit-find-links --no-emit-trusted-host \
