@@ -22,7 +22,7 @@ the agents, as a spawned worker does, amortised over one worker's share of a def
 
 Usage: python benchmarks/eval_throughput.py [--episodes 64] [--repeats 3] [--warmup 2]
            [--batch-size 8 | 1,4,8,16] [--image-size 64] [--agents oracle,ours-uniform,ours-full]
-           [--n-samples 1000,100000]
+           [--n-samples 1000,100000] [--device cpu | cuda]
        python benchmarks/eval_throughput.py --profile [--profile-episodes 20] [--batch-size 1,8]
 Prints a table, then one JSON line (last line). Target (issue 16): ours-full at N = 1000
 >= 0.6 of the env-alone steps/s in the same run.
@@ -63,7 +63,14 @@ def env_steps(rec: dict) -> int:
 
 
 def measure(
-    agent: str, n: int, size: int, seed: int, episodes: int, warmup: int, batch: int = 1
+    agent: str,
+    n: int,
+    size: int,
+    seed: int,
+    episodes: int,
+    warmup: int,
+    batch: int = 1,
+    device: str = "cpu",
 ) -> dict:
     """Steady-state steps/s over ``episodes`` episodes after ``warmup`` discarded ones (at
     least ``batch``: every slot's env renders its first episode untimed), on the worker
@@ -71,7 +78,7 @@ def measure(
     if warmup < 1:
         raise SystemExit("--warmup must be >= 1 (the first episode pays one-off costs)")
     env_cfg = EnvConfig(split="test", image_size=size)
-    agent_cfg = shared_config(agent, n_samples=n, horizon=3, seed=seed)
+    agent_cfg = shared_config(agent, n_samples=n, horizon=3, seed=seed, device=device)
     warmup = max(warmup, batch)
     tasks = make_tasks(seed, warmup + episodes, 1, env_cfg)
     t0 = time.perf_counter()
@@ -103,6 +110,7 @@ def measure(
         "cpu_steps_per_s": steps / cpu,  # per second of this process's CPU time
         "startup_s": startup,
         "torch_threads": threads,
+        "device": device,
     }
 
 
@@ -252,9 +260,21 @@ def main() -> None:
         default=str(DEFAULT_BATCH_SIZE),
         help="lockstep episodes per worker; a comma list sweeps (each B with its own env alone)",
     )
+    ap.add_argument(
+        "--device",
+        default="cpu",
+        help="the agents' forecaster and planner device (cpu, cuda): the env stays on the cpu",
+    )
     ap.add_argument("--profile", action="store_true", help="the per-step breakdown instead")
     ap.add_argument("--profile-episodes", type=int, default=20)
     a = ap.parse_args()
+    from vreact import checks
+    from vreact.errors import UsageError
+
+    try:
+        checks.device(a.device, "--device")
+    except UsageError as e:
+        raise SystemExit(f"error: {e}") from None
     load_before = os.getloadavg()
     if a.profile:
         rows = [
@@ -282,7 +302,7 @@ def main() -> None:
             rep = []
             for b in batches:
                 m = [
-                    measure(g, n, a.image_size, a.seed, a.episodes, a.warmup, b)
+                    measure(g, n, a.image_size, a.seed, a.episodes, a.warmup, b, a.device)
                     for g, n in [("still", 1000)] + cells
                 ]
                 for r in m:
@@ -324,6 +344,7 @@ def main() -> None:
         env = next(r for r in rows if r["agent"] == "still" and r["batch_size"] == head)
         out = {
             "benchmark": "eval_throughput",
+            "device": a.device,
             "results": rows,
             "repeats": a.repeats,
             "batch_size": head,

@@ -55,6 +55,13 @@ def kf_stats(run) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
+def net_device(net: torch.nn.Module) -> torch.device:
+    """The device ``net``'s weights are on (``--device``: cpu, or cuda for the forecaster's
+    forwards)."""
+    p = next(net.parameters(), None)
+    return p.device if p is not None else torch.device("cpu")
+
+
 def visibility(estimate: dict) -> float:
     """The forecaster's probability that the object is in view (its ``visible_logit``; 0.5
     for a network without the visibility output)."""
@@ -125,9 +132,11 @@ class LearnedForecastAgent(ForecastingAgent):
         return super().prepare(obs)
 
     def forecaster_inputs(self, obs: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """The forecaster's input rows of this step: frames (1, 9, S, S), state (1, 11)."""
-        frames = torch.as_tensor(obs["frames"])[None]
-        return frames, torch.as_tensor(self.state_vector(obs))[None]
+        """The forecaster's input rows of this step: frames (1, 9, S, S), state (1, 11),
+        on the network's device."""
+        dev = net_device(self.net)
+        frames = torch.as_tensor(obs["frames"])[None].to(dev)
+        return frames, torch.as_tensor(self.state_vector(obs))[None].to(dev)
 
     def forward_request(self, obs: dict):
         """This step's forecaster forward as ``(network, input rows)``, or None when this
@@ -145,8 +154,8 @@ class LearnedForecastAgent(ForecastingAgent):
         if out is None:
             with torch.inference_mode():
                 out = self.net(*self.forecaster_inputs(obs))
-        self.features = out["features"][0]
-        return {k: v[0].numpy().astype(np.float64) for k, v in out.items() if k != "features"}
+        self.features = out["features"][0].cpu()  # the network's device: back to the host
+        return {k: v[0].cpu().numpy().astype(np.float64) for k, v in out.items() if k != "features"}
 
     def prefetch(self, out: dict[str, torch.Tensor]) -> None:
         """The forecaster's output for this step's inputs, one row (``(1, ...)`` per key),

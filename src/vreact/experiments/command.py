@@ -51,7 +51,11 @@ class ExperimentConfig:
     )
     backend: str = backend_arg()
     ray_address: str | None = ray_address_arg()
-    device: str | None = arg(None, "planner device of the cells (cpu, cuda)")
+    device: str | None = arg(
+        None,
+        "device of the cells' forecaster and planner and of the retrained models' "
+        "trainers (cpu, cuda; not part of any recipe)",
+    )
     retrain: bool = arg(
         False, "mobility, noise, unseen: retrain the models under each condition first"
     )
@@ -228,6 +232,8 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         )
     if workers > 1:  # the sampler's rollout workers too (the records do not change)
         runtime["workers"] = workers
+    if cfg.get("device"):  # the trainers' device too (where they run, not their recipe)
+        runtime["device"] = cfg["device"]
     with run.open():
         record = (run.read_saved() if saved else None) or new_record(identity)
         if forecast_data:

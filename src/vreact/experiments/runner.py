@@ -83,7 +83,9 @@ def step_job(kind: str) -> Callable[[dict], dict]:
 
 
 # ---------------------------------------------------------------------------- steps, cells
-RUNTIME_KEYS = ("workers", "progress", "backend", "ray_address")  # speed, not the recipe
+RUNTIME_KEYS = ("workers", "progress", "backend", "ray_address", "device")  # not the recipe
+# the steps that run on --device (the recorder's planner stays on the cpu)
+DEVICE_STEPS = ("forecaster", "sampler")
 
 
 def run_step(step: Step, runtime: dict | None = None) -> str:
@@ -104,6 +106,7 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
         return "done"
     runtime = dict(runtime or {})
     published = runtime.pop("published", None)
+    device = runtime.pop("device", None)
     source = published_source(step, Path(published)) if published else None
     if source is not None:
         what = take_published(step, source, out)
@@ -117,6 +120,8 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
     call = portable(dict(step.cfg), root)
     if step.kind in ("generate", "sampler") and runtime:
         call.update({k: v for k, v in runtime.items() if v is not None})
+    if device and step.kind in DEVICE_STEPS:
+        call["device"] = device
     with contextlib.chdir(root):
         result = step_job(step.kind)(call)
     if step.kind != "generate":

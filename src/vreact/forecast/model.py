@@ -295,7 +295,8 @@ def local_soft_argmax(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]
     rr = (r[:, None, None] + offs[None, :, None]).expand(b, 3, 3)
     cc = (c[:, None, None] + offs[None, None, :]).expand(b, 3, 3)
     inside = (rr >= 0) & (rr < g) & (cc >= 0) & (cc < g)
-    w = prob[torch.arange(b)[:, None, None], rr.clamp(0, g - 1), cc.clamp(0, g - 1)] * inside
+    rows = torch.arange(b, device=logits.device)[:, None, None]
+    w = prob[rows, rr.clamp(0, g - 1), cc.clamp(0, g - 1)] * inside
     w = w / w.sum(dim=(1, 2), keepdim=True).clamp_min(1e-12)
     u = ((2 * cc.float() + 1) / g - 1) * w
     v = ((2 * rr.float() + 1) / g - 1) * w

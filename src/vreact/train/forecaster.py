@@ -92,6 +92,11 @@ class TrainConfig:
         "full (+ velocity, acceleration: the paper's)",
         choices=STATE_INPUTS,
     )
+    device: str = arg(
+        "cpu",
+        "training device (cpu, cuda, cuda:N); a run may resume on another one (its weights "
+        "then differ from an uninterrupted run's in the last bits)",
+    )
 
     def __post_init__(self) -> None:
         from vreact import checks
@@ -102,6 +107,7 @@ class TrainConfig:
         for name in ("iterations", "batch_size", "val_every", "val_batches", "lr_step"):
             checks.count(getattr(self, name), name)
         checks.count(self.seed, "seed", 0)
+        checks.device(self.device, "--device")
         checks.workers(self.workers, "--workers", lo=0)
         checks.count(self.image_size, "image_size", *IMAGE_SIZE_RANGE, " px")
         checks.number(self.lr, "lr", 0, lo_open=True)
@@ -151,6 +157,12 @@ def _datasets(cfg: TrainConfig):
 TARGET_KEYS = {"position": "object_pos", "velocity": "object_vel", "acceleration": "object_acc"}
 
 
+def to_device(batch: dict, device: torch.device | str) -> dict:
+    """``batch`` with its tensors on ``device`` (the others as they are; on the cpu, the
+    same tensors)."""
+    return {k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+
+
 def _targets(batch: dict) -> dict[str, torch.Tensor]:
     return {h: batch[k].float() for h, k in TARGET_KEYS.items() if k in batch}
 
@@ -197,9 +209,11 @@ def validate(model: Forecaster, loader, max_batches: int) -> dict:
     model.eval()
     sums: dict[str, float] = {}
     n = 0
+    device = next(model.parameters()).device
     for i, batch in enumerate(loader):
         if i >= max_batches:
             break
+        batch = to_device(batch, device)
         out = model(batch["frames"], batch["drone_state"].float())
         tgt = _targets(batch)
         for h in model.cfg.heads:
@@ -327,7 +341,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         what="a forecaster run",
         config_file="train_config.json",
         journal="log.jsonl",
-        ignore=("iterations",),
+        ignore=("iterations", "device"),  # device: where it trains (a resume may move)
         keep=("workers",),
     ).check()
     st = read_state(state_file, STATE_KEYS) if state_file.exists() else None
@@ -360,6 +374,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
             raise ValueError(f"--init {cfg.init} is a {start_net.cfg} forecaster, not {model.cfg}")
         model.load_state_dict(start_net.state_dict())
     prepare(model)
+    model.to(cfg.device)
     if cfg.optimizer == "sgd":
         opt = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=0.9)
         sched = torch.optim.lr_scheduler.StepLR(opt, step_size=cfg.lr_step, gamma=0.1)
@@ -402,7 +417,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
     )
     t0, metrics = time.time(), {}
     for it in bar:
-        loss, terms = train_step(model, opt, next(batches), cfg.weights)
+        loss, terms = train_step(model, opt, to_device(next(batches), cfg.device), cfg.weights)
         sched.step()
         if it % 25 == 0:
             tb.add_scalar("train/loss", float(loss.detach()), it)
@@ -442,6 +457,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
         # a multi-threaded sum adds in a thread-count dependent order, and training
         # amplifies the last bit: the same seed repeats only on the same thread count
         "torch_threads": torch.get_num_threads(),
+        "device": cfg.device,
         **metrics,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -468,6 +484,8 @@ def main(cfg: dict | TrainConfig) -> dict:
             "one with `vreact generate --split train --episodes 2000 --out DIR`"
         )
     tcfg = TrainConfig.for_preset(preset, **cfg)
-    summary = run_training(train, (tcfg,), run_on.backend, run_on.ray_address, procs=tcfg.workers)
+    summary = run_training(
+        train, (tcfg,), run_on.backend, run_on.ray_address, procs=tcfg.workers, device=tcfg.device
+    )
     print(json.dumps(summary))
     return summary

@@ -78,6 +78,11 @@ class LongHeadTrainConfig:
     )
     val_every: int = arg(250)
     seed: int = arg(0)
+    device: str = arg(
+        "cpu",
+        "where the recording agent's forecaster and planner run (cpu, cuda, cuda:N; the "
+        "fit, a small MLP, stays on the cpu); not part of the run's identity",
+    )
     progress: bool = arg(True, flag="--no-progress")
 
 
@@ -155,6 +160,7 @@ def record(cfg: dict, out: Path, split: str, episodes: int) -> list[Path]:
         forecaster=cfg["forecaster"],
         long_head=cfg["record_head"],
         camera_aim=cfg["record_camera_aim"],
+        device=cfg["device"],
     )
     env_cfg = EnvConfig(split=split)
     tasks = [  # as vreact evaluate draws them (eval/evaluate.py, make_tasks)
@@ -325,6 +331,7 @@ def main(cfg: dict) -> dict:
     checks.count(cfg["val_every"], "--val-every", 1)
     checks.count(cfg["seed"], "--seed", 0)
     checks.horizon(cfg["horizon"], "--horizon")
+    checks.device(cfg["device"], "--device")
     if cfg["loss"] not in ("mse", "l2"):
         raise UsageError(f"--loss must be mse or l2, got {cfg['loss']!r}")
     out = checks.out_dir(cfg["out"])

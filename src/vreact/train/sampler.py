@@ -110,11 +110,14 @@ def _build_state(cfg: SamplerTrainConfig, split: str, shared: tuple | None = Non
 
     env_cfg = cfg.env_config(split)
     if shared is None:
-        net = inference_form(load_forecaster(cfg.forecaster))  # as the agents run it
+        # as the agents run it, on the rollouts' device (--device)
+        net = inference_form(load_forecaster(cfg.forecaster)).to(cfg.device)
         policy = SamplerPolicy(_sampler_config(cfg, net))
     else:
         net, policy = shared
-    agent_cfg = OursFullConfig(n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed)
+    agent_cfg = OursFullConfig(
+        n_samples=cfg.n_samples, horizon=cfg.horizon, seed=cfg.seed, device=cfg.device
+    )
     agent = ours_full(agent_cfg, env_cfg, net, policy)
     teacher = MPC(
         agent.model,
@@ -196,8 +199,8 @@ def _batched_estimate(agent, out: dict, i: int):
     """A stand-in for ``agent.estimate`` that returns row ``i`` of a batched forward."""
 
     def estimate(obs: dict) -> dict:
-        agent.features = out["features"][i]
-        return {k: v[i].numpy().astype(np.float64) for k, v in out.items() if k != "features"}
+        agent.features = out["features"][i].cpu()
+        return {k: v[i].cpu().numpy().astype(np.float64) for k, v in out.items() if k != "features"}
 
     return estimate
 
@@ -222,10 +225,11 @@ def rollout_group(worker: Rollouts, tasks: list[tuple]) -> list[dict]:
     active = list(range(len(tasks)))
     try:
         while active:
-            frames = torch.stack([torch.as_tensor(obs_of[i]["frames"]) for i in active])
+            dev = worker.cfg.device
+            frames = torch.stack([torch.as_tensor(obs_of[i]["frames"]) for i in active]).to(dev)
             state = torch.stack(
                 [torch.as_tensor(slots[i][1].state_vector(obs_of[i])) for i in active]
-            )
+            ).to(dev)
             with torch.no_grad():
                 out = net(frames, state)
             still = []
@@ -351,7 +355,7 @@ def run_dir(out: Path, cfg: SamplerTrainConfig) -> RunDir:
         what="a sampler run",
         config_file="train_config.json",
         journal="log.jsonl",
-        ignore=("updates",),
+        ignore=("updates", "device"),  # device: where it runs, not what it computes
         defaults=jsonable(defaults),
     )
 

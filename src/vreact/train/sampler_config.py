@@ -49,6 +49,11 @@ class SamplerTrainConfig:
         EnvConfig.image_size, "ego frame size of the rollouts (px): the forecaster's", cli=False
     )
     seed: int = arg(0)
+    device: str = arg(
+        "cpu",
+        "where the rollouts' forecaster and planner run (cpu, cuda, cuda:N); a run may "
+        "resume on another device (its results then differ in the last bits)",
+    )
 
     def __post_init__(self) -> None:
         check_preset(self.preset)
@@ -74,6 +79,7 @@ class SamplerTrainConfig:
             checks.number(getattr(self, name), name, 0)
         checks.number(self.gamma, "gamma", 0, 1, lo_open=True)
         checks.count(self.seed, "seed", 0)
+        checks.device(self.device, "--device")
         checks.workers(self.workers)
         checks.horizon(self.horizon)
         checks.planner_memory(self.n_samples, self.horizon, "n_samples", self.workers)

@@ -53,10 +53,13 @@ def forecaster_net(name: str, cfg: ForecasterOptions, loaded=None):
 
     role = get(name).role_of("forecaster")
     run = Path(cfg.forecaster) if cfg.forecaster else DEFAULT_RUNS[role]
+    # on the agent's device (--device cuda: the forecaster's forwards run there, batched
+    # in lockstep); the planner's and the sampler's tensors follow the same option
+    device = str(getattr(cfg, "device", "cpu") or "cpu")
     net = shared(
         loaded,
-        ("forecaster", str(run)),
-        lambda: inference_form(load_forecaster(run, device="cpu")),
+        ("forecaster", str(run)) if device == "cpu" else ("forecaster", str(run), device),
+        lambda: inference_form(load_forecaster(run, device="cpu")).to(device),
     )
     wants_cpp = role == "cpp"
     if wants_cpp != (net.cfg.heads == ("position",)):
