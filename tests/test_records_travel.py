@@ -3,6 +3,7 @@ a copy of its directory elsewhere resumes (no work redone), reports and replays 
 
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -102,3 +103,25 @@ def test_a_path_inside_a_note_is_made_relative_to_the_run(tmp_path):
         out = rebase({"notes": [note]}, run, file_dir)
         assert out == {"notes": ["retrained under condition default into models/default"]}
         assert not absolute_paths(out)
+
+
+def test_no_committed_record_holds_a_machine_path():
+    """Every JSON record the repository commits (the packed results, the look log, the
+    val studies, the models' and checkpoints' JSON) names files relative to the checkout."""
+
+    repo = Path(__file__).resolve().parents[1]
+    found = []
+    for top in ("results", "docs", "models", "checkpoints", "leaderboard"):
+        for p in sorted((repo / top).rglob("*")):
+            if p.suffix == ".json":
+                found += [
+                    f"{p.relative_to(repo)}: {a}" for a in absolute_paths(json.loads(p.read_text()))
+                ]
+            elif p.suffix == ".jsonl":
+                for i, line in enumerate(p.read_text().splitlines()):
+                    if line.strip():
+                        found += [
+                            f"{p.relative_to(repo)}:{i + 1}: {a}"
+                            for a in absolute_paths(json.loads(line))
+                        ]
+    assert found == [], "\n".join(found[:20])

@@ -51,6 +51,26 @@ def test_a_test_evaluation_is_logged_once_per_reading(tmp_path, monkeypatch):
     assert len(lines(log)) == 3 and lines(log)[2]["throws_sha"] == rec["throws_sha"]
 
 
+def test_a_look_names_its_models_without_a_machine_path(tmp_path):
+    """An agent config that holds a shipped checkpoint's absolute path (as the experiments'
+    cells pass the long head) is logged as ``checkpoints/NAME``, a run under the output's
+    folder relative to it: the look log is committed."""
+    from vreact.jobs.paths import absolute_paths, checkpoints_dir
+
+    ship = checkpoints_dir().resolve() / "long_head_cpu"
+    mine = (tmp_path / "cell" / "models" / "f").resolve()
+    summary = {
+        "config": {
+            "agent": "ours-long",
+            "agent_config": {"long_head": str(ship), "forecaster": str(mine)},
+        },
+        "episodes_done": 1,
+    }
+    rec = looks.look_record(summary, [], tmp_path / "cell")
+    assert rec["settings"] == {"long_head": "checkpoints/long_head_cpu", "forecaster": "models/f"}
+    assert absolute_paths(rec) == []
+
+
 def test_val_runs_are_not_looks_and_an_empty_log_path_logs_nowhere(tmp_path, monkeypatch):
     log = tmp_path / "test_looks.jsonl"
     monkeypatch.setenv(looks.LOG_ENV, str(log))

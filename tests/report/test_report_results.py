@@ -184,6 +184,8 @@ def test_report_of_every_experiment(fake_runs, tmp_path):
             "per_category.png",
             "success_vs_beyond-horizon.png",
             "success_vs_beyond-n.png",
+            "success_vs_latency_ms.png",  # beyond-latency
+            "success_vs_camera_hz.png",  # beyond-camera-rate
         ]
     )
     # beyond the paper: the long agents beside the paper's, as ratios, paired, timed

@@ -27,6 +27,8 @@ import json
 import os
 from pathlib import Path
 
+from vreact.jobs.paths import portable
+
 LOOK_FILE = "test_looks.jsonl"
 LOG_ENV = "VREACT_TEST_LOOKS"
 SPLIT = "test"
@@ -70,7 +72,9 @@ def look_record(summary: dict, records: list[dict], out: str | Path | None) -> d
         "commit": version.get("git_commit"),
         "source": version.get("source"),
         "agent": cfg.get("agent"),
-        "settings": cfg.get("agent_config"),
+        # the agent's model runs as records keep them (checkpoints/NAME, or relative):
+        # never a machine path (the look log is committed)
+        "settings": portable(cfg.get("agent_config"), Path(out) if out is not None else Path.cwd()),
         "env": {k: v for k, v in env.items() if k != "split"},
         "seed": cfg.get("seed"),
         "draw": cfg.get("draw", "seeded"),
