@@ -31,11 +31,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vreact.configs import (
-    RunOn,
-    check_keys,
-    field_names,
-)
+from vreact.configs import RunOn, check_keys, field_names
 from vreact.jobs import Job, Pool, RunDir, check_backend, jsonable, one_torch_thread, write_json
 from vreact.train.sampler_config import (  # re-exported
     LOCKSTEP,
