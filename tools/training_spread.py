@@ -19,6 +19,7 @@ effect (a claim smaller than the spread is inconclusive).
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import statistics
 import sys
@@ -125,7 +126,8 @@ def spread(values: list[float]) -> dict:
 
 
 def model_facts(run: Path) -> dict:
-    """The best val numbers of a run's retrained default-condition models."""
+    """The best val numbers and the weights' sha256 of a run's retrained default-condition
+    models."""
     facts = {}
     for role, path, key in (
         ("forecaster", "models/default/forecaster/summary.json", "best_val_l2_position"),
@@ -134,6 +136,8 @@ def model_facts(run: Path) -> dict:
         p = run / path
         if p.is_file():
             facts[f"{role}_{key}"] = round(json.loads(p.read_text())[key], 3)
+            weights = p.parent / f"{role}.safetensors"  # the model by its content
+            facts[f"{role}_sha256"] = hashlib.sha256(weights.read_bytes()).hexdigest()
     return facts
 
 

@@ -14,7 +14,12 @@ spread = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(spread)
 
 RECORD = REPO / "docs" / "records" / "training_spread.json"
-MODEL_KEYS = ("forecaster_best_val_l2_position", "sampler_best_val_success")
+MODEL_KEYS = (
+    "forecaster_best_val_l2_position",
+    "sampler_best_val_success",
+    "forecaster_sha256",
+    "sampler_sha256",
+)
 
 
 def _without_model_facts(rec: dict) -> dict:
