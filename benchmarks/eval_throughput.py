@@ -22,10 +22,13 @@ the agents, as a spawned worker does, amortised over one worker's share of a def
 
 Usage: python benchmarks/eval_throughput.py [--episodes 64] [--repeats 3] [--warmup 2]
            [--batch-size 8 | 1,4,8,16] [--image-size 64] [--agents oracle,ours-uniform,ours-full]
-           [--n-samples 1000,100000] [--device cpu | cuda]
+           [--n-samples 1000,100000] [--device cpu | cuda] [--forward exact,invariant]
        python benchmarks/eval_throughput.py --profile [--profile-episodes 20] [--batch-size 1,8]
-Prints a table, then one JSON line (last line). Target (issue 16): ours-full at N = 1000
->= 0.6 of the env-alone steps/s in the same run.
+``--forward``: the learned agents' forecaster arithmetic (``exact``, torch's one-row calls;
+``invariant``, :mod:`vreact.forecast.batch_invariant`); a comma list runs a cell per form,
+and the headline ratio is the last form's.
+Prints a table, then one JSON line (last line). Target (issues 16, 35): ours-full at
+N = 1000 >= 0.6 of the env-alone steps/s in the same run.
 """
 
 from __future__ import annotations
@@ -71,6 +74,7 @@ def measure(
     warmup: int,
     batch: int = 1,
     device: str = "cpu",
+    forward: str | None = None,
 ) -> dict:
     """Steady-state steps/s over ``episodes`` episodes after ``warmup`` discarded ones (at
     least ``batch``: every slot's env renders its first episode untimed), on the worker
@@ -78,7 +82,9 @@ def measure(
     if warmup < 1:
         raise SystemExit("--warmup must be >= 1 (the first episode pays one-off costs)")
     env_cfg = EnvConfig(split="test", image_size=size)
-    agent_cfg = shared_config(agent, n_samples=n, horizon=3, seed=seed, device=device)
+    agent_cfg = shared_config(
+        agent, n_samples=n, horizon=3, seed=seed, device=device, forward=forward
+    )
     warmup = max(warmup, batch)
     tasks = make_tasks(seed, warmup + episodes, 1, env_cfg)
     t0 = time.perf_counter()
@@ -111,6 +117,7 @@ def measure(
         "startup_s": startup,
         "torch_threads": threads,
         "device": device,
+        "forward": getattr(agent_cfg, "forward", None),
     }
 
 
@@ -265,6 +272,12 @@ def main() -> None:
         default="cpu",
         help="the agents' forecaster and planner device (cpu, cuda): the env stays on the cpu",
     )
+    ap.add_argument(
+        "--forward",
+        default="exact",
+        help="the learned agents' forecaster arithmetic (exact, invariant; a comma list: "
+        "a cell per form)",
+    )
     ap.add_argument("--profile", action="store_true", help="the per-step breakdown instead")
     ap.add_argument("--profile-episodes", type=int, default=20)
     a = ap.parse_args()
@@ -292,7 +305,13 @@ def main() -> None:
                 print(f"  {k:>18}: {v:7.3f} ms{share}")
         out = {"benchmark": "eval_throughput_profile", "results": rows}
     else:
-        cells = [(g, int(n)) for g in a.agents.split(",") for n in a.n_samples.split(",")]
+        forwards = a.forward.split(",")
+        cells = [
+            (g, int(n), f)
+            for g in a.agents.split(",")
+            for n in a.n_samples.split(",")
+            for f in (forwards if g not in ("still", "oracle") else forwards[:1])
+        ]
         batches = [int(b) for b in str(a.batch_size).split(",")]
         # each repeat times, per batch size, the env alone and then every cell; the ratios
         # are taken within a repeat and their median reported, so a load change between
@@ -302,8 +321,8 @@ def main() -> None:
             rep = []
             for b in batches:
                 m = [
-                    measure(g, n, a.image_size, a.seed, a.episodes, a.warmup, b, a.device)
-                    for g, n in [("still", 1000)] + cells
+                    measure(g, n, a.image_size, a.seed, a.episodes, a.warmup, b, a.device, f)
+                    for g, n, f in [("still", 1000, None)] + cells
                 ]
                 for r in m:
                     r["ratio_to_env"] = r["steps_per_s"] / m[0]["steps_per_s"]
@@ -323,23 +342,32 @@ def main() -> None:
             row["startup_s"] = statistics.median(r["startup_s"] for r in cell)
             rows.append(row)
         print(
-            f"{'agent':>14}{'N':>8}{'B':>4}{'steps/s':>10}{'ratio':>8}{'cpu ratio':>10}"
-            f"{'start-up s':>12}"
+            f"{'agent':>14}{'forward':>10}{'N':>8}{'B':>4}{'steps/s':>10}{'ratio':>8}"
+            f"{'cpu ratio':>10}{'start-up s':>12}"
         )
         for r in rows:
             n = "-" if r["agent"] == "still" else r["n_samples"]
             print(
-                f"{r['agent']:>14}{n:>8}{r['batch_size']:>4}{r['steps_per_s']:>10.1f}"
+                f"{r['agent']:>14}{r['forward'] or '-':>10}{n:>8}{r['batch_size']:>4}"
+                f"{r['steps_per_s']:>10.1f}"
                 f"{r['ratio_to_env']:>8.3f}{r['cpu_ratio_to_env']:>10.3f}"
                 f"{r['startup_s']:>12.2f}"
             )
         # the headline: the default batch size if it was run, else the largest one
         head = DEFAULT_BATCH_SIZE if DEFAULT_BATCH_SIZE in batches else max(batches)
-        full = [
-            r
-            for r in rows
-            if r["agent"] == "ours-full" and r["n_samples"] == 1000 and r["batch_size"] == head
-        ]
+
+        def headline(forward: str) -> list[dict]:
+            return [
+                r
+                for r in rows
+                if r["agent"] == "ours-full"
+                and r["n_samples"] == 1000
+                and r["batch_size"] == head
+                and r["forward"] == forward
+            ]
+
+        # the headline cell: the fastest form that was run (the last of --forward)
+        full = headline(forwards[-1])
         ratio = full[0]["ratio_to_env"] if full else None  # None: the cell was not run
         env = next(r for r in rows if r["agent"] == "still" and r["batch_size"] == head)
         out = {
@@ -352,6 +380,10 @@ def main() -> None:
             "env_steps_per_s": env["steps_per_s"],
             "ours_full_1000_ratio": ratio,
             "ours_full_1000_cpu_ratio": full[0]["cpu_ratio_to_env"] if full else None,
+            "ours_full_1000_forward": forwards[-1],
+            "ours_full_1000_ratio_by_forward": {
+                f: (headline(f)[0]["ratio_to_env"] if headline(f) else None) for f in forwards
+            },
             "target_ratio": TARGET_RATIO,
             "meets_target": None if ratio is None else ratio >= TARGET_RATIO,
         }

@@ -2,7 +2,11 @@
 training form and in the inference form every agent runs (:mod:`vreact.forecast.inference`:
 batch norms folded, channels-last convolutions): one row, B rows one at a time, B rows as
 the lockstep batch runs them (:func:`vreact.forecast.batch_exact.batch_exact`: each row bit
-for bit as a one-row call), and a plain batched call (faster, but not row-exact).
+for bit as a one-row call), and a plain batched call (faster, but not row-exact); and the
+``invariant`` form (:func:`vreact.forecast.batch_invariant.batch_invariant` of the inference
+form: one arithmetic at every batch size, so that its batched rows are its one-row calls'
+bits), alone and batched. Target (issue 35, item 2): a row-exact batched forward <= 1.1x
+the plain batched one per row (``invariant_over_plain`` in the JSON line).
 
 Usage: python benchmarks/forecaster_forward.py [--repeats 200] [--batch-size 8]
 Prints a table, then one JSON line (last line). The forms alternate call by call, so a load
@@ -20,8 +24,11 @@ import torch
 
 from vreact.agents import DEFAULT_RUNS
 from vreact.forecast.batch_exact import batch_exact
+from vreact.forecast.batch_invariant import batch_invariant
 from vreact.forecast.checkpoint import load_forecaster
 from vreact.forecast.inference import inference_form
+
+TARGET_OVER_PLAIN = 1.1  # issue 35: a row-exact batched forward per row, over the plain one
 
 
 def main() -> None:
@@ -46,6 +53,9 @@ def main() -> None:
         ]
         cases[(name, "batch_exact")] = lambda v=view: v(frames, state)
         cases[(name, "plain_batch")] = lambda m=m: m(frames, state)
+    inv = batch_invariant(forms["inference"])  # the inference form, one arithmetic at every B
+    cases[("invariant", "one_row")] = lambda: inv(*one)
+    cases[("invariant", "batch")] = lambda: inv(frames, state)
     times: dict[tuple, list[float]] = {k: [] for k in cases}
     with torch.inference_mode():
         for f in cases.values():  # warm-up (and batch_exact's probes)
@@ -77,6 +87,16 @@ def main() -> None:
                 "one_row_ratio": by[("inference", "one_row")] / by[("training", "one_row")],
                 "batch_exact_ratio": by[("inference", "batch_exact")]
                 / by[("training", "batch_exact")],
+                # issue 35, item 2: a row-exact batched forward <= 1.1x the plain one per row
+                "exact_over_plain": by[("inference", "batch_exact")]
+                / by[("inference", "plain_batch")],
+                "invariant_over_plain": by[("invariant", "batch")]
+                / by[("inference", "plain_batch")],
+                "invariant_one_row_over_torch_one_row": by[("invariant", "one_row")]
+                / by[("inference", "one_row")],
+                "target_over_plain": TARGET_OVER_PLAIN,
+                "meets_target": by[("invariant", "batch")] / by[("inference", "plain_batch")]
+                <= TARGET_OVER_PLAIN,
             }
         )
     )

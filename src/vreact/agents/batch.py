@@ -17,9 +17,10 @@ from outside, a subclass with its own ``act``) simply acts inside the call.
 
 **Results do not depend on B.** Each slot's agent keeps its own state and its own sampler
 generator (re-seeded per episode), and the batched forwards run on :func:`batch_exact`
-views, whose rows are bit for bit what one-row forwards give, so an episode is the same
-alone, in any batch and in any slot (tests/agents/test_batch.py). ``act_batch`` of one slot
-is ``agent.act`` exactly.
+views, whose rows are bit for bit what one-row forwards give (or, for a forecaster in the
+``invariant`` form, on the network itself: :mod:`vreact.forecast.batch_invariant`), so an
+episode is the same alone, in any batch and in any slot (tests/agents/test_batch.py).
+``act_batch`` of one slot is ``agent.act`` exactly.
 
 Used by lockstep evaluation (``vreact evaluate --batch-size B``,
 :class:`vreact.eval.batch.BatchRunner`); reusable by any loop that steps several
@@ -90,6 +91,8 @@ class BatchedAgent:
         return len(self.agents)
 
     def _view(self, net: torch.nn.Module) -> torch.nn.Module:
+        if getattr(net, "batch_invariant", False):
+            return net  # its rows are the same in any batch (vreact.forecast.batch_invariant)
         if id(net) not in self._views:
             self._views[id(net)] = batch_exact(net)
         return self._views[id(net)]

@@ -28,7 +28,12 @@ CAMERA_AIMS = ("forecast", "ballistic")  # ours-long: where its active camera lo
 # the fields a run's config.json leaves out while they are None (runs recorded before those
 # fields existed keep their config, so they resume)
 OMIT_WHEN_NONE = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
-OMIT_WHEN_NONE += ("camera_aim",)
+OMIT_WHEN_NONE += ("camera_aim", "forward")
+# the forecaster's arithmetic (the learned agents' ``forward``): torch's one-row calls, which
+# the lockstep batch reproduces row by row (vreact.forecast.batch_exact), or one arithmetic
+# shared by every batch size (vreact.forecast.batch_invariant: faster in lockstep, other
+# episodes in their last bits)
+FORWARDS = ("exact", "invariant")
 # the options that name a model's run directory (recorded relative to the run, relocated
 # when the tree moves; long_head's also takes the words shipped / none)
 RUN_OPTIONS = ("forecaster", "sampler_run", "model")
@@ -45,6 +50,22 @@ def check_optional_int(value, name: str, lo: int = 0) -> None:
     """``value`` is None or an integer >= ``lo``; a ValueError naming ``name`` otherwise."""
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < lo):
         raise ValueError(f"{name} must be an integer >= {lo} or None, got {value!r}")
+
+
+def forward_arg():
+    """The ``forward`` field of the agents that run a forecaster."""
+    return arg(
+        None,
+        "the forecaster's arithmetic: exact (the default: torch's one-row calls, reproduced "
+        "row by row in lockstep) or invariant (one arithmetic at every batch size: faster "
+        "in lockstep, other episodes)",
+    )
+
+
+def check_forward(value) -> None:
+    """``value`` is None or one of :data:`FORWARDS`; a ValueError naming the choices."""
+    if value is not None and value not in FORWARDS:
+        raise ValueError(f"forward must be one of {', '.join(FORWARDS)} or None, got {value!r}")
 
 
 def _check_weight(value, name: str) -> None:
@@ -141,6 +162,11 @@ class ForecasterOptions(PlannerOptions):
     forecaster: str | None = arg(
         None, "forecaster run directory (learned agents; default: checkpoints/)"
     )
+    forward: str | None = forward_arg()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_forward(self.forward)
 
 
 @dataclass(frozen=True)
@@ -173,6 +199,7 @@ class LongPlannerOptions(PlannerOptions):
 __all__ = [
     "CAMERA_AIMS",
     "COSTS",
+    "FORWARDS",
     "LONG_COSTS",
     "MODEL_OPTIONS",
     "POSITION_MODELS",

@@ -57,23 +57,25 @@ ROW_FUNCTIONS = frozenset(
 )
 
 
-def _probe(layer: nn.Module, shape: tuple, forms: dict) -> str:
-    """The first form in ``forms`` (name -> fn(layer, x)) whose rows equal one-row calls on
-    a random input of ``shape`` (the batch size included: kernels block on it); "loop" if
-    none does."""
+def _probe(layer: nn.Module, shape: tuple, forms: dict, one=None) -> str:
+    """The first form in ``forms`` (name -> fn(layer, x)) whose rows equal one-row calls
+    (``one(layer, row)``; default: the layer itself) on a random input of ``shape`` (the
+    batch size included: kernels block on it); "loop" if none does."""
     g = torch.Generator().manual_seed(12345)
     p = next(layer.parameters())
     x = torch.randn(shape, generator=g).to(device=p.device, dtype=p.dtype)
     with torch.no_grad():
-        single = _loop(layer, x)
+        single = _loop(layer, x, one)
         for name, fn in forms.items():
             if torch.equal(fn(layer, x), single):
                 return name
     return "loop"
 
 
-def _loop(layer: nn.Module, x: torch.Tensor) -> torch.Tensor:
-    return torch.cat([layer(x[i : i + 1]) for i in range(x.shape[0])])
+def _loop(layer: nn.Module, x: torch.Tensor, one=None) -> torch.Tensor:
+    if one is None:
+        return torch.cat([layer(x[i : i + 1]) for i in range(x.shape[0])])
+    return torch.cat([one(layer, x[i : i + 1]) for i in range(x.shape[0])])
 
 
 def _linear_bmm(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
@@ -110,22 +112,26 @@ CONV_FORMS = {
 
 
 class _Exact(nn.Module):
-    """Wraps a Linear or Conv2d (not a copy: its parameters are the original's)."""
+    """Wraps a Linear or Conv2d (not a copy: its parameters are the original's). A row is
+    computed as ``one(layer, row)`` does (default: the layer's own one-row call)."""
 
-    def __init__(self, layer: nn.Module, forms: dict):
+    def __init__(self, layer: nn.Module, forms: dict, one=None):
         super().__init__()
         self.layer = layer
         self.forms = forms
+        self.one = one
         self.chosen: dict[tuple, str] = {}  # input shape (batch size included) -> form
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.shape[0] == 1 or x.dim() < 2:
-            return self.layer(x)
+            return self.layer(x) if self.one is None else self.one(self.layer, x)
         shape = tuple(x.shape)
         form = self.chosen.get(shape)
         if form is None:
-            form = self.chosen[shape] = _probe(self.layer, shape, self.forms)
-        return _loop(self.layer, x) if form == "loop" else self.forms[form](self.layer, x)
+            form = self.chosen[shape] = _probe(self.layer, shape, self.forms, self.one)
+        if form == "loop":
+            return _loop(self.layer, x, self.one)
+        return self.forms[form](self.layer, x)
 
 
 class _RowFunctions(TorchFunctionMode):
@@ -149,14 +155,23 @@ class _RowFunctions(TorchFunctionMode):
         return func(*args, **kwargs)
 
 
-def _view(net: nn.Module) -> nn.Module:
-    if isinstance(net, nn.Linear):
-        return _Exact(net, LINEAR_FORMS)
-    if isinstance(net, nn.Conv2d):
-        return _Exact(net, CONV_FORMS)
+def _view(net: nn.Module, wrap=None) -> nn.Module:
+    """A shallow copy of ``net`` whose Linear and Conv2d layers are wrapped (``wrap(layer)``:
+    an :class:`_Exact`, or None to keep the layer; default: :func:`batch_exact`'s)."""
+    wrap = wrap or _exact_layer
+    if (wrapped := wrap(net)) is not None:
+        return wrapped
     view = copy.copy(net)
-    view._modules = {name: _view(m) for name, m in net._modules.items()}
+    view._modules = {name: _view(m, wrap) for name, m in net._modules.items()}
     return view
+
+
+def _exact_layer(layer: nn.Module) -> nn.Module | None:
+    if isinstance(layer, nn.Linear):
+        return _Exact(layer, LINEAR_FORMS)
+    if isinstance(layer, nn.Conv2d):
+        return _Exact(layer, CONV_FORMS)
+    return None
 
 
 class BatchExact(nn.Module):

@@ -51,6 +51,7 @@ Outputs are predicted in scaled units (``TARGET_SCALE``) and returned in m, m/s,
 
 from __future__ import annotations
 
+import contextvars
 import math
 from dataclasses import asdict, dataclass
 
@@ -231,10 +232,24 @@ def _mlp(sizes: list[int], last_act: nn.Module | None = None) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+# How the forward runs a transcendental function (exp, sigmoid, cos, sin) of a per-row
+# tensor: None, torch's own call; set (a function (fn, x) -> fn(x)) while a batch-invariant
+# view runs (vreact.forecast.batch_invariant: each row padded so that torch's vectorized
+# path takes every element, whatever the batch size)
+ROWWISE: contextvars.ContextVar = contextvars.ContextVar("rowwise", default=None)
+
+
+def rowwise(fn, x: torch.Tensor) -> torch.Tensor:
+    """``fn(x)`` (an element-wise function of a (B, ...) tensor), as :data:`ROWWISE` says."""
+    how = ROWWISE.get()
+    return fn(x) if how is None else how(fn, x)
+
+
 def camera_axes_torch(pitch: torch.Tensor, yaw: torch.Tensor) -> torch.Tensor:
     """(B, 3, 3) matrices whose columns are the camera's right, up and forward axes in the
     drone-start frame (``world.base.camera_axes`` with forward instead of backward)."""
-    cp, sp, cy, sy = torch.cos(pitch), torch.sin(pitch), torch.cos(yaw), torch.sin(yaw)
+    cp, sp = rowwise(torch.cos, pitch), rowwise(torch.sin, pitch)
+    cy, sy = rowwise(torch.cos, yaw), rowwise(torch.sin, yaw)
     forward = torch.stack([cp * cy, cp * sy, sp], dim=1)
     right = torch.stack([sy, -cy, torch.zeros_like(sy)], dim=1)
     up = torch.linalg.cross(right, forward, dim=1)
@@ -364,7 +379,7 @@ class Forecaster(nn.Module):
         for name, head in self.heads.items():
             h = head(r)
             if name == "position":
-                depth = DEPTH_SCALE * torch.exp(h[:, 2:3].clamp(*DEPTH_LOG_RANGE))
+                depth = DEPTH_SCALE * rowwise(torch.exp, h[:, 2:3].clamp(*DEPTH_LOG_RANGE))
                 ray = torch.cat([h[:, :2], torch.ones_like(h[:, 2:3])], dim=1)
                 cam = state[:, :3] + self.camera_offset
                 out[name] = cam + depth * torch.einsum("bij,bj->bi", axes, ray)
@@ -382,7 +397,7 @@ class Forecaster(nn.Module):
         uv, peak = local_soft_argmax(logits.detach())
         r = self.joint(torch.cat([feats, s, uv, peak[:, None]], dim=1))
         out = {"features": r, "heatmap": logits, "keypoint": uv}
-        depth = DEPTH_SCALE * torch.exp(self.depth(r)[:, 0].clamp(*DEPTH_LOG_RANGE))
+        depth = DEPTH_SCALE * rowwise(torch.exp, self.depth(r)[:, 0].clamp(*DEPTH_LOG_RANGE))
         cam = state[:, :3] + self.camera_offset
         ray = unproject(uv, depth, cam, state[:, 9], state[:, 10])
         vis = self.visible(r)[:, 0]
@@ -390,7 +405,7 @@ class Forecaster(nn.Module):
         for name, head in self.heads.items():
             out[name] = head(r) * TARGET_SCALE[name]
         if "position" in out:
-            w = torch.sigmoid(vis)[:, None]
+            w = rowwise(torch.sigmoid, vis)[:, None]
             out["position_ray"], out["position_reg"] = ray, out["position"]
             out["position"] = w * ray + (1 - w) * out["position"]
         return out

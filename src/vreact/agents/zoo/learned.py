@@ -48,6 +48,7 @@ def forecaster_net(name: str, cfg: ForecasterOptions, loaded=None):
     other kind (a full forecaster for CPP, a current-position predictor for the others)."""
     from vreact.agents import DEFAULT_RUNS
     from vreact.agents.registry import get
+    from vreact.forecast.batch_invariant import batch_invariant
     from vreact.forecast.checkpoint import load_forecaster
     from vreact.forecast.inference import inference_form
 
@@ -56,11 +57,15 @@ def forecaster_net(name: str, cfg: ForecasterOptions, loaded=None):
     # on the agent's device (--device cuda: the forecaster's forwards run there, batched
     # in lockstep); the planner's and the sampler's tensors follow the same option
     device = str(getattr(cfg, "device", "cpu") or "cpu")
-    net = shared(
-        loaded,
-        ("forecaster", str(run)) if device == "cpu" else ("forecaster", str(run), device),
-        lambda: inference_form(load_forecaster(run, device="cpu")).to(device),
-    )
+    # forward "invariant": one arithmetic at every batch size (vreact.forecast.batch_invariant)
+    invariant = getattr(cfg, "forward", None) == "invariant"
+
+    def build():
+        net = inference_form(load_forecaster(run, device="cpu")).to(device)
+        return batch_invariant(net) if invariant else net
+
+    key = ("forecaster", str(run)) + (() if device == "cpu" else (device,))
+    net = shared(loaded, key + (("invariant",) if invariant else ()), build)
     wants_cpp = role == "cpp"
     if wants_cpp != (net.cfg.heads == ("position",)):
         kind = (

@@ -9,7 +9,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vreact.agents.long_defaults import LONG_DEFAULTS  # noqa: E402
-from vreact.agents.options import CAMERA_AIMS, LongPlannerOptions, check_optional_int
+from vreact.agents.options import (
+    CAMERA_AIMS,
+    LongPlannerOptions,
+    check_forward,
+    check_optional_int,
+    forward_arg,
+)
 from vreact.agents.registry import AgentSpec, register_agent
 from vreact.configs.base import arg
 
@@ -63,10 +69,12 @@ class OursLongConfig(LongPlannerOptions):
         "ballistic rollout",
         choices=CAMERA_AIMS,
     )
+    forward: str | None = forward_arg()
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_optional_int(self.fit_window, "fit_window")
+        check_forward(self.forward)
         if self.camera_aim is not None and self.camera_aim not in CAMERA_AIMS:
             raise ValueError(
                 f"unknown camera_aim {self.camera_aim!r}; allowed: {', '.join(CAMERA_AIMS)}"
