@@ -145,7 +145,7 @@ def test_every_paper_experiment_is_defined():
 @pytest.mark.parametrize("preset", ["cpu", "paper"])
 def test_main_cells(preset):
     cs = cells("main", preset)
-    assert len(cs) == 6 * 5 + 1  # six methods x five N, plus one model-free cell
+    assert len(cs) == 7 * 5 + 1  # seven methods x five N, plus one model-free cell
     assert len({c.name for c in cs}) == len(cs)
     mf = [c for c in cs if c.axes["method"] == "modelfree"]
     assert len(mf) == 1 and mf[0].axes["n"] is None and "N" not in mf[0].name

@@ -178,10 +178,11 @@ def test_records_from_before_the_registry_read_as_the_agents_own_config():
     }  # fmt: skip
     assert registry.from_record("still", legacy) == default_config("still")
     assert registry.from_record("oracle", legacy) == default_config("oracle")
-    assert (
-        registry.normalized_record("ours-uniform", legacy)
-        == default_config("ours-uniform").record()
-    )
+    # the same, less ``forward``: a record made before it means torch's own arithmetic
+    now = default_config("ours-uniform").record()
+    assert now.pop("forward") == "invariant"
+    assert registry.normalized_record("ours-uniform", legacy) == now
+    assert registry.from_record("ours-uniform", legacy).forward is None
     with pytest.raises(ValueError, match="sampler_run applies to ours-full only"):
         registry.from_record("oracle", {**legacy, "sampler_run": "runs/s"})
 

@@ -1,7 +1,8 @@
 """batch_invariant: one arithmetic at every batch size. A row's outputs are the same bits
 alone, in any batch and at any position of it; the arithmetic is not torch's own one-row
-call's (that is batch_exact's job), and the episodes of an agent in this form are the same
-at B = 1 and in lockstep."""
+call's (that is batch_exact's job); the episodes of an agent in this form (the default) are
+the same at B = 1 and in lockstep, and a record made before the option replays with torch's
+own arithmetic."""
 
 from __future__ import annotations
 
@@ -9,6 +10,9 @@ import pytest
 import torch
 
 from vreact.agents import DEFAULT_RUNS, default_config
+from vreact.agents.options import forward_of
+from vreact.agents.registry import from_record, normalized_record
+from vreact.agents.zoo.learned import forecaster_net
 from vreact.config import EnvConfig
 from vreact.eval.batch import BatchRunner
 from vreact.eval.evaluate import EpisodeRunner, make_tasks
@@ -108,8 +112,8 @@ ENV = EnvConfig(split="val")
 
 @pytest.mark.parametrize(("agent", "n"), [("ours-full", 1000), ("ours-long", 100)])
 def test_an_agent_in_the_invariant_form_plays_the_same_episodes_at_b1_and_in_lockstep(agent, n):
-    cfg = default_config(agent, n_samples=n, seed=0, forward="invariant")
-    assert cfg.record()["forward"] == "invariant"  # its records name the form
+    cfg = default_config(agent, n_samples=n, seed=0)
+    assert cfg.forward == "invariant" and cfg.record()["forward"] == "invariant"  # the default
     tasks = make_tasks(0, 3, 1, ENV)
     alone = EpisodeRunner(agent, cfg, ENV)
     batched = BatchRunner(agent, cfg, ENV, 2)
@@ -121,10 +125,20 @@ def test_an_agent_in_the_invariant_form_plays_the_same_episodes_at_b1_and_in_loc
         alone.close()
         batched.close()
     assert one == lock
-    default = default_config(agent, n_samples=n, seed=0)
-    assert "forward" not in default.record()  # records made before the option replay as before
+
+
+def test_a_record_made_before_the_option_reads_back_as_torch_own_arithmetic():
+    recorded = default_config("ours-full", seed=0).record()
+    del recorded["forward"]  # as every record made before the option
+    cfg = from_record("ours-full", recorded)
+    assert cfg.forward is None and forward_of(cfg) == "exact"
+    assert normalized_record("ours-full", recorded) == recorded  # it resumes and replays as was
+    net, _ = forecaster_net("ours-full", cfg)
+    assert not getattr(net, "batch_invariant", False)
+    net, _ = forecaster_net("ours-full", default_config("ours-full"))
+    assert net.batch_invariant
 
 
 def test_an_unknown_forward_is_refused_with_the_choices():
-    with pytest.raises(ValueError, match="exact, invariant"):
+    with pytest.raises(ValueError, match="invariant, exact"):
         default_config("ours-full", forward="fast")

@@ -18,6 +18,7 @@ BASE_RATE = {
     "ours-full": 0.3,
     "ours-uniform": 0.25,
     "cpp-kf": 0.2,
+    "cpp-kf-ballistic": 0.22,
     "cpp": 0.18,
     "me-uniform": 0.06,
     "modelfree": 0.04,
@@ -263,6 +264,17 @@ def test_claim_ordering():
     worse = {**MAIN_OK, "modelfree": {None: 40.0}}
     assert R.claim_ordering(worse).holds is False
     assert R.claim_ordering(None).holds is None
+
+
+def test_claim_filter_judges_the_ballistic_filter_against_the_raw_cpp():
+    assert R.claim_filter(MAIN_OK).holds is None  # not in main: not run
+    ok = {**MAIN_OK, "cpp-kf-ballistic": {10: 14.0, 100000: 24.0}}
+    c = R.claim_filter(ok)
+    assert c.holds is True and "cpp-kf-ballistic 24.0, cpp 22.9" in c.detail
+    assert "cpp-kf: 23.2" in c.detail  # the paper's recipe beside
+    worse = {**MAIN_OK, "cpp-kf-ballistic": {10: 9.0, 100000: 22.0}}
+    assert R.claim_filter(worse).holds is False
+    assert R.claim_filter(None).holds is None
 
 
 def test_claim_sampler_small_n():

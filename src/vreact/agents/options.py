@@ -29,11 +29,15 @@ CAMERA_AIMS = ("forecast", "ballistic")  # ours-long: where its active camera lo
 # fields existed keep their config, so they resume)
 OMIT_WHEN_NONE = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
 OMIT_WHEN_NONE += ("camera_aim", "forward")
-# the forecaster's arithmetic (the learned agents' ``forward``): torch's one-row calls, which
-# the lockstep batch reproduces row by row (vreact.forecast.batch_exact), or one arithmetic
-# shared by every batch size (vreact.forecast.batch_invariant: faster in lockstep, other
-# episodes in their last bits)
-FORWARDS = ("exact", "invariant")
+# the forecaster's arithmetic (the learned agents' ``forward``): one arithmetic shared by
+# every batch size (vreact.forecast.batch_invariant: the default), or torch's own one-row
+# calls, which the lockstep batch reproduces row by row (vreact.forecast.batch_exact: what
+# every record made before the option used)
+FORWARDS = ("invariant", "exact")
+# fields whose default changed after records were made without them: a recorded config
+# that lacks one means this value (vreact.agents.registry.from_record); it is None, which
+# record() then leaves out again, so such a record reads back as it was written
+LEGACY_WHEN_ABSENT = {"forward": None}
 # the options that name a model's run directory (recorded relative to the run, relocated
 # when the tree moves; long_head's also takes the words shipped / none)
 RUN_OPTIONS = ("forecaster", "sampler_run", "model")
@@ -53,19 +57,25 @@ def check_optional_int(value, name: str, lo: int = 0) -> None:
 
 
 def forward_arg():
-    """The ``forward`` field of the agents that run a forecaster."""
+    """The ``forward`` field of the agents that run a forecaster (None: ``exact``, as the
+    records made before the field hold it)."""
     return arg(
-        None,
-        "the forecaster's arithmetic: exact (the default: torch's one-row calls, reproduced "
-        "row by row in lockstep) or invariant (one arithmetic at every batch size: faster "
-        "in lockstep, other episodes)",
+        "invariant",
+        "the forecaster's arithmetic: invariant (one arithmetic at every batch size, one row "
+        "included) or exact (torch's own one-row calls, reproduced row by row in lockstep: "
+        "the records made before this option)",
     )
 
 
 def check_forward(value) -> None:
-    """``value`` is None or one of :data:`FORWARDS`; a ValueError naming the choices."""
+    """``value`` is None (``exact``) or one of :data:`FORWARDS`; a ValueError naming them."""
     if value is not None and value not in FORWARDS:
-        raise ValueError(f"forward must be one of {', '.join(FORWARDS)} or None, got {value!r}")
+        raise ValueError(f"forward must be one of {', '.join(FORWARDS)}, got {value!r}")
+
+
+def forward_of(cfg) -> str:
+    """The forecaster arithmetic an agent config asks for (``invariant`` or ``exact``)."""
+    return getattr(cfg, "forward", None) or "exact"
 
 
 def _check_weight(value, name: str) -> None:
@@ -200,6 +210,7 @@ __all__ = [
     "CAMERA_AIMS",
     "COSTS",
     "FORWARDS",
+    "LEGACY_WHEN_ABSENT",
     "LONG_COSTS",
     "MODEL_OPTIONS",
     "POSITION_MODELS",

@@ -189,9 +189,16 @@ def from_record(name: str, recorded: dict) -> AgentOptions:
     """The config of a run's ``config.json`` ``agent_config`` (``recorded``) for agent
     ``name``. Runs recorded before the registry hold one shared set of fields for every
     agent; the fields this agent's config lacks were never read by it and are dropped,
-    except a model run or option that was set (refused by name, as the evaluation would)."""
+    except a model run or option that was set (refused by name, as the evaluation would).
+    A field of :data:`~vreact.agents.options.LEGACY_WHEN_ABSENT` that the record lacks
+    takes the value it had before the field existed (``forward``: torch's own arithmetic)."""
+    from vreact.agents.options import LEGACY_WHEN_ABSENT
+
     cls = get(name).config
-    return cls(**own_fields(cls, recorded, name, dropped=_LEGACY_SHARED))
+    have = {f.name for f in dataclasses.fields(cls)}
+    # a field whose default changed since: its absence means the value records had then
+    legacy = {k: v for k, v in LEGACY_WHEN_ABSENT.items() if k in have and k not in recorded}
+    return cls(**own_fields(cls, recorded, name, dropped=_LEGACY_SHARED), **legacy)
 
 
 def own_fields(cls: type, recorded: dict, name: str, dropped: tuple = ()) -> dict:

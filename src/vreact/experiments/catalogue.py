@@ -146,7 +146,16 @@ EXPERIMENTS: dict[str, Experiment] = {
         Experiment(
             "main",
             "Success vs number of sampled action sequences N (H = 3)",
-            ("cpp", "cpp-kf", "modelfree", "me-uniform", "ours-uniform", "ours-full", "oracle"),
+            (
+                "cpp",
+                "cpp-kf",
+                "cpp-kf-ballistic",
+                "modelfree",
+                "me-uniform",
+                "ours-uniform",
+                "ours-full",
+                "oracle",
+            ),
             axis="n_samples",
             values=N_VALUES,
             repeats={"cpu": 3, "paper": 3},

@@ -60,6 +60,28 @@ def claim_ordering(main: dict | None) -> Claim:
     return Claim(title, not bad, "best over N: " + detail, paper)
 
 
+FILTER, FILTER_BASE = "cpp-kf-ballistic", "cpp"  # the filter done right, and what it filters
+
+
+def claim_filter(main: dict | None) -> Claim:
+    """This project's, not the paper's (issue 31, item 5): the ballistic Kalman filter on
+    the CPP (cpp-kf-ballistic: gravity in its state model, measurement noise from the CPP's
+    error, gated outliers, settings chosen on val) beats the raw CPP (each one's best over
+    N); the paper's recipe (cpp-kf) is shown beside. Rule fixed before the regenerated
+    numbers were read."""
+    title = "A ballistic Kalman filter on the CPP beats the raw CPP (cpp-kf-ballistic > cpp)"
+    paper = "not the paper's (its CPP + KF recipe: 23.22 > CPP 22.92)"
+    if not main:
+        return Claim(title, None, "main not run", paper)
+    best = {m: _best(v) for m, v in main.items() if v}
+    if FILTER not in best or FILTER_BASE not in best:
+        return Claim(title, None, f"needs {FILTER} and {FILTER_BASE} in main", paper)
+    detail = f"best over N: {FILTER} {_p(best[FILTER])}, {FILTER_BASE} {_p(best[FILTER_BASE])}"
+    if "cpp-kf" in best:
+        detail += f" (the paper's recipe, cpp-kf: {_p(best['cpp-kf'])})"
+    return Claim(title, best[FILTER] > best[FILTER_BASE], detail, paper)
+
+
 def claim_sampler_small_n(main: dict | None) -> Claim:
     """The learned sampler's gain over uniform (full - uniform) is largest at the smallest N
     (and positive there)."""
@@ -297,6 +319,7 @@ class ClaimSpec:
 CLAIMS = (
     ClaimSpec("ordering", "main", claim_ordering),
     ClaimSpec("sampler", "main", claim_sampler_small_n),
+    ClaimSpec("filter", "main", claim_filter),
     ClaimSpec("mobility", "mobility", claim_mobility),
     ClaimSpec("noise", "noise", claim_noise),
     ClaimSpec("horizon", "horizon", claim_horizon),

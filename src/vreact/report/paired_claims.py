@@ -35,7 +35,7 @@ from pathlib import Path
 
 from vreact.errors import UsageError
 from vreact.eval import paired
-from vreact.report.claims import ORDER, UNSEEN_MIN_RATIO
+from vreact.report.claims import FILTER, FILTER_BASE, ORDER, UNSEEN_MIN_RATIO
 from vreact.report.pack import ROWS_FILE, read_rows, throw_id
 from vreact.report.records import DIFFICULTIES, CellResult, ExperimentResult, object_masses, pick
 
@@ -118,10 +118,15 @@ def _judge(parts: list[tuple[str, str]]) -> tuple[str, str] | None:
 
 
 def ordering(ev: Evidence) -> tuple[str, str] | None:
+    return main_pairs(ev, [*zip(ORDER, ORDER[1:], strict=False), ("ours-full", "modelfree")])
+
+
+def main_pairs(ev: Evidence, pairs: list[tuple[str, str]]) -> tuple[str, str] | None:
+    """A beats B for every (A, B) of ``pairs``, at every N of main both ran (model-free:
+    its one cell), each on the throws they share."""
     e, cells = ev.cells("main")
     by = {(c.axes.get("method"), c.axes.get("n")): c for c in cells}
     parts = []
-    pairs = [*zip(ORDER, ORDER[1:], strict=False), ("ours-full", "modelfree")]
     for a, b in pairs:
         for (ma, n), ca in sorted(by.items(), key=lambda kv: str(kv[0])):
             if ma != a:
@@ -351,6 +356,7 @@ def paired_verdicts(results: dict[str, ExperimentResult]) -> dict[str, tuple[str
     judges = {
         "ordering": lambda: ordering(ev),
         "sampler": lambda: small_n_gain(ev),
+        "filter": lambda: main_pairs(ev, [(FILTER, FILTER_BASE)]),
         "unseen": lambda: unseen(ev),
         "mobility": lambda: levels(
             ev, "mobility", "mobility", [1.0, 0.8, 0.6, 0.4, 0.2], lambda x: f"{x:.0%}"

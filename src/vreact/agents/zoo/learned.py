@@ -47,6 +47,7 @@ def forecaster_net(name: str, cfg: ForecasterOptions, loaded=None):
     one of its role), in inference form, shared through ``loaded``; refuses a run of the
     other kind (a full forecaster for CPP, a current-position predictor for the others)."""
     from vreact.agents import DEFAULT_RUNS
+    from vreact.agents.options import forward_of
     from vreact.agents.registry import get
     from vreact.forecast.batch_invariant import batch_invariant
     from vreact.forecast.checkpoint import load_forecaster
@@ -58,7 +59,7 @@ def forecaster_net(name: str, cfg: ForecasterOptions, loaded=None):
     # in lockstep); the planner's and the sampler's tensors follow the same option
     device = str(getattr(cfg, "device", "cpu") or "cpu")
     # forward "invariant": one arithmetic at every batch size (vreact.forecast.batch_invariant)
-    invariant = getattr(cfg, "forward", None) == "invariant"
+    invariant = forward_of(cfg) == "invariant"
 
     def build():
         net = inference_form(load_forecaster(run, device="cpu")).to(device)
