@@ -266,3 +266,34 @@ def test_committed_records_replay_at_this_code():
     got = C.check(results)
     assert got["failures"] == [] and got["checked"] >= 5 * (got["cells"] - len(got["skipped"]))
     assert got["checked"] >= 300, got
+
+
+def test_a_retrained_cells_published_models_are_packed_as_the_checkouts(tmp_path):
+    """A cell's model from its experiment's own models/ that is byte for byte a published
+    one is recorded as models/retrained/... (so the check replays it from the checkout);
+    one that differs keeps its run-relative path."""
+    from vreact.jobs.paths import load_path, published_dir
+    from vreact.report.pack import published_models
+
+    run = tmp_path / "exp"
+    src = REPO / "models" / "retrained" / "default"
+    shutil.copytree(src / "forecaster", run / "models" / "default" / "forecaster")
+    shutil.copytree(src / "sampler-mob1", run / "models" / "default" / "sampler-mob1")
+    changed = run / "models" / "default" / "sampler-mob1" / "sampler.safetensors"
+    changed.write_bytes(changed.read_bytes()[:-1] + b"\0")  # another model now
+    cell = run / "ours-full_N1000_retrained"
+    cell.mkdir()
+    cfg = {
+        "agent": "ours-full",
+        "agent_config": {
+            "forecaster": "../models/default/forecaster",
+            "sampler_run": "../models/default/sampler-mob1",
+        },
+    }
+    got = published_models(cfg, cell)
+    assert got["agent_config"]["forecaster"] == "models/retrained/default/forecaster"
+    assert got["agent_config"]["sampler_run"] == "../models/default/sampler-mob1"
+    assert load_path(got["agent_config"]["forecaster"], tmp_path / "elsewhere") == (
+        published_dir() / "default" / "forecaster"
+    )
+    assert cfg["agent_config"]["forecaster"] == "../models/default/forecaster"  # not mutated

@@ -16,6 +16,9 @@ from pathlib import Path
 from typing import Any
 
 SHIPPED = "checkpoints"  # the prefix of a shipped checkpoint in a record
+# the prefix of a published retrained model in a record (this checkout's models/retrained:
+# a packed cell's model, found again by the check's replay; vreact.report.pack)
+PUBLISHED = ("models", "retrained")
 
 
 def checkpoints_dir() -> Path:
@@ -25,6 +28,12 @@ def checkpoints_dir() -> Path:
     if packaged.is_dir():
         return Path(str(packaged))
     return Path(__file__).resolve().parents[3] / "checkpoints"
+
+
+def published_dir() -> Path:
+    """The published retrained models: ``models/retrained`` of the source checkout (an
+    installed wheel has none)."""
+    return Path(__file__).resolve().parents[3].joinpath(*PUBLISHED)
 
 
 def _under(path: Path, root: Path) -> Path | None:
@@ -46,10 +55,15 @@ def record_path(path: str | Path, base: str | Path) -> str:
 
 def load_path(recorded: str | Path, base: str | Path | None = None) -> Path:
     """The run a record in directory ``base`` names: ``checkpoints/NAME`` in the shipped
-    checkpoints, a relative path under ``base``; an absolute path (old records) as it is
+    checkpoints, ``models/retrained/...`` in this checkout's published models, a relative
+    path under ``base``; an absolute path (old records) as it is
     when it exists, else relocated by its last ``checkpoints`` or ``models`` folder."""
     p = Path(recorded)
     if not p.is_absolute():
+        if p.parts[:2] == PUBLISHED:
+            published = published_dir().joinpath(*p.parts[2:])
+            if published.exists() or base is None:
+                return published
         if p.parts and p.parts[0] == SHIPPED:
             shipped = checkpoints_dir().joinpath(*p.parts[1:])
             if shipped.exists() or base is None:

@@ -179,6 +179,45 @@ def episode_rows(journal: Path, launch_tau: float | None, facts: ThrowFactsCache
     return rows
 
 
+def _same_weights(a: Path, b: Path) -> bool:
+    """Whether model runs ``a`` and ``b`` hold the same weights files, byte for byte."""
+    names = sorted(p.name for p in b.glob("*.safetensors") if p.name != "last.safetensors")
+    if not names:
+        return False
+    return all((a / n).is_file() and _sha256(a / n) == _sha256(b / n) for n in names)
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def published_models(config: dict, cell_dir: Path) -> dict:
+    """A cell's config.json with each model run of its own experiment (``../models/<condition>
+    /<model>``) that is published in this checkout (``models/retrained/<condition>/<model>``,
+    the same weights byte for byte) recorded as the published one, so that the packed cell
+    replays from the checkout (``vreact report results --check``) without its run."""
+    from vreact.jobs.paths import PUBLISHED, load_path, published_dir
+    from vreact.report.strips import MODEL_KEYS
+
+    ac = config.get("agent_config")
+    if not isinstance(ac, dict) or not published_dir().is_dir():
+        return config
+    out = dict(ac)
+    for key in MODEL_KEYS:
+        value = ac.get(key)
+        if not isinstance(value, str) or Path(value).parts[:2] == PUBLISHED:
+            continue
+        here = load_path(value, cell_dir)
+        parts = here.resolve().parts
+        if "models" not in parts or not here.is_dir():
+            continue
+        rest = parts[len(parts) - parts[::-1].index("models") :]
+        published = published_dir().joinpath(*rest)
+        if published.is_dir() and _same_weights(here, published):
+            out[key] = Path(*PUBLISHED, *rest).as_posix()
+    return {**config, "agent_config": out}
+
+
 def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
     """Pack one experiment directory ``run`` into ``dest``; its index entry."""
     record = read_json(run / EXPERIMENT_FILE)
@@ -196,6 +235,8 @@ def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
         for f in (CELL_FILE, "config.json", "summary.json", "errors.json", "timing.json"):
             if (src / f).is_file():
                 rec = rebase(read_json(src / f), run, src)
+                if f == "config.json":
+                    rec = published_models(rec, src)
                 (out / f).write_text(dump(rec))
         for png in sorted(src.glob("*.png")):
             shutil.copyfile(png, out / png.name)
