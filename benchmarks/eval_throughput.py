@@ -127,7 +127,7 @@ PARTS = {
     "render": [("mujoco_world.py", "render_ego")],
     "physics": [("mujoco_world.py", "step")],
     # one row (B = 1) or the batched forward of act_batch (the prefetched estimate() after it)
-    "forecaster": [("learned.py", "estimate"), ("batch_exact.py", "batched_forward")],
+    "forecaster": [("learned.py", "estimate"), ("batch.py", "batched_forward")],
     "sampler": [
         ("learned_sampler.py", "sample"),
         ("samplers.py", "sample"),

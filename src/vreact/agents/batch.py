@@ -100,6 +100,12 @@ class BatchedAgent:
     def reset(self, i: int, obs: dict, info: dict, seed: int | None = None) -> None:
         self.agents[i].reset(obs, info, seed=seed)
 
+    def batched_forward(self, net: torch.nn.Module, rows: list[tuple]) -> dict:
+        """One forward of ``net`` over the agents' input ``rows`` (each a tuple of one-row
+        tensors), on its row-exact form (benchmarks/eval_throughput.py --profile times it)."""
+        with torch.inference_mode():
+            return self._view(net)(*(torch.cat(parts) for parts in zip(*rows, strict=True)))
+
     def act_batch(self, slots: list[int], obs_list: list[dict]) -> list[np.ndarray]:
         """The actions of the agents in ``slots`` for their observations, in that order,
         through the optional lockstep methods of the interface (:mod:`vreact.agents.interface`,
@@ -117,8 +123,7 @@ class BatchedAgent:
             if len(items) < 2:
                 continue  # alone: the agent runs its own forward
             net, rows = items[0][1][0], [req[1] for _, req in items]
-            with torch.inference_mode():
-                out = self._view(net)(*(torch.cat(parts) for parts in zip(*rows, strict=True)))
+            out = self.batched_forward(net, rows)
             for j, (k, _) in enumerate(items):
                 agents[k].prefetch({key: v[j : j + 1] for key, v in out.items()})
         # 2. each agent's first half (its forecast); the others act here, one by one
