@@ -40,7 +40,8 @@ def drift(root: Path, agent: str) -> dict:
     for f, run in runs.items():
         if not (run / "episodes.jsonl").is_file():
             raise SystemExit(f"error: {run}/episodes.jsonl is missing: run the evaluations first")
-        recorded = json.loads((run / "config.json").read_text())["agent_config"].get("forward")
+        ac = json.loads((run / "config.json").read_text())["agent_config"]
+        recorded = ac.get("forward") or "exact"  # exact is recorded as nothing (as before it)
         if recorded != f:
             raise SystemExit(f"error: {run} was run with forward {recorded!r}, not {f!r}")
     ex, inv = _episodes(runs["exact"]), _episodes(runs["invariant"])

@@ -6,6 +6,8 @@ own arithmetic."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 import torch
 
@@ -137,6 +139,21 @@ def test_a_record_made_before_the_option_reads_back_as_torch_own_arithmetic():
     assert not getattr(net, "batch_invariant", False)
     net, _ = forecaster_net("ours-full", default_config("ours-full"))
     assert net.batch_invariant
+
+
+def test_exact_is_recorded_as_the_records_before_the_option_so_they_resume():
+    cfg = default_config("ours-full", forward="exact")
+    assert cfg.forward is None and "forward" not in cfg.record()
+    assert default_config("ours-long", forward="exact").forward is None
+
+
+def test_recordings_keep_torch_own_arithmetic_and_record_no_forward(tmp_path):
+    from vreact.data.generate import main as generate
+
+    out = tmp_path / "ds"
+    generate({"split": "val", "episodes": 1, "image_size": 16, "out": str(out), "progress": False})
+    saved = json.loads((out / "config.json").read_text())
+    assert "forward" not in saved["agent_config"]
 
 
 def test_an_unknown_forward_is_refused_with_the_choices():

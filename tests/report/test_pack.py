@@ -297,3 +297,15 @@ def test_a_retrained_cells_published_models_are_packed_as_the_checkouts(tmp_path
         published_dir() / "default" / "forecaster"
     )
     assert cfg["agent_config"]["forecaster"] == "../models/default/forecaster"  # not mutated
+
+
+def test_a_cell_run_on_the_published_models_themselves_keeps_them(tmp_path):
+    from vreact.jobs.paths import published_dir
+    from vreact.report.pack import published_models
+
+    cell = tmp_path / "exp" / "cell"
+    cell.mkdir(parents=True)
+    model = published_dir() / "default" / "forecaster"
+    cfg = {"agent": "ours-full", "agent_config": {"forecaster": str(model)}}
+    got = published_models(cfg, cell)
+    assert got["agent_config"]["forecaster"] == "models/retrained/default/forecaster"

@@ -67,10 +67,16 @@ def forward_arg():
     )
 
 
-def check_forward(value) -> None:
-    """``value`` is None (``exact``) or one of :data:`FORWARDS`; a ValueError naming them."""
+def check_forward(cfg) -> None:
+    """``cfg.forward`` is None (``exact``) or one of :data:`FORWARDS` (a ValueError naming
+    them); ``exact`` is stored as None, its one form, so that a run made with ``--forward
+    exact`` records what every run made before the option records (nothing), and resumes
+    them."""
+    value = cfg.forward
     if value is not None and value not in FORWARDS:
         raise ValueError(f"forward must be one of {', '.join(FORWARDS)}, got {value!r}")
+    if value == "exact":
+        object.__setattr__(cfg, "forward", None)
 
 
 def forward_of(cfg) -> str:
@@ -176,7 +182,7 @@ class ForecasterOptions(PlannerOptions):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_forward(self.forward)
+        check_forward(self)
 
 
 @dataclass(frozen=True)

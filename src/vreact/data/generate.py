@@ -178,8 +178,10 @@ def generate(
     env_config = EnvConfig(split=split, image_size=image_size, movement_noise=movement_noise)
     if forecaster is not None and policy != "learner":
         raise ValueError("--forecaster is only used by the learner policy (--policy learner)")
+    # forward None: the learner records with torch's own one-row arithmetic, as every
+    # dataset before the option did (the config then records no forward: they resume)
     agent_config = ForecasterOptions(
-        n_samples=n_samples, horizon=horizon, seed=seed, forecaster=forecaster
+        n_samples=n_samples, horizon=horizon, seed=seed, forecaster=forecaster, forward=None
     )
     t = load_throw_table(table)
     if categories is not None:

@@ -120,15 +120,17 @@ class _Exact(nn.Module):
         self.layer = layer
         self.forms = forms
         self.one = one
-        self.chosen: dict[tuple, str] = {}  # input shape (batch size included) -> form
+        # (input shape with the batch size, dtype, torch threads) -> form
+        self.chosen: dict[tuple, str] = {}
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.shape[0] == 1 or x.dim() < 2:
             return self.layer(x) if self.one is None else self.one(self.layer, x)
         shape = tuple(x.shape)
-        form = self.chosen.get(shape)
+        key = (shape, x.dtype, torch.get_num_threads())  # kernels block on each
+        form = self.chosen.get(key)
         if form is None:
-            form = self.chosen[shape] = _probe(self.layer, shape, self.forms, self.one)
+            form = self.chosen[key] = _probe(self.layer, shape, self.forms, self.one)
         if form == "loop":
             return _loop(self.layer, x, self.one)
         return self.forms[form](self.layer, x)

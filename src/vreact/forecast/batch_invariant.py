@@ -34,9 +34,9 @@ heuristics (tests/forecast/test_batch_invariant.py). Off the CPU (``--device cud
 layers run as they are.
 
 The one-row arithmetic differs from torch's own in the last bits, so an agent that runs this
-form (the ``forward`` option ``invariant`` of the learned agents) plays other episodes than
-one that runs the default (``exact``): records name the option when it is set, and a record
-made without it replays with the default form.
+form (the learned agents' ``forward`` ``invariant``, their default) plays other episodes
+than one that runs torch's own (``exact``): records name ``invariant``, and a record without
+``forward`` (every record made before the option, and ``exact``'s) replays as ``exact``.
 """
 
 from __future__ import annotations
@@ -115,7 +115,7 @@ def row_padded(fn, x: torch.Tensor) -> torch.Tensor:
     n = rows.shape[1]
     width = -(-n // ROW_PAD) * ROW_PAD
     if width == n and rows.is_contiguous():
-        return fn(x)
+        return fn(rows).reshape(x.shape)  # (a strided x was copied into rows: vectorized)
     padded = torch.cat([rows, rows.new_zeros(b, width - n)], dim=1)
     return fn(padded)[:, :n].reshape(x.shape)
 

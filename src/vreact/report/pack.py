@@ -208,10 +208,15 @@ def published_models(config: dict, cell_dir: Path) -> dict:
         if not isinstance(value, str) or Path(value).parts[:2] == PUBLISHED:
             continue
         here = load_path(value, cell_dir)
-        parts = here.resolve().parts
-        if "models" not in parts or not here.is_dir():
+        if not here.is_dir():
             continue
-        rest = parts[len(parts) - parts[::-1].index("models") :]
+        try:  # a run made on the published models themselves
+            rest = here.resolve().relative_to(published_dir().resolve()).parts
+        except ValueError:
+            parts = here.resolve().parts
+            if "models" not in parts:
+                continue
+            rest = parts[len(parts) - parts[::-1].index("models") :]
         published = published_dir().joinpath(*rest)
         if published.is_dir() and _same_weights(here, published):
             out[key] = Path(*PUBLISHED, *rest).as_posix()

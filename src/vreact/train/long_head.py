@@ -161,6 +161,7 @@ def record(cfg: dict, out: Path, split: str, episodes: int) -> list[Path]:
         long_head=cfg["record_head"],
         camera_aim=cfg["record_camera_aim"],
         device=cfg["device"],
+        forward=None,  # torch's own arithmetic, as its recordings before the option (resume)
     )
     env_cfg = EnvConfig(split=split)
     tasks = [  # as vreact evaluate draws them (eval/evaluate.py, make_tasks)

@@ -74,7 +74,7 @@ class OursLongConfig(LongPlannerOptions):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_optional_int(self.fit_window, "fit_window")
-        check_forward(self.forward)
+        check_forward(self)
         if self.camera_aim is not None and self.camera_aim not in CAMERA_AIMS:
             raise ValueError(
                 f"unknown camera_aim {self.camera_aim!r}; allowed: {', '.join(CAMERA_AIMS)}"
