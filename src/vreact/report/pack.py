@@ -184,11 +184,9 @@ def _same_weights(a: Path, b: Path) -> bool:
     names = sorted(p.name for p in b.glob("*.safetensors") if p.name != "last.safetensors")
     if not names:
         return False
-    return all((a / n).is_file() and _sha256(a / n) == _sha256(b / n) for n in names)
+    from vreact.checks import sha256
 
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    return all((a / n).is_file() and sha256(a / n) == sha256(b / n) for n in names)
 
 
 def published_models(config: dict, cell_dir: Path) -> dict:
