@@ -23,6 +23,10 @@ time of the killed ones to its own (``seconds``; ``seconds_last`` is the last in
 ``runs`` how many there were). Every path a step uses is inside
 ``OUT`` (as given: with a relative ``--out`` the steps get relative paths), so a copy of
 ``OUT`` continues on another machine, run from the same place relative to it.
+``--snapshot DIR`` writes what ``OUT`` has finished as compact records that can be
+committed, and ``--restore DIR`` starts a new ``OUT`` from them
+(:mod:`vreact.report.snapshot`): a reproduction longer than a machine lasts goes on
+elsewhere, its step times still counting every invocation.
 ``--models shipped`` leaves out the data and model steps: the experiments then evaluate the
 shipped models (checkpoints/, each with the command that made it), and the retrained
 experiments take the published retrained models of a checkout (``models/retrained``,
@@ -72,6 +76,18 @@ class ReproduceConfig:
     workers: int | None = arg(None, "workers of the parallel steps (default: each command's)")
     backend: str = backend_arg()
     ray_address: str | None = ray_address_arg()
+    snapshot: str | None = arg(
+        None,
+        "write the compact records of what --out has finished into this folder (a few MB, "
+        "to commit) and run nothing; safe while the reproduction runs",
+        metavar="DIR",
+    )
+    restore: str | None = arg(
+        None,
+        "make a new --out from a snapshot (--snapshot) and go on from there (another "
+        "machine, the same code version)",
+        metavar="DIR",
+    )
 
 
 JOURNAL = "reproduce.jsonl"  # one line per finished step
@@ -433,11 +449,27 @@ def reproduce(
 
 def main(cfg: dict) -> dict:
     """``vreact reproduce``: cfg keys out, preset, models, only, plan, verbose, workers, backend,
-    ray_address."""
+    ray_address, snapshot, restore."""
     from vreact import checks
     from vreact.configs import from_dict
 
     c = from_dict(ReproduceConfig, cfg, "reproduce")
+    if c.snapshot and c.restore:
+        raise UsageError(
+            "--snapshot and --restore go one at a time: snapshot on the old machine, "
+            "restore on the new one"
+        )
+    if c.snapshot:
+        from vreact.report.snapshot import snapshot
+
+        if c.plan or c.only:
+            raise UsageError("--snapshot runs nothing: drop --plan and --only")
+        snapshot(checks.out_dir(c.out, create=False), c.snapshot)
+        return {}
+    if c.restore:
+        from vreact.report.snapshot import restore
+
+        restore(c.restore, checks.out_dir(c.out, create=False))
     workers = checks.workers(c.workers) if c.workers is not None else None
     return reproduce(
         checks.out_dir(c.out, create=False),

@@ -251,6 +251,8 @@ def pack_run(run: Path, dest: Path, facts: ThrowFactsCache) -> dict:
             if (src / "episodes.jsonl").is_file():
                 tau = (read_json(src / "config.json").get("env_config") or {}).get("launch_tau")
                 write_rows(out / ROWS_FILE, episode_rows(src / "episodes.jsonl", tau, facts))
+            elif (src / ROWS_FILE).is_file():  # a packed cell (a restored snapshot's) as it is
+                shutil.copyfile(src / ROWS_FILE, out / ROWS_FILE)
             else:
                 rows_missing.append(name)
     left = [
