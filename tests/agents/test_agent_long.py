@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -24,9 +25,15 @@ SIZE = 16
 
 def test_long_agents_are_registered_and_defaults_come_from_one_place():
     assert set(LONG_AGENTS) <= set(AGENT_NAMES) and set(LONG_DEFAULTS) == set(LONG_AGENTS)
+    from vreact.agents.mpc_agent import plan_config
+
     for name in LONG_AGENTS:
         d = default_config(name).record()
-        assert {k: d[k] for k in LONG_DEFAULTS[name]} == LONG_DEFAULTS[name]
+        planned = dataclasses.asdict(plan_config(name, default_config(name)))
+        for k, v in LONG_DEFAULTS[name].items():
+            # recorded as the default, or left unset (None: not recorded) and read by the
+            # planner from LONG_DEFAULTS (options added later, so records before them hold)
+            assert d[k] == v if k in d else planned[k] == v, k
     assert default_config("oracle") == PlannerOptions()  # the paper's agents are unchanged
     cfg = default_config("oracle-long", iterations=1, seed=5)  # overrides win
     assert cfg.iterations == 1 and cfg.seed == 5

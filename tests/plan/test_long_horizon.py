@@ -14,6 +14,7 @@ from vreact.plan.long_horizon import (
     LongPlanConfig,
     catchable_steps,
 )
+from vreact.plan.long_horizon import FUTURE_OFFSETS as FO
 from vreact.world.drone import in_basket
 
 MODEL = DroneModel()
@@ -172,3 +173,32 @@ def test_uncertainty_weight_prefers_the_confident_step():
     torch.testing.assert_close(c, 2.0 * sigma[[2, 8]])
     plan = weighted.plan(np.zeros(3), np.zeros(3), np.zeros((h, 3)), {"sigma": sigma.numpy()})
     assert np.isfinite(plan.cost)
+
+
+def test_futures_prefer_the_sequence_that_covers_the_spread():
+    h, s = 10, 0.2  # the forecast's std: 0.2 m at every step, beyond the basket's 0.14 m
+    target, valid, sigma = torch.zeros(h, 3), torch.ones(h), torch.full((h,), s)
+    pos = torch.full((2, h, 3), 5.0)
+    pos[0, 5] = 0.0  # A: at the forecast at step 5, nowhere else
+    pos[1, 3:8] = 0.0  # B: sweeps x from -0.2 to +0.2 m through steps 3..7
+    pos[1, 3:8, 0] = torch.tensor([-0.2, -0.1, 0.0, 0.1, 0.2])
+    plain = LongHorizonPlanner(MODEL, LongPlanConfig(horizon=h, cost="catch"))
+    assert plain.costs(pos, target, valid, sigma).tolist() == [0.0, 0.0]  # a tie
+    four = LongHorizonPlanner(MODEL, LongPlanConfig(horizon=h, cost="catch", futures=4))
+    c = four.costs(pos, target, valid, sigma)
+    off = s / 0.14  # the box distance of a future 0.2 m off along x or y
+    # A catches the forecast only; B the forecast and the two futures along x
+    torch.testing.assert_close(c, torch.tensor([4 * off / 5, 2 * off / 5]))
+    # the mean over the forecast and its moved copies, each scored alone
+    shifted = [target + torch.tensor(d, dtype=torch.float32) * s for d in ((0, 0, 0),) + FO[:4]]
+    alone = torch.stack([plain.costs(pos, t, valid, sigma) for t in shifted]).mean(dim=0)
+    torch.testing.assert_close(c, alone)
+    # no std (or none given): the forecast alone, as without futures
+    torch.testing.assert_close(four.costs(pos, target, valid, torch.zeros(h)), torch.zeros(2))
+    assert four.costs(pos, target, valid, None).tolist() == [0.0, 0.0]
+    six = LongHorizonPlanner(MODEL, LongPlanConfig(horizon=h, cost="min", futures=6))
+    assert six.costs(pos, target, valid, sigma).shape == (2,)
+    with pytest.raises(ValueError, match="futures must be one of 0, 4, 6"):
+        LongPlanConfig(futures=2)
+    with pytest.raises(ValueError, match="future_spread must be a finite number"):
+        LongPlanConfig(future_spread=-1.0)

@@ -24,6 +24,8 @@ LONG_DEFAULTS: dict[str, dict] = {
         "fit_window": 0,
         "long_head": "shipped",  # val (time weight 30): none 79.0 %, see docs/models.md
         "uncertainty_weight": 0.0,
+        "futures": 0,  # futures scored beside the forecast (plan/long_horizon.py)
+        "future_spread": 1.0,  # stds each future is off the forecast
         "camera_aim": "ballistic",
     },
 }

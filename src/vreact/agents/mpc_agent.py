@@ -141,7 +141,10 @@ def plan_config(name: str, agent_cfg: LongPlannerOptions) -> LongPlanConfig:
     uw = agent_cfg.uncertainty_weight
     uw = d.get("uncertainty_weight", 0.0) if uw is None else uw
     n = agent_cfg.n_samples
+    fut, spread = getattr(agent_cfg, "futures", None), getattr(agent_cfg, "future_spread", None)
     return LongPlanConfig(
+        futures=int(d.get("futures", 0) if fut is None else fut),
+        future_spread=float(d.get("future_spread", 1.0) if spread is None else spread),
         horizon=agent_cfg.horizon,
         n_samples=n,
         iterations=iters,

@@ -28,7 +28,7 @@ CAMERA_AIMS = ("forecast", "ballistic")  # ours-long: where its active camera lo
 # the fields a run's config.json leaves out while they are None (runs recorded before those
 # fields existed keep their config, so they resume)
 OMIT_WHEN_NONE = ("iterations", "time_weight", "fit_window", "long_head", "uncertainty_weight")
-OMIT_WHEN_NONE += ("camera_aim", "forward")
+OMIT_WHEN_NONE += ("camera_aim", "forward", "futures", "future_spread")
 # the forecaster's arithmetic (the learned agents' ``forward``): one arithmetic shared by
 # every batch size (vreact.forecast.batch_invariant: the default), or torch's own one-row
 # calls, which the lockstep batch reproduces row by row (vreact.forecast.batch_exact: what

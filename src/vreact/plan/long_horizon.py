@@ -27,7 +27,11 @@ Costs (``cost``), over the *catchable* steps only (``valid``: before the object 
 Every cost adds ``time_weight`` times the time (s) of its best step (``catch``, ``min``)
 to prefer early catches when the forecast degrades with time (0 by default), and
 ``uncertainty_weight`` times the forecast's predicted std (m) at that step when the
-forecast has one (``extras["sigma"]``: ours-long with its long head).
+forecast has one (``extras["sigma"]``: ours-long with its long head). With ``futures`` k
+(``catch``, ``min``, a forecast with a std) a sequence is scored against k + 1 futures, the
+forecast and k copies moved by ``future_spread`` stds along +-x, +-y, +-z at every step,
+and its cost is the mean of theirs: the plan that catches the most of where the object may
+go, not only where it most likely goes.
 
 Rollouts are one matrix product: with ``W[k, j] = dt^2 (k - j + c)`` for ``j <= k``, the
 drone positions after each step are ``p0 + (k + 1) dt v0 + W @ a`` (the exact model of
@@ -51,6 +55,9 @@ BASKET_CENTRE = DRONE_HALF[2] + BASKET_HEIGHT / 2  # m above the drone centre (0
 BOX_HALF = (BASKET_INNER_HALF, BASKET_INNER_HALF, BASKET_HEIGHT / 2)  # m, catch volume half size
 FLOOR_Z = -START_HEIGHT  # m, the floor in the drone-start frame
 MIN_DRONE_Z = FLOOR_Z + DRONE_HALF[2] + 0.02  # m: lowest drone centre the planner aims at
+# unit offsets of the futures scored beside the forecast (LongPlanConfig.futures), in order
+FUTURE_OFFSETS = ((1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1))
+FUTURES = (0, 4, 6)  # allowed counts: the horizontal four, or all six
 
 
 @dataclass(frozen=True)
@@ -67,6 +74,10 @@ class LongPlanConfig:
     min_std: float = 0.02  # floor of the CEM std, fraction of a_max
     time_weight: float = 0.0  # cost per second of the best step (catch, min)
     uncertainty_weight: float = 0.0  # cost per m of the forecast's std at a step (catch, min)
+    # futures scored beside the forecast (catch, min; with a std): the forecast moved by
+    # future_spread stds along +x, -x, +y, -y, +z, -z (the first ``futures`` of them)
+    futures: int = 0
+    future_spread: float = 1.0  # stds (of the forecast at each step) each future is off
 
     def __post_init__(self) -> None:
         for name in ("horizon", "n_samples", "n_elites"):
@@ -81,7 +92,12 @@ class LongPlanConfig:
             raise ValueError(
                 f"unknown long-horizon cost {self.cost!r}; allowed: {', '.join(LONG_COSTS)}"
             )
-        for name in ("init_std", "min_std", "time_weight", "uncertainty_weight"):
+        if self.futures not in FUTURES:
+            raise ValueError(
+                f"futures must be one of {', '.join(map(str, FUTURES))} (none, the four "
+                f"horizontal offsets, or all six), got {self.futures!r}"
+            )
+        for name in ("init_std", "min_std", "time_weight", "uncertainty_weight", "future_spread"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0:
                 raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -123,6 +139,7 @@ class LongHorizonPlanner:
         self._time_cost = self.cfg.time_weight * self.model.dt * self.steps  # (H,)
         ar = torch.arange(h, device=self.device)
         self._on = (ar[None, :] <= ar[:, None]).float()[:, :, None]  # (proposal k, step j, 1)
+        self._offsets = torch.tensor(FUTURE_OFFSETS, dtype=torch.float32, device=self.device)
         self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
@@ -161,11 +178,20 @@ class LongHorizonPlanner:
         target: torch.Tensor,
         valid: torch.Tensor,
         sigma: torch.Tensor | None = None,
+        futures: bool = True,
     ):
         """Cost of each sequence ``(N,)`` from its positions ``(N, H, 3)``; ``sigma``
-        ``(H,)``: the forecast's std per step (m), weighted by ``uncertainty_weight``."""
-        rel = target[None] - positions  # (N, H, 3)
+        ``(H,)``: the forecast's std per step (m), weighted by ``uncertainty_weight`` and
+        spreading the ``cfg.futures`` futures (``futures=False``: ``target`` alone)."""
         cost = self.cfg.cost
+        k = self.cfg.futures if futures else 0
+        if k and sigma is not None and cost in ("catch", "min"):
+            # the forecast and its k moved copies, each scored alone; the mean of their costs
+            off = self._offsets[:k, None, :] * (self.cfg.future_spread * sigma)[None, :, None]
+            futures = torch.cat([target[None], target[None] + off])  # (1 + k, H, 3)
+            per = [self.costs(positions, f, valid, sigma, futures=False) for f in futures]
+            return torch.stack(per).mean(dim=0)
+        rel = target[None] - positions  # (N, H, 3)
         if cost == "catch":
             d = (rel.abs() / self.box).amax(dim=2)
         else:

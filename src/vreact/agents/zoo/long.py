@@ -52,6 +52,17 @@ class OursLongConfig(LongPlannerOptions):
     iterations: int | None = arg(_U["iterations"], "CEM iterations")
     time_weight: float | None = arg(_U["time_weight"], "cost per second until the catch")
     uncertainty_weight: float | None = arg(_U["uncertainty_weight"], "cost per m of forecast std")
+    futures: int | None = arg(
+        None,
+        "ours-long with a long head: futures scored beside the forecast, moved by "
+        f"--future-spread stds (4: along +-x, +-y; 6: and +-z; default {_U['futures']}: the "
+        "forecast alone)",
+    )
+    future_spread: float | None = arg(
+        None,
+        f"ours-long: stds each of its futures is off the forecast (default "
+        f"{_U['future_spread']:g})",
+    )
     forecaster: str | None = arg(
         None, "forecaster run directory (learned agents; default: checkpoints/)"
     )
@@ -75,6 +86,16 @@ class OursLongConfig(LongPlannerOptions):
         super().__post_init__()
         check_optional_int(self.fit_window, "fit_window")
         check_forward(self)
+        if self.futures is not None:  # (the planner's module, torch, only when it is set)
+            from vreact.plan.long_horizon import FUTURES
+        if self.futures is not None and self.futures not in FUTURES:
+            raise ValueError(
+                f"futures must be one of {', '.join(map(str, FUTURES))} (none, the four "
+                f"horizontal offsets, or all six), got {self.futures!r}"
+            )
+        s = self.future_spread
+        if s is not None and (isinstance(s, bool) or not s >= 0 or s == float("inf")):
+            raise ValueError(f"future_spread must be a finite number >= 0, got {s!r}")
         if self.camera_aim is not None and self.camera_aim not in CAMERA_AIMS:
             raise ValueError(
                 f"unknown camera_aim {self.camera_aim!r}; allowed: {', '.join(CAMERA_AIMS)}"
