@@ -109,3 +109,21 @@ def test_damaged_recordings_are_named(tmp_path):
     bad.write_bytes(b"not a zip")
     with pytest.raises(UsageError, match="train_0000.npz"):
         load_chunks([bad])
+
+
+def test_recordings_throw_only_the_categories_asked_for(tmp_path):
+    from vreact.eval.evaluate import episode_throw
+    from vreact.task.splits import UNSEEN_CATEGORIES
+    from vreact.train.long_head import main, record
+
+    run = {**DEFAULTS, "categories": "unseen", "chunk": 3, "progress": False}
+    (path,) = record(run, tmp_path / "unseen", "val", 3)
+    rec = np.load(path)
+    got, episode = rec["category"], rec["episode"]
+    assert len(got) > 3 and set(got) <= set(UNSEEN_CATEGORIES)
+    # the same throws as `vreact evaluate --categories unseen` draws for the same seed
+    want = [episode_throw(0, i, "val", "unseen")["category"] for i in range(3)]
+    assert [str(got[list(episode).index(i)]) for i in range(3)] == want
+    with pytest.raises(UsageError, match="--categories 'plate'"):
+        main({"out": str(tmp_path / "bad"), "categories": "plate"})
+    assert not (tmp_path / "bad").exists()  # refused before anything was written

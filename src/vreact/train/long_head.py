@@ -53,6 +53,11 @@ class LongHeadTrainConfig:
     episodes: int = arg(1000, "train-split throws recorded")
     val_episodes: int = arg(100, "val-split throws recorded (selection)")
     chunk: int = arg(50, "episodes per data file")
+    categories: str | None = arg(
+        None,
+        "the categories thrown in the recordings, train and val (seen, unseen or a comma "
+        "list; default: all 20): seen trains the head of the unseen experiment's protocol",
+    )
     record_head: str = arg(
         "none", "long head of the ours-long that flies while recording (none: ballistic)"
     )
@@ -89,7 +94,7 @@ class LongHeadTrainConfig:
 # every default once: the config's fields
 DEFAULTS = {f.name: f.default for f in fields(LongHeadTrainConfig) if f.name != "out"}
 RECORD_KEYS = ("episodes", "val_episodes", "seed", "chunk", "horizon", "forecaster")
-RECORD_KEYS += ("record_head", "record_camera_aim")
+RECORD_KEYS += ("record_head", "record_camera_aim", "categories")
 
 
 # ---------------------------------------------------------------------------- recording
@@ -148,6 +153,7 @@ def record(cfg: dict, out: Path, split: str, episodes: int) -> list[Path]:
     from vreact.config import EnvConfig
     from vreact.env import DroneCatchEnv
     from vreact.jobs.version import episode_seeds
+    from vreact.task.splits import resolve_categories
     from vreact.task.throws import sample_throw
     from vreact.world.mujoco_world import MujocoWorld
 
@@ -164,8 +170,9 @@ def record(cfg: dict, out: Path, split: str, episodes: int) -> list[Path]:
         forward=None,  # torch's own arithmetic, as its recordings before the option (resume)
     )
     env_cfg = EnvConfig(split=split)
+    cats = resolve_categories(cfg["categories"]) if cfg.get("categories") else None
     tasks = [  # as vreact evaluate draws them (eval/evaluate.py, make_tasks)
-        _Task(i, sample_throw(np.random.default_rng([cfg["seed"], i]), split).to_dict(),
+        _Task(i, sample_throw(np.random.default_rng([cfg["seed"], i]), split, cats).to_dict(),
               *episode_seeds(cfg["seed"], 0, i))
         for i in range(episodes)
     ]  # fmt: skip
@@ -335,6 +342,13 @@ def main(cfg: dict) -> dict:
     checks.device(cfg["device"], "--device")
     if cfg["loss"] not in ("mse", "l2"):
         raise UsageError(f"--loss must be mse or l2, got {cfg['loss']!r}")
+    if cfg["categories"] is not None:
+        from vreact.task.splits import resolve_categories
+
+        try:
+            resolve_categories(cfg["categories"])
+        except ValueError as e:
+            raise UsageError(str(e)) from None
     out = checks.out_dir(cfg["out"])
     run_cfg = {k: cfg[k] for k in RECORD_KEYS}
     cfg_path = out / "train_config.json"
