@@ -84,3 +84,39 @@ def test_an_experiment_hands_its_device_to_the_trainers_not_to_their_recipe(tmp_
         marker = json.loads((root / (s.out.rsplit("/", 1)[1] + ER.STEP_SUFFIX)).read_text())
         assert "device" not in marker["cfg"]
         assert ER.run_step(s, {"device": "cuda:3"}) == "done"  # another device: done still
+
+
+def test_no_progress_reaches_the_retrain_steps_not_their_recipe(tmp_path, monkeypatch):
+    calls: dict[str, dict] = {}
+
+    def job(kind):
+        def run(cfg):
+            calls[kind] = dict(cfg)
+            return {"ok": True}
+
+        return run
+
+    monkeypatch.setattr(ER, "step_job", job)
+    monkeypatch.setattr(ER, "missing_model_files", lambda out, role: [])
+    (tmp_path / "exp").mkdir()
+    (tmp_path / "exp" / "experiment.json").write_text("{}")
+    root = tmp_path / "exp" / "models" / "c"
+    steps = [
+        Step("generate", str(root / "generate"), {"split": "train", "out": str(root / "g")}),
+        Step("forecaster", str(root / "forecaster"), {"data": "x", "out": str(root / "f")}),
+        Step("sampler", str(root / "sampler"), {"forecaster": "f", "out": str(root / "s")}),
+    ]
+    for s in steps:
+        assert ER.run_step(s, {"progress": False, "backend": "process"}) == "ran"
+        marker = json.loads((root / (s.out.rsplit("/", 1)[1] + ER.STEP_SUFFIX)).read_text())
+        assert "progress" not in marker["cfg"]  # a bar is not part of the recipe
+    assert [calls[k]["progress"] for k in ("generate", "forecaster", "sampler")] == [False] * 3
+    # the trainers take it as the bar's switch, not as a recipe field
+    from vreact.train import forecaster, sampler
+
+    with pytest.raises(FileNotFoundError, match="no dataset directory"):
+        forecaster.main(
+            {"data": str(tmp_path / "none"), "out": str(tmp_path / "f"), "progress": False}
+        )
+    with pytest.raises(ValueError, match="--forecaster RUN is required"):
+        sampler.main({"out": str(tmp_path / "s"), "progress": False})

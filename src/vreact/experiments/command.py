@@ -234,6 +234,8 @@ def main(cfg: dict | ExperimentConfig) -> dict:
         runtime["workers"] = workers
     if cfg.get("device"):  # the trainers' device too (where they run, not their recipe)
         runtime["device"] = cfg["device"]
+    if not cfg.get("progress", True):  # --no-progress: the retrain steps' bars too
+        runtime["progress"] = False
     with run.open():
         record = (run.read_saved() if saved else None) or new_record(identity)
         if forecast_data:

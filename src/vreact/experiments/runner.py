@@ -107,6 +107,7 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
     runtime = dict(runtime or {})
     published = runtime.pop("published", None)
     device = runtime.pop("device", None)
+    progress = runtime.pop("progress", None)  # --no-progress: the trainers' bars too
     source = published_source(step, Path(published)) if published else None
     if source is not None:
         what = take_published(step, source, out)
@@ -122,6 +123,8 @@ def run_step(step: Step, runtime: dict | None = None) -> str:
         call.update({k: v for k, v in runtime.items() if v is not None})
     if device and step.kind in DEVICE_STEPS:
         call["device"] = device
+    if progress is not None:
+        call["progress"] = bool(progress)
     with contextlib.chdir(root):
         result = step_job(step.kind)(call)
     if step.kind != "generate":

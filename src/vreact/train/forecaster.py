@@ -466,11 +466,13 @@ def train(cfg: TrainConfig, progress: bool = True) -> dict:
 
 def main(cfg: dict | TrainConfig) -> dict:
     """``vreact train forecaster``; ``cfg``: a :class:`TrainConfig`, or a dict of its fields
-    (``preset``'s values fill the ones not given) plus ``backend`` / ``ray_address``."""
+    (``preset``'s values fill the ones not given) plus ``backend`` / ``ray_address``
+    and ``progress`` (False: no progress bar)."""
     if isinstance(cfg, TrainConfig):
         cfg = {f: getattr(cfg, f) for f in field_names(TrainConfig)}
     cfg = {k: v for k, v in dict(cfg).items() if k not in ("command", "fn", "what", "train_fn")}
     preset = cfg.pop("preset", "cpu") or "cpu"
+    progress = bool(cfg.pop("progress", True))  # the bar only, not the recipe
     run_on = RunOn.pop(cfg)
     if cfg.get("heads") and isinstance(cfg["heads"], str):
         cfg["heads"] = tuple(h for h in cfg["heads"].split(",") if h)
@@ -485,7 +487,12 @@ def main(cfg: dict | TrainConfig) -> dict:
         )
     tcfg = TrainConfig.for_preset(preset, **cfg)
     summary = run_training(
-        train, (tcfg,), run_on.backend, run_on.ray_address, procs=tcfg.workers, device=tcfg.device
+        train,
+        (tcfg, progress),
+        run_on.backend,
+        run_on.ray_address,
+        procs=tcfg.workers,
+        device=tcfg.device,
     )
     print(json.dumps(summary))
     return summary

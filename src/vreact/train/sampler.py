@@ -477,14 +477,15 @@ def train(
 def main(cfg: dict | SamplerTrainConfig) -> dict:
     """``vreact train sampler``; ``cfg``: a :class:`SamplerTrainConfig`, or a dict of its
     fields (``preset``'s values fill the ones not given) plus ``backend`` /
-    ``ray_address``. The rollouts' frame size is the forecaster's (its checkpoint JSON);
-    a different ``image_size`` is refused."""
+    ``ray_address`` and ``progress`` (False: no progress bar). The rollouts' frame size is
+    the forecaster's (its checkpoint JSON); a different ``image_size`` is refused."""
     from vreact.agents.models import image_size_for
 
     if isinstance(cfg, SamplerTrainConfig):
         cfg = {f: getattr(cfg, f) for f in field_names(SamplerTrainConfig)}
     cfg = {k: v for k, v in dict(cfg).items() if k not in ("command", "fn", "what", "train_fn")}
     preset = cfg.pop("preset", "cpu") or "cpu"
+    progress = bool(cfg.pop("progress", True))  # the bar only, not the recipe
     run_on = RunOn.pop(cfg)
     check_keys(cfg, field_names(SamplerTrainConfig), "sampler")
     if not cfg.get("forecaster"):
@@ -493,6 +494,6 @@ def main(cfg: dict | SamplerTrainConfig) -> dict:
         cfg.get("image_size"), {"forecaster": Path(cfg["forecaster"])}, "image_size"
     )
     scfg = SamplerTrainConfig.for_preset(preset, **cfg)
-    summary = train(scfg, True, run_on.backend, run_on.ray_address)
+    summary = train(scfg, progress, run_on.backend, run_on.ray_address)
     print(json.dumps(summary))
     return summary
