@@ -54,7 +54,8 @@ def test_a_forecaster_run_from_before_the_option_resumes(tmp_path):
     assert "another" not in str(got.value) and "device" not in str(got.value)
 
 
-def test_an_experiment_hands_its_device_to_the_trainers_not_to_their_recipe(tmp_path, monkeypatch):
+def _fake_retrain(tmp_path, monkeypatch) -> tuple[dict, object, list]:
+    """Three retrain steps whose jobs only record the call they get: (calls, root, steps)."""
     calls: dict[str, dict] = {}
 
     def job(kind):
@@ -76,6 +77,11 @@ def test_an_experiment_hands_its_device_to_the_trainers_not_to_their_recipe(tmp_
         Step("forecaster", str(root / "forecaster"), {"data": "x", "out": str(root / "f")}),
         Step("sampler", str(root / "sampler"), {"forecaster": "f", "out": str(root / "s")}),
     ]
+    return calls, root, steps
+
+
+def test_an_experiment_hands_its_device_to_the_trainers_not_to_their_recipe(tmp_path, monkeypatch):
+    calls, root, steps = _fake_retrain(tmp_path, monkeypatch)
     for s in steps:
         assert ER.run_step(s, {"device": "cpu", "backend": "process"}) == "ran"
     assert "device" not in calls["generate"]
@@ -87,25 +93,7 @@ def test_an_experiment_hands_its_device_to_the_trainers_not_to_their_recipe(tmp_
 
 
 def test_no_progress_reaches_the_retrain_steps_not_their_recipe(tmp_path, monkeypatch):
-    calls: dict[str, dict] = {}
-
-    def job(kind):
-        def run(cfg):
-            calls[kind] = dict(cfg)
-            return {"ok": True}
-
-        return run
-
-    monkeypatch.setattr(ER, "step_job", job)
-    monkeypatch.setattr(ER, "missing_model_files", lambda out, role: [])
-    (tmp_path / "exp").mkdir()
-    (tmp_path / "exp" / "experiment.json").write_text("{}")
-    root = tmp_path / "exp" / "models" / "c"
-    steps = [
-        Step("generate", str(root / "generate"), {"split": "train", "out": str(root / "g")}),
-        Step("forecaster", str(root / "forecaster"), {"data": "x", "out": str(root / "f")}),
-        Step("sampler", str(root / "sampler"), {"forecaster": "f", "out": str(root / "s")}),
-    ]
+    calls, root, steps = _fake_retrain(tmp_path, monkeypatch)
     for s in steps:
         assert ER.run_step(s, {"progress": False, "backend": "process"}) == "ran"
         marker = json.loads((root / (s.out.rsplit("/", 1)[1] + ER.STEP_SUFFIX)).read_text())
