@@ -55,6 +55,8 @@ for r in ol:
     r["throw_difficulty"] = facts(r["throw"], tau)[0]
     flight = free_flight(world, Throw.from_dict(r["throw"])).trajectory  # drone-free
     r["launch_speed"] = float(np.linalg.norm(flight[3] - flight[2]) / world.control_timestep)
+world.close()
+facts.close()
 by = collections.defaultdict(list)
 byo = collections.defaultdict(list)
 for r in ol:

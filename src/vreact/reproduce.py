@@ -24,9 +24,9 @@ time of the killed ones to its own (``seconds``; ``seconds_last`` is the last in
 ``OUT`` (as given: with a relative ``--out`` the steps get relative paths), so a copy of
 ``OUT`` continues on another machine, run from the same place relative to it.
 ``--snapshot DIR`` writes what ``OUT`` has finished as compact records that can be
-committed, and ``--restore DIR`` starts a new ``OUT`` from them
-(:mod:`vreact.report.snapshot`): a reproduction longer than a machine lasts goes on
-elsewhere, its step times still counting every invocation.
+committed, and ``--restore DIR`` makes a new ``OUT`` of them (both run nothing;
+:mod:`vreact.report.snapshot`): a reproduction longer than a machine lasts goes on
+elsewhere (rerun without the flag), its step times still counting every invocation.
 ``--models shipped`` leaves out the data and model steps: the experiments then evaluate the
 shipped models (checkpoints/, each with the command that made it), and the retrained
 experiments take the published retrained models of a checkout (``models/retrained``,
@@ -84,8 +84,8 @@ class ReproduceConfig:
     )
     restore: str | None = arg(
         None,
-        "make a new --out from a snapshot (--snapshot) and go on from there (another "
-        "machine, the same code version)",
+        "make a new --out from a snapshot (--snapshot) and run nothing; then rerun without "
+        "it, at the code version that made the snapshot, to go on",
         metavar="DIR",
     )
 
@@ -467,9 +467,12 @@ def main(cfg: dict) -> dict:
         snapshot(checks.out_dir(c.out, create=False), c.snapshot)
         return {}
     if c.restore:
-        from vreact.report.snapshot import restore
+        if c.plan or c.only:
+            raise UsageError("--restore runs nothing: drop --plan and --only")
+        from vreact.report.snapshot import restore_and_tell
 
-        restore(c.restore, checks.out_dir(c.out, create=False))
+        restore_and_tell(c.restore, checks.out_dir(c.out, create=False))
+        return {}
     workers = checks.workers(c.workers) if c.workers is not None else None
     return reproduce(
         checks.out_dir(c.out, create=False),

@@ -202,3 +202,17 @@ def test_futures_prefer_the_sequence_that_covers_the_spread():
         LongPlanConfig(futures=2)
     with pytest.raises(ValueError, match="future_spread must be a finite number"):
         LongPlanConfig(future_spread=-1.0)
+
+
+def test_a_future_below_the_lowest_aim_is_kept_there():
+    from vreact.plan.long_horizon import MIN_DRONE_Z
+
+    h, s = 4, 0.5
+    target = torch.zeros(h, 3)
+    target[:, 2] = MIN_DRONE_Z  # the forecast at the lowest drone centre the planner aims at
+    pos = target[None].clone()  # a sequence at the forecast at every step
+    six = LongHorizonPlanner(MODEL, LongPlanConfig(horizon=h, cost="catch", futures=6))
+    c = six.costs(pos, target, torch.ones(h), torch.full((h,), s))
+    # +-x, +-y and +z are 0.5 m off; -z is clamped back onto the forecast: caught
+    want = (4 * s / 0.14 + s / 0.10 + 0.0) / 7
+    torch.testing.assert_close(c, torch.tensor([want]))

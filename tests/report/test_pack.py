@@ -214,6 +214,10 @@ def test_check_emulates_a_lower_recorded_kernel_set_and_then_compares_exactly(ru
     here = kernel_set()
     if simd_level(here["numpy_simd"]) != "X86_V4":
         pytest.skip("needs an AVX-512 CPU to emulate an AVX2 one")
+    if here.get("numpy_blas") == f"openblas:{X86_LEVELS['X86_V3']['OPENBLAS_CORETYPE']}":
+        # (an AMD EPYC with AVX-512 whose OpenBLAS already runs its Haswell kernels: the
+        # emulation changes nothing the oracle's episodes see)
+        pytest.skip("needs an OpenBLAS that runs other kernels than the emulated Haswell ones")
     res = packed(run, tmp_path)
     lower = [f for f in here["numpy_simd"] if not f.startswith(("AVX512", "X86_V4"))]
     assert "X86_V3" in lower and X86_LEVELS["X86_V3"]["OPENBLAS_CORETYPE"] == "Haswell"

@@ -44,7 +44,7 @@ def test_a_snapshot_restored_elsewhere_goes_on_where_it_was(tmp_path, monkeypatc
     calls: list[str] = []
     monkeypatch.setattr(reproduce, "pipeline", _pipeline(calls))
     out = tmp_path / "machine1" / "repro"
-    reproduce.main({"out": str(out), "only": ["exp-a"]})
+    reproduce.main({"out": str(out), "only": ["exp-a"], "models": "shipped"})
     assert calls == ["exp-a"]
     # exp-b is in flight (100 s on its clock); one of its cells finishes as the snapshot
     # is written (its summary is newer than the snapshot's moment): it is left out
@@ -59,6 +59,11 @@ def test_a_snapshot_restored_elsewhere_goes_on_where_it_was(tmp_path, monkeypatc
     assert calls == ["exp-a"]
     packed = snap / "results" / "experiments"
     assert (packed / DONE / ROWS_FILE).is_file() and not (packed / LATE).exists()
+    status = json.loads((packed / "experiment.json").read_text())["experiments"]["main"]["status"]
+    assert status[DONE] == "done" and status[LATE] == "pending"  # as of the snapshot's moment
+    (snap / "README.md").write_text("kept\n")  # a file beside the snapshot survives the next
+    S.snapshot(out, snap)
+    assert (snap / "README.md").read_text() == "kept\n" and (packed / DONE).is_dir()
     assert json.loads((snap / "reproduce" / reproduce.CLOCK).read_text())["seconds"] == 100.0
     journal = (packed / reproduce.JOURNAL).read_text()
     assert [json.loads(x)["step"] for x in journal.splitlines()] == ["exp-a"]
@@ -76,7 +81,9 @@ def test_a_snapshot_restored_elsewhere_goes_on_where_it_was(tmp_path, monkeypatc
         return real_run_cell(o, cell, opts)
 
     monkeypatch.setattr(E.runner, "run_cell", run_cell)
-    reproduce.main({"out": str(out2), "restore": str(snap)})
+    assert reproduce.main({"out": str(out2), "restore": str(snap)}) == {}  # runs nothing
+    assert calls == ["exp-a"] and played == []
+    reproduce.main({"out": str(out2), "models": "shipped"})  # then goes on
     assert calls == ["exp-a", "exp-b"] and played == [LATE]
     assert not (out2 / "experiments" / DONE / "episodes.jsonl").exists()  # not replayed
     recs = [json.loads(x) for x in (out2 / reproduce.JOURNAL).read_text().splitlines()]
@@ -96,11 +103,23 @@ def test_a_snapshot_restored_elsewhere_goes_on_where_it_was(tmp_path, monkeypatc
     assert b["runs"][0]["cells_without_episode_rows"] == []
 
 
-def test_restore_refuses_what_it_cannot_resume(tmp_path, monkeypatch):
+def test_snapshot_and_restore_refuse_what_they_cannot_carry(tmp_path, monkeypatch):
     monkeypatch.setattr(reproduce, "pipeline", _pipeline([]))
     out = tmp_path / "repro"
-    reproduce.main({"out": str(out), "only": ["exp-a"]})
+    reproduce.main({"out": str(out), "only": ["exp-a"], "models": "shipped"})
     snap = tmp_path / "snap"
+    for bad in (out, tmp_path, out / "experiments"):  # the run, above it, inside it
+        with pytest.raises(UsageError, match="pick a folder of its own"):
+            S.snapshot(out, bad)
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("mine")
+    with pytest.raises(UsageError, match="holds files but no snapshot"):
+        S.snapshot(out, tmp_path / "notes")
+    assert (tmp_path / "notes" / "a.txt").read_text() == "mine" and out.is_dir()
+    trained = tmp_path / "trained"
+    reproduce.main({"out": str(trained), "only": ["exp-a"]})  # --models train (default)
+    with pytest.raises(UsageError, match="carries records, not the models"):
+        S.snapshot(trained, tmp_path / "snap-t")
     S.snapshot(out, snap)
     with pytest.raises(UsageError, match="already holds files; restore into a new --out"):
         S.restore(snap, out)
@@ -110,6 +129,12 @@ def test_restore_refuses_what_it_cannot_resume(tmp_path, monkeypatch):
         S.snapshot(out / "experiments", tmp_path / "snap2")
     with pytest.raises(UsageError, match="one at a time"):
         reproduce.main({"out": str(out), "snapshot": "a", "restore": "b"})
+    with pytest.raises(UsageError, match="--restore runs nothing"):
+        reproduce.main({"out": str(tmp_path / "n"), "restore": str(snap), "plan": True})
+    (snap / "results" / "index.json").rename(snap / "index.json.bak")
+    with pytest.raises(UsageError, match="cannot be checked against their hashes"):
+        S.restore(snap, tmp_path / "new")
+    (snap / "index.json.bak").rename(snap / "results" / "index.json")
     summary = snap / "results" / "experiments" / DONE / "summary.json"
     rec = json.loads(summary.read_text())
     summary.write_text(json.dumps({**rec, "success_rate": 0.999}))

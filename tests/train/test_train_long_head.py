@@ -127,3 +127,18 @@ def test_recordings_throw_only_the_categories_asked_for(tmp_path):
     with pytest.raises(UsageError, match="--categories 'plate'"):
         main({"out": str(tmp_path / "bad"), "categories": "plate"})
     assert not (tmp_path / "bad").exists()  # refused before anything was written
+
+
+def test_one_set_of_categories_is_one_run_however_it_is_spelled(tmp_path):
+    from vreact.task.splits import UNSEEN_CATEGORIES
+    from vreact.train.long_head import main
+
+    def saved(cats) -> object:
+        out = tmp_path / str(abs(hash(str(cats))))
+        with pytest.raises(FileNotFoundError):  # stops at the missing forecaster after
+            main({"out": str(out), "categories": cats, "forecaster": str(tmp_path / "no")})
+        return json.loads((out / "train_config.json").read_text())["categories"]
+
+    assert saved("unseen") == saved(",".join(reversed(UNSEEN_CATEGORIES))) == "unseen"
+    assert saved("all") is None
+    assert saved("mug,apple") == "apple,mug"

@@ -92,7 +92,7 @@ class LongPlanConfig:
             raise ValueError(
                 f"unknown long-horizon cost {self.cost!r}; allowed: {', '.join(LONG_COSTS)}"
             )
-        if self.futures not in FUTURES:
+        if isinstance(self.futures, bool) or self.futures not in FUTURES:
             raise ValueError(
                 f"futures must be one of {', '.join(map(str, FUTURES))} (none, the four "
                 f"horizontal offsets, or all six), got {self.futures!r}"
@@ -188,7 +188,9 @@ class LongHorizonPlanner:
         if k and sigma is not None and cost in ("catch", "min"):
             # the forecast and its k moved copies, each scored alone; the mean of their costs
             off = self._offsets[:k, None, :] * (self.cfg.future_spread * sigma)[None, :, None]
-            futures = torch.cat([target[None], target[None] + off])  # (1 + k, H, 3)
+            moved = target[None] + off
+            moved[..., 2] = moved[..., 2].clamp(min=MIN_DRONE_Z)  # as plan() clamps the target
+            futures = torch.cat([target[None], moved])  # (1 + k, H, 3)
             per = [self.costs(positions, f, valid, sigma, futures=False) for f in futures]
             return torch.stack(per).mean(dim=0)
         rel = target[None] - positions  # (N, H, 3)

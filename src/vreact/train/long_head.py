@@ -342,13 +342,24 @@ def main(cfg: dict) -> dict:
     checks.device(cfg["device"], "--device")
     if cfg["loss"] not in ("mse", "l2"):
         raise UsageError(f"--loss must be mse or l2, got {cfg['loss']!r}")
-    if cfg["categories"] is not None:
-        from vreact.task.splits import resolve_categories
+    if cfg["categories"] is not None:  # one spelling per set (the run's identity)
+        from vreact.task.splits import (
+            CATEGORY_NAMES,
+            SEEN_CATEGORIES,
+            UNSEEN_CATEGORIES,
+            resolve_categories,
+        )
 
         try:
-            resolve_categories(cfg["categories"])
+            cats = set(resolve_categories(cfg["categories"]))
         except ValueError as e:
             raise UsageError(str(e)) from None
+        named = {"seen": SEEN_CATEGORIES, "unseen": UNSEEN_CATEGORIES}
+        same = [k for k, v in named.items() if cats == set(v)]
+        if cats == set(CATEGORY_NAMES):
+            cfg["categories"] = None
+        else:
+            cfg["categories"] = same[0] if same else ",".join(sorted(cats))
     out = checks.out_dir(cfg["out"])
     run_cfg = {k: cfg[k] for k in RECORD_KEYS}
     cfg_path = out / "train_config.json"

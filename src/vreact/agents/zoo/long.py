@@ -88,10 +88,16 @@ class OursLongConfig(LongPlannerOptions):
         check_forward(self)
         if self.futures is not None:  # (the planner's module, torch, only when it is set)
             from vreact.plan.long_horizon import FUTURES
-        if self.futures is not None and self.futures not in FUTURES:
+        f = self.futures
+        if f is not None and (isinstance(f, bool) or not isinstance(f, int) or f not in FUTURES):
             raise ValueError(
                 f"futures must be one of {', '.join(map(str, FUTURES))} (none, the four "
-                f"horizontal offsets, or all six), got {self.futures!r}"
+                f"horizontal offsets, or all six), got {f!r}"
+            )
+        if f and (self.long_head == "none" or self.cost not in ("catch", "min")):
+            raise ValueError(
+                "futures spread the long head's std under the catch or min cost: drop "
+                "--futures, or keep the long head (not --long-head none) and --cost catch"
             )
         s = self.future_spread
         if s is not None and (isinstance(s, bool) or not s >= 0 or s == float("inf")):
