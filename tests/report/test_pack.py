@@ -129,6 +129,7 @@ def test_a_reproduce_runs_step_times_are_packed_and_rendered(run, tmp_path):
     assert "## Step times" in page
     assert "| `experiments` | `exp-main` | 31.0 | 3 |" in page
     assert "| `experiments` | `exp-camera` | 7.7 | - |" in page and "`-`: recorded by" in page
+    assert "| `experiments` | **all 2 steps** | **38.6** | |" in page  # 1,860 + 459 s
     # a run that `vreact experiment` made has no step journal, and its page no section
     assert pack([run], tmp_path / "plain")["runs"][0]["steps"] is None
     report({"dir": [str(tmp_path / "plain")], "out": str(tmp_path / "plain.md")})

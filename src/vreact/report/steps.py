@@ -72,12 +72,18 @@ def table(packed: Path, index: dict) -> str | None:
         name = entry.get("steps")
         if not name:
             continue
-        for s in read_steps(packed / entry["run"] / name):
+        steps = read_steps(packed / entry["run"] / name)
+        for s in steps:
             runs = s.get("runs")
             old = old or runs is None
             lines.append(
                 f"| `{entry['run']}` | `{s['step']}` | {s['seconds'] / 60:.1f} | "
                 f"{runs if runs is not None else '-'} |"
+            )
+        if len(steps) > 1:  # the run's time here, every step summed
+            total = sum(s["seconds"] for s in steps)
+            lines.append(
+                f"| `{entry['run']}` | **all {len(steps)} steps** | **{total / 60:.1f}** | |"
             )
     if not lines:
         return None
