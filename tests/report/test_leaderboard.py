@@ -28,7 +28,8 @@ def test_the_example_agent_is_benchmarked_and_its_entry_renders(tmp_path, capsys
         "episodes": 4,
         "repeats": 1,
     }
-    assert e["vs_reference"]["reference"] == REFERENCE and e["vs_reference"]["throws"] == 4
+    assert e["vs_reference"]["reference"].endswith("/" + REFERENCE)  # the run that holds it
+    assert e["vs_reference"]["throws"] == 4
     assert sum(v["count"] for v in e["per_throw_difficulty"].values()) == 4
     # a user's benchmark run is not a look of this project's agents: its run only
     (look,) = [json.loads(x) for x in (tmp_path / "bm" / "run" / "test_looks.jsonl").open()]

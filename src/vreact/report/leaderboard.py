@@ -29,18 +29,19 @@ from vreact.log import note
 from vreact.report.pack import ROWS_FILE, read_rows
 
 SUITE = {"split": "test", "seed": 0, "episodes": 500, "repeats": 3}
-REFERENCE = "beyond/ours-long_N16_H48"  # the best shipped pixels-only agent of the page
-# the shipped agents' rows on the leaderboard: (label, packed cell, privileged)
+REFERENCE = "ours-long_N16_H48"  # the best shipped pixels-only agent of the page
+# the shipped agents' rows on the leaderboard: (label, packed cell, privileged); a cell is
+# found in whichever run of the pack holds it (:func:`find_cell`)
 SHIPPED = (
     ("ours-long (N = 16, H = 48)", REFERENCE, False),
-    ("ours-full (N = 1000)", "experiments/ours-full_N1000_x3", False),
-    ("ours-uniform (N = 1000)", "experiments/ours-uniform_N1000_x3", False),
-    ("cpp (N = 1000)", "experiments/cpp_N1000_x3", False),
-    ("cpp-kf (N = 1000)", "experiments/cpp-kf_N1000_x3", False),
-    ("me-uniform (N = 1000)", "experiments/me-uniform_N1000_x3", False),
-    ("modelfree", "experiments/modelfree_x3", False),
-    ("oracle (N = 1000, H = 3)", "experiments/oracle_N1000_x3", True),
-    ("oracle-long (N = 256, H = 48)", "beyond/oracle-long_N256_H48", True),
+    ("ours-full (N = 1000)", "ours-full_N1000_x3", False),
+    ("ours-uniform (N = 1000)", "ours-uniform_N1000_x3", False),
+    ("cpp (N = 1000)", "cpp_N1000_x3", False),
+    ("cpp-kf (N = 1000)", "cpp-kf_N1000_x3", False),
+    ("me-uniform (N = 1000)", "me-uniform_N1000_x3", False),
+    ("modelfree", "modelfree_x3", False),
+    ("oracle (N = 1000, H = 3)", "oracle_N1000_x3", True),
+    ("oracle-long (N = 256, H = 48)", "oracle-long_N256_H48", True),
 )
 ENTRY_FILE = "entry.json"
 
@@ -59,6 +60,19 @@ class BenchmarkConfig:
         None, "render the leaderboard from the entries in this folder into --out"
     )
     progress: bool = arg(True, flag="--no-progress")
+
+
+def find_cell(results: Path, cell: str) -> Path | None:
+    """The packed cell ``cell`` of ``results`` with its episode rows: in the first run of
+    the pack's index that holds it (None: no run does)."""
+    from vreact.report.pack import read_index
+
+    index = read_index(results) or {"runs": []}
+    for entry in index["runs"]:
+        d = results / entry["run"] / cell
+        if (d / ROWS_FILE).is_file():
+            return d
+    return None
 
 
 def per_throw_difficulty(rows: list[dict]) -> dict[str, dict]:
@@ -89,11 +103,11 @@ def entry(agent: str, run: Path, summary: dict, results: Path) -> dict:
         "per_throw_difficulty": per_throw_difficulty(rows),
         "code_version": summary.get("code_version"),
     }
-    ref = results / REFERENCE
-    if (ref / ROWS_FILE).is_file():
+    ref = find_cell(results, REFERENCE)
+    if ref is not None:
         c = compare(run, ref)
         e["vs_reference"] = {
-            "reference": REFERENCE,
+            "reference": ref.relative_to(results).as_posix(),
             "throws": c["throws"],
             "difference": c["difference"],
             "low": c["low"],
@@ -142,8 +156,8 @@ def run_benchmark(c: BenchmarkConfig) -> dict:
 def _shipped_rows(results: Path) -> list[list[str]]:
     rows = []
     for label, cell, privileged in SHIPPED:
-        d = results / cell
-        if not (d / ROWS_FILE).is_file():
+        d = find_cell(results, cell)
+        if d is None:
             continue
         rs = read_rows(d / ROWS_FILE)
         rate = sum(bool(r["caught"]) for r in rs) / len(rs)
