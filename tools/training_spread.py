@@ -6,7 +6,8 @@ seeds (``vreact experiment mobility --retrain --train-seed S``: the recordings, 
 forecaster and the sampler all seeded by S), evaluated on the same 500 test throws (seed 0)
 as the page's retrained cells, packed with ``vreact report pack`` into
 ``docs/records/training_spread/``. This reads the pack and the page's own retrained cells
-(``results/experiments``, seed 0, whose models were lost) and writes
+(``docs/records/superseded/experiments``, the earlier page's, seed 0, whose models were
+lost) and writes
 ``docs/records/training_spread.json``: per training, each method's success with its Wilson
 interval and ours-full minus ours-uniform paired on the throws; over the trainings, the
 range and the standard deviation of each; and, against that range, each retrained claim's
@@ -32,9 +33,9 @@ from vreact.report.paired_claims import clusters, episode_rows
 ROOT = Path(__file__).resolve().parents[1]
 PACK = ROOT / "docs" / "records" / "training_spread"
 OUT = ROOT / "docs" / "records" / "training_spread.json"
-PAGE = ROOT / "results" / "experiments"  # the page's retrained cells (seed 0)
+PAGE = ROOT / "docs" / "records" / "superseded" / "experiments"  # the earlier page's
 CELLS = {"ours-full": "ours-full_N1000_retrained", "ours-uniform": "ours-uniform_N1000_retrained"}
-# the page's retrained claims, by their effect in points (docs/results.md, Claims): the
+# the earlier page's retrained claims, by their effect in points (its Claims): the
 # differences the claims are judged on, and the smallest step of each trend
 CLAIMS = {
     "mobility, ours-full 100% - 20%": (
@@ -149,7 +150,7 @@ def build(models: list[str]) -> dict:
             "page (seed 0, models lost)",
             {m: PAGE / c for m, c in CELLS.items()},
             "0",
-            "lost (the retrained cells of docs/results.md)",
+            "lost (the retrained cells of the earlier docs/results.md)",
         )
     ]
     facts = {Path(m).name: model_facts(Path(m)) for m in models}

@@ -41,7 +41,12 @@ def test_the_example_agent_is_benchmarked_and_its_entry_renders(tmp_path, capsys
     argv = ["benchmark", "--leaderboard", str(board), "--out", str(out)]
     assert cli([*argv, "--results", str(REPO / "results")]) == 0
     md = out.read_text()
-    first = md.index("| ours-long (N = 16, H = 48) | 500 x 1 (shipped) | 83.6 |")
+    from vreact.report.leaderboard import find_cell
+    from vreact.report.pack import read_rows
+
+    rows = read_rows(find_cell(REPO / "results", REFERENCE) / "episodes.csv.gz")
+    rate = 100 * sum(bool(r["caught"]) for r in rows) / len(rows)  # the page's cell, its rows
+    first = md.index(f"| ours-long (N = 16, H = 48) | 500 x 1 (shipped) | {rate:.1f} |")
     assert first < md.index("| `servo` | 4 x 1 |")
     assert "| oracle (N = 1000, H = 3) (privileged: true object state) |" in md
     (board / "bad.json").write_text("{oops")
