@@ -98,6 +98,15 @@ MODEL_SOURCES = ("train", "shipped")
 MODEL_STEPS = ("data-train", "data-val", "forecaster", "cpp", "kf", "sampler", "modelfree")
 # experiments the paper retrains under each condition (`vreact experiment NAME --retrain`)
 RETRAINED = ("mobility", "noise", "unseen")
+# minutes per step here (2 workers): the page's regeneration; RETRAINING: retraining them
+REGENERATION = "results/experiments/reproduce.jsonl (the page's regeneration, 2 workers)"
+MEASURED = {"throw-facts-val": 1.2, "throw-facts-test": 1.3, "exp-main": 74.0}
+MEASURED |= {"exp-category": 0.6, "exp-difficulty": 0.1, "exp-mobility": 3.8}
+MEASURED |= {"exp-noise": 2.8, "exp-unseen": 1.1, "exp-camera": 1.1, "exp-horizon": 1.7}
+MEASURED |= {"exp-forecast-error": 0.4, "exp-beyond": 0.9, "exp-beyond-horizon": 2.4}
+MEASURED |= {"exp-beyond-n": 2.2, "exp-beyond-fresh": 1.0, "exp-beyond-latency": 1.8}
+MEASURED["exp-beyond-camera-rate"] = 1.1
+RETRAINING = {"mobility": 40.0, "noise": 180.0, "unseen": 35.0}  # docs/scaling.md
 
 
 @dataclass(frozen=True)
@@ -219,18 +228,17 @@ def pipeline(out: Path, preset: str, parallel: list[str], models: str = "train")
     ]
     if shipped:
         steps = [s for s in steps if s.name not in MODEL_STEPS]
-    for split, minutes in (("val", 4.5), ("test", 4.5)):
+    for split in ("val", "test"):
         steps.append(
             Step(
                 f"throw-facts-{split}",
                 f"free-flight difficulty and physical ceiling of the 5,000 {split} throws",
-                minutes,
-                "53 ms per throw on one core",
+                MEASURED[f"throw-facts-{split}"],
+                REGENERATION,
                 argv=("throw-facts", "--split", split, "--out", str(out / "throws" / split), *w),
                 makes=(str(out / "throws" / split),),
             )
         )
-    minutes = {"main": 85.0, "mobility": 40.0, "noise": 180.0, "unseen": 35.0}
     published = published_models() if shipped else None
     for name in EXPERIMENTS:
         flags = ("--retrain",) if name in RETRAINED else ()
@@ -240,8 +248,12 @@ def pipeline(out: Path, preset: str, parallel: list[str], models: str = "train")
             Step(
                 f"exp-{name}",
                 f"experiment {name}" + (" (retrained per condition)" if flags else ""),
-                minutes.get(name, 10.0),
-                "docs/scaling.md" if name in minutes else "a guess: a few thousand episodes",
+                RETRAINING[name]
+                if flags and published is None
+                else MEASURED.get(f"exp-{name}", 10.0),
+                "docs/scaling.md (retraining its models)"
+                if flags and published is None
+                else (REGENERATION if f"exp-{name}" in MEASURED else "a guess"),
                 needs=() if shipped else ("forecaster", "cpp", "kf", "sampler", "modelfree"),
                 argv=("experiment", name, *pre, "--out", str(out / "experiments"), *model_flags)
                 + flags
