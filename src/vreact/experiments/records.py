@@ -73,18 +73,23 @@ def same_cfg(out: Path, rec: dict, cell: Cell) -> bool:
     return portable(rec.get("cfg"), out) == cell_record(out, cell)["cfg"]
 
 
+def finished_file(d: Path, kind: str) -> Path | None:
+    """The file that says the cell of ``kind`` in ``d`` finished (a forecast cell's
+    errors.json, a timing cell's timing.json, else a complete summary.json), or None."""
+    if kind in ("forecast", "timing"):
+        f = d / ("errors.json" if kind == "forecast" else "timing.json")
+        return f if f.is_file() else None
+    s = read_json_dict(d / "summary.json")
+    return d / "summary.json" if s and s.get("complete") else None
+
+
 def cell_done(out: Path, cell: Cell) -> bool:
     """Whether ``cell`` finished in ``out`` with the same definition."""
     d = out / cell.name
     rec = read_json_dict(d / CELL_FILE)
     if rec is None or not same_cfg(out, rec, cell):
         return False
-    if cell.kind == "forecast":
-        return (d / "errors.json").is_file()
-    if cell.kind == "timing":
-        return (d / "timing.json").is_file()
-    s = read_json_dict(d / "summary.json")
-    return bool(s and s.get("complete"))
+    return finished_file(d, cell.kind) is not None
 
 
 def check_cell_dir(out: Path, cell: Cell) -> None:

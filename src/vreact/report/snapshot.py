@@ -35,7 +35,7 @@ from pathlib import Path
 
 from vreact.errors import UsageError
 from vreact.eval.looks import LOOK_FILE  # a cell's own look record
-from vreact.experiments.records import CELL_FILE, EXPERIMENT_FILE, STEP_SUFFIX
+from vreact.experiments.records import CELL_FILE, EXPERIMENT_FILE, STEP_SUFFIX, finished_file
 from vreact.jobs.version import version_key
 from vreact.log import note
 from vreact.report.pack import INDEX_FILE, dump, pack, read_index, read_json, seal
@@ -48,19 +48,6 @@ EXPERIMENTS = "experiments"  # OUT/experiments: every experiment of the reproduc
 THROWS = "throws"  # OUT/throws/<split>: the throw-facts steps' runs
 THROW_FILES = ("config.json", "throw_facts.json")  # their summaries (not the raw journal)
 PARTS = ("reproduce", "results", THROWS)  # what a snapshot holds (other files are kept)
-
-
-def finished_file(cell: Path) -> Path | None:
-    """The file that says ``cell`` finished (a complete summary.json, a forecast cell's
-    errors.json, a timing cell's timing.json), or None while it has not."""
-    for name in ("errors.json", "timing.json"):
-        if (cell / name).is_file():
-            return cell / name
-    try:
-        summary = json.loads((cell / "summary.json").read_text())
-    except (OSError, ValueError):
-        return None
-    return cell / "summary.json" if isinstance(summary, dict) and summary.get("complete") else None
 
 
 def _read(path: Path) -> str | None:
@@ -181,7 +168,8 @@ def snapshot(out: str | Path, dest: str | Path) -> dict:
         pack([exp], res)
         packed = res / EXPERIMENTS
         for cell in sorted(p.parent for p in packed.glob(f"*/{CELL_FILE}")):
-            done = finished_file(exp / cell.name)
+            kind = read_json(exp / cell.name / CELL_FILE).get("kind", "evaluate")
+            done = finished_file(exp / cell.name, kind)
             if done is None or done.stat().st_mtime > t:
                 shutil.rmtree(cell)
                 dropped.append(cell.name)
