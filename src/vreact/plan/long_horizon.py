@@ -92,10 +92,15 @@ class LongPlanConfig:
             raise ValueError(
                 f"unknown long-horizon cost {self.cost!r}; allowed: {', '.join(LONG_COSTS)}"
             )
-        if isinstance(self.futures, bool) or self.futures not in FUTURES:
+        f = self.futures
+        if isinstance(f, bool) or not isinstance(f, int) or f not in FUTURES:
             raise ValueError(
                 f"futures must be one of {', '.join(map(str, FUTURES))} (none, the four "
                 f"horizontal offsets, or all six), got {self.futures!r}"
+            )
+        if isinstance(self.future_spread, bool):
+            raise ValueError(
+                f"future_spread must be a finite number >= 0, got {self.future_spread!r}"
             )
         for name in ("init_std", "min_std", "time_weight", "uncertainty_weight", "future_spread"):
             v = getattr(self, name)

@@ -86,22 +86,16 @@ class OursLongConfig(LongPlannerOptions):
         super().__post_init__()
         check_optional_int(self.fit_window, "fit_window")
         check_forward(self)
-        if self.futures is not None:  # (the planner's module, torch, only when it is set)
-            from vreact.plan.long_horizon import FUTURES
-        f = self.futures
-        if f is not None and (isinstance(f, bool) or not isinstance(f, int) or f not in FUTURES):
-            raise ValueError(
-                f"futures must be one of {', '.join(map(str, FUTURES))} (none, the four "
-                f"horizontal offsets, or all six), got {f!r}"
-            )
+        f, s = self.futures, self.future_spread
+        if f is not None or s is not None:  # the planner checks them (torch, only when set)
+            from vreact.plan.long_horizon import LongPlanConfig
+
+            LongPlanConfig(futures=0 if f is None else f, future_spread=1.0 if s is None else s)
         if f and (self.long_head == "none" or self.cost not in ("catch", "min")):
             raise ValueError(
                 "futures spread the long head's std under the catch or min cost: drop "
                 "--futures, or keep the long head (not --long-head none) and --cost catch"
             )
-        s = self.future_spread
-        if s is not None and (isinstance(s, bool) or not s >= 0 or s == float("inf")):
-            raise ValueError(f"future_spread must be a finite number >= 0, got {s!r}")
         if self.camera_aim is not None and self.camera_aim not in CAMERA_AIMS:
             raise ValueError(
                 f"unknown camera_aim {self.camera_aim!r}; allowed: {', '.join(CAMERA_AIMS)}"
