@@ -209,3 +209,13 @@ def test_a_run_dir_keeps_its_model_source(tmp_path, monkeypatch):
     assert json.loads((out / "reproduce.json").read_text())["models"] == "shipped"
     with pytest.raises(Exception, match="models"):
         reproduce.main({"out": str(out)})  # the same dir, other models: refused
+
+
+def test_the_plans_estimates_are_the_committed_regenerations_step_times():
+    """--plan's minutes (MEASURED) are the page's regeneration journal's, not guesses."""
+    journal = Path(__file__).resolve().parents[1] / "results" / "experiments" / "reproduce.jsonl"
+    if not journal.is_file():
+        pytest.skip("no committed regeneration journal")
+    steps = [json.loads(x) for x in journal.read_text().splitlines() if x.strip()]
+    got = {s["step"]: round(s["seconds"] / 60, 1) for s in steps if s["step"] != "report"}
+    assert reproduce.MEASURED == got

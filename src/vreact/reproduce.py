@@ -101,7 +101,7 @@ RETRAINED = ("mobility", "noise", "unseen")
 # minutes per step here (2 workers): the page's regeneration; RETRAINING: retraining them
 REGENERATION = "results/experiments/reproduce.jsonl (the page's regeneration, 2 workers)"
 MEASURED = {"throw-facts-val": 1.2, "throw-facts-test": 1.3, "exp-main": 74.0}
-MEASURED |= {"exp-category": 0.6, "exp-difficulty": 0.1, "exp-mobility": 3.8}
+MEASURED |= {"exp-category": 0.6, "exp-difficulty": 0.0, "exp-mobility": 3.8}
 MEASURED |= {"exp-noise": 2.8, "exp-unseen": 1.1, "exp-camera": 1.1, "exp-horizon": 1.7}
 MEASURED |= {"exp-forecast-error": 0.4, "exp-beyond": 0.9, "exp-beyond-horizon": 2.4}
 MEASURED |= {"exp-beyond-n": 2.2, "exp-beyond-fresh": 1.0, "exp-beyond-latency": 1.8}
